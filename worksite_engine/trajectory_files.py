@@ -39,6 +39,23 @@ def columns_csv(columns: Mapping[str, Sequence[Any]]) -> str:
     return table_csv(list(columns), zip(*columns.values(), strict=True))
 
 
+# Stored and served trajectories keep 7 significant digits (float32's precision): 0.1 mm on a 100 m site,
+# 1e-6 s on a 10 s stage, below IPOPT's tolerances and the 1 mm verification. It halves the bytes a fleet
+# system downloads (4.2 -> 2.1 MB for 10,000 points). The CSV keeps 6 (``table_csv``).
+STORED_SIGNIFICANT_DIGITS = 7
+
+
+def rounded_columns(
+    columns: Mapping[str, Sequence[Any]], digits: int = STORED_SIGNIFICANT_DIGITS
+) -> dict[str, list[Any]]:
+    """The columns with every float rounded to ``digits`` significant digits; other values unchanged."""
+    spec = f".{digits}g"
+    return {
+        name: [float(format(value, spec)) if isinstance(value, float) else value for value in values]
+        for name, values in columns.items()
+    }
+
+
 def trajectory_csv(solution: TransportSolution) -> str:
     if solution.trajectory is None:
         raise ValueError(f"no trajectory to write: {solution.message}")

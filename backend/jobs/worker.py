@@ -20,6 +20,7 @@ from backend.jobs import job_store
 from backend.orm import Job, Result, Scenario
 from worksite_engine import api
 from worksite_engine.errors import WorksiteInputError
+from worksite_engine.trajectory_files import rounded_columns
 
 log = logging.getLogger("worksite.worker")
 # Progress rows are written at most this often (IPOPT iterates every few milliseconds).
@@ -32,7 +33,7 @@ def result_row(job_id: int, solution: TransportSolution) -> Result:
     points = 0
     if solution.trajectory is not None:
         points = len(solution.trajectory["t_s"])
-        document = {"job_id": job_id, "point_count": points, "columns": solution.trajectory}
+        document = {"job_id": job_id, "point_count": points, "columns": rounded_columns(solution.trajectory)}
         trajectory_json = json.dumps(document, separators=(",", ":"), allow_nan=False).encode("utf-8")
         gzipped = gzip.compress(trajectory_json, compresslevel=6)
     return Result(

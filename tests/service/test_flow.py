@@ -57,7 +57,10 @@ def test_site_to_downloaded_trajectory(service: Service) -> None:
     assert statuses[-1] == "succeeded", events[-1]
     progress = [event["progress"] for event in events]
     assert progress == sorted(progress) and progress[-1] == 1.0
-    assert any("IPOPT iteration" in event["message"] for event in events) or len(events) <= 2
+    # Progress short of the end is a real milestone, never a timer (a fast solve may show no iteration).
+    milestones = [event["message"] for event in events if event["status"] == "running" and event["progress"] < 1.0]
+    real = ("starting", "building the optimization problem")
+    assert all(m in real or m.startswith("IPOPT iteration") for m in milestones), milestones
 
     result = service.get(f"{job_url}/result").json()
     assert result["status"] == "optimal"
@@ -81,8 +84,8 @@ def test_site_to_downloaded_trajectory(service: Service) -> None:
     assert json_response.headers["content-disposition"].endswith('.json"')
     solution = json_response.json()
     assert solution["fuel_g"] == result["fuel_g"] and solution["trajectory"] == columns
-    # The time column's end is the cycle time the summary reports.
-    assert abs(columns["t_s"][-1] - result["cycle_time_s"]) < 1e-9
+    # The time column's end is the cycle time the summary reports, to the stored 7 significant digits.
+    assert abs(columns["t_s"][-1] - result["cycle_time_s"]) <= 5e-7 * result["cycle_time_s"]
 
 
 def test_gzip_trajectory_is_the_same_document(service: Service) -> None:
