@@ -28,6 +28,7 @@ from worksite_engine.vehicle import steering
 from worksite_engine.vehicle.driveline import DrivelineInputs, driveline_rates
 from worksite_engine.vehicle.hydraulics import (
     CylinderCircuit,
+    anti_cavitation_flow_m3_s,
     cylinder_areas_m2,
     cylinder_full,
     cylinder_reduced,
@@ -158,7 +159,13 @@ def subsystem_model(
     pump_pressure_rate = pressure_rate_pa_s(
         beta,
         pump_params.outlet_volume_m3,
-        pump_flow - steer["supply_flow_m3_s"] - ef_flow - pump_params.leakage_m3_s_pa * (s["pump_pressure_pa"] - tank),
+        pump_flow
+        - steer["supply_flow_m3_s"]
+        - ef_flow
+        - pump_params.leakage_m3_s_pa * (s["pump_pressure_pa"] - tank)
+        # When the steering unit draws more than the pump gives, the line falls to tank and oil is drawn in
+        # (cavitation), as at the cylinder ports; without it the pressure ran to -81 MPa and motored the engine.
+        + anti_cavitation_flow_m3_s(work, s["pump_pressure_pa"], tank),
     )  # eq. 11
 
     q = ca.vertcat(
