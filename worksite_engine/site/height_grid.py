@@ -13,28 +13,18 @@ missing ground must be said on purpose, by a declared ``nodata`` value
 
 from __future__ import annotations
 
-import io
 import math
-from pathlib import PurePath
 
 import numpy as np
 
 from worksite_engine.site.csv_grid import read_csv_cells
 from worksite_engine.site.errors import TerrainFileError
+from worksite_engine.site.grid_upload import check_grid_placement, grid_file_type, load_npy_grid
 from worksite_engine.site.linear_units import metres_per_unit
 from worksite_engine.site.terrain_checks import check_grid
 from worksite_engine.site.terrain_surface import TerrainSurface
 
 HEIGHT_GRID_FILE_TYPES = ("csv", "npy")
-
-
-def grid_file_type(filename_or_type: str, allowed: tuple[str, ...] = HEIGHT_GRID_FILE_TYPES) -> str:
-    """``"csv"`` from ``"heights.CSV"`` or ``"csv"``; refuses types not in ``allowed``."""
-    suffix = PurePath(filename_or_type).suffix
-    file_type = (suffix[1:] if suffix else filename_or_type).lower().lstrip(".")
-    if file_type not in allowed:
-        raise TerrainFileError(f"{filename_or_type!r} is not a grid file; use one of {', '.join(allowed)}.")
-    return file_type
 
 
 def parse_height_grid(
@@ -75,14 +65,8 @@ def parse_height_grid(
         No or bad cell size, a malformed table, an empty, non-numeric or non-finite cell
         (with row and column), or no valid cell.
     """
-    file_type = grid_file_type(filename_or_type)
-    if cell_size_m is None or not (math.isfinite(cell_size_m) and cell_size_m > 0.0):
-        raise TerrainFileError(
-            f"A height grid does not state its cell size; give the cell size in metres (> 0), not {cell_size_m}.",
-            field="cell_size_m",
-        )
-    if not (math.isfinite(x0_m) and math.isfinite(y0_m)):
-        raise TerrainFileError("The grid origin must be finite numbers of metres.", field="origin")
+    file_type = grid_file_type(filename_or_type, HEIGHT_GRID_FILE_TYPES, "height grid", TerrainFileError)
+    cell_size_m = check_grid_placement(cell_size_m, x0_m, y0_m, "height grid", TerrainFileError)
     label = f"The height grid {file_type.upper()}"
     values = _csv_values(data, label) if file_type == "csv" else _npy_values(data, label)
     nodata_is_nan = nodata is not None and math.isnan(nodata)
@@ -113,7 +97,7 @@ def parse_height_grid(
         source_format=f"height_grid_{file_type}",
         source_linear_unit=unit,
         elevation_m=elevation_m,
-        cell_size_m=float(cell_size_m),
+        cell_size_m=cell_size_m,
         x0_m=float(x0_m),
         y0_m=float(y0_m),
         notes=tuple(notes),
@@ -145,14 +129,5 @@ def _csv_values(data: bytes, label: str) -> np.ndarray:
 
 
 def _npy_values(data: bytes, label: str) -> np.ndarray:
-    try:
-        array = np.load(io.BytesIO(data), allow_pickle=False)
-    except Exception as error:  # numpy raises ValueError/OSError/EOFError for bad files
-        raise TerrainFileError(f"{label} could not be read as a NumPy .npy array ({error}).") from None
-    if not isinstance(array, np.ndarray) or array.ndim != 2 or array.dtype.kind not in "iuf":
-        shape = getattr(array, "shape", None)
-        dtype = getattr(array, "dtype", None)
-        raise TerrainFileError(
-            f"{label} holds a {dtype} array of shape {shape}; a height grid is a 2D array of numbers."
-        )
+    array = load_npy_grid(data, label, "iuf", "a height grid is a 2D array of numbers", TerrainFileError)
     return array.astype(np.float64)

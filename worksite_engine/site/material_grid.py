@@ -9,15 +9,13 @@ id. Row 1 (array row 0) is the north edge, as for height grids; ``x0_m``/
 
 from __future__ import annotations
 
-import io
-import math
 from collections.abc import Mapping
-from pathlib import PurePath
 
 import numpy as np
 
 from worksite_engine.site.csv_grid import read_csv_cells
 from worksite_engine.site.errors import MaterialMapError, UnknownSoilClassError
+from worksite_engine.site.grid_upload import check_grid_placement, grid_file_type, load_npy_grid
 from worksite_engine.site.material_map import MaterialMap
 from worksite_engine.site.soil_classes import SOIL_CLASS_IDS, normalise_soil_class
 
@@ -61,19 +59,8 @@ def parse_material_grid(
     MaterialMapError
         No or bad cell size, unreadable file, an empty cell, or a mapping to an unknown class.
     """
-    suffix = PurePath(filename_or_type).suffix
-    file_type = (suffix[1:] if suffix else filename_or_type).lower().lstrip(".")
-    if file_type not in MATERIAL_GRID_FILE_TYPES:
-        raise MaterialMapError(
-            f"{filename_or_type!r} is not a material grid file; use one of {', '.join(MATERIAL_GRID_FILE_TYPES)}."
-        )
-    if cell_size_m is None or not (math.isfinite(cell_size_m) and cell_size_m > 0.0):
-        raise MaterialMapError(
-            f"A material grid does not state its cell size; give the cell size in metres (> 0), not {cell_size_m}.",
-            field="cell_size_m",
-        )
-    if not (math.isfinite(x0_m) and math.isfinite(y0_m)):
-        raise MaterialMapError("The material grid origin must be finite numbers of metres.", field="origin")
+    file_type = grid_file_type(filename_or_type, MATERIAL_GRID_FILE_TYPES, "material grid", MaterialMapError)
+    cell_size_m = check_grid_placement(cell_size_m, x0_m, y0_m, "material grid", MaterialMapError)
     mapping = _checked_mapping(class_mapping)
     label = f"The material grid {file_type.upper()}"
     cells = _csv_cells(data, label) if file_type == "csv" else _npy_cells(data, label)
@@ -94,7 +81,7 @@ def parse_material_grid(
     return MaterialMap(
         source_format=f"material_grid_{file_type}",
         class_codes=codes_of_values[inverse],
-        cell_size_m=float(cell_size_m),
+        cell_size_m=cell_size_m,
         x0_m=float(x0_m),
         y0_m=float(y0_m),
         notes=tuple(notes),
@@ -156,13 +143,5 @@ def _csv_cells(data: bytes, label: str) -> np.ndarray:
 
 
 def _npy_cells(data: bytes, label: str) -> np.ndarray:
-    try:
-        array = np.load(io.BytesIO(data), allow_pickle=False)
-    except Exception as error:  # numpy raises ValueError/OSError/EOFError for bad files
-        raise MaterialMapError(f"{label} could not be read as a NumPy .npy array ({error}).") from None
-    if not isinstance(array, np.ndarray) or array.ndim != 2 or array.size == 0 or array.dtype.kind not in "iuU":
-        raise MaterialMapError(
-            f"{label} holds a {getattr(array, 'dtype', None)} array of shape {getattr(array, 'shape', None)}; "
-            "a material grid is a 2D array of integer codes or class names."
-        )
-    return array.astype(str)
+    expected = "a material grid is a 2D array of integer codes or class names"
+    return load_npy_grid(data, label, "iuU", expected, MaterialMapError).astype(str)
