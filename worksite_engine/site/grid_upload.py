@@ -1,4 +1,4 @@
-"""What height grids and material grids check alike: the file type, the cell size and origin, the .npy array.
+"""What height grids and material grids check alike: the cell size and origin, and the .npy array.
 
 Each takes the error class to raise, so a height grid refuses with a
 :class:`TerrainFileError` and a material grid with a :class:`MaterialMapError`,
@@ -9,20 +9,10 @@ from __future__ import annotations
 
 import io
 import math
-from pathlib import PurePath
 
 import numpy as np
 
 from worksite_engine.site.csv_grid import ErrorType
-
-
-def grid_file_type(filename_or_type: str, allowed: tuple[str, ...], noun: str, error: ErrorType) -> str:
-    """``"csv"`` from ``"heights.CSV"`` or ``"csv"``; refuses types not in ``allowed``."""
-    suffix = PurePath(filename_or_type).suffix
-    file_type = (suffix[1:] if suffix else filename_or_type).lower().lstrip(".")
-    if file_type not in allowed:
-        raise error(f"{filename_or_type!r} is not a {noun} file; use one of {', '.join(allowed)}.")
-    return file_type
 
 
 def check_grid_placement(cell_size_m: float | None, x0_m: float, y0_m: float, noun: str, error: ErrorType) -> float:

@@ -19,7 +19,8 @@ import numpy as np
 
 from worksite_engine.site.csv_grid import read_csv_cells
 from worksite_engine.site.errors import TerrainFileError
-from worksite_engine.site.grid_upload import check_grid_placement, grid_file_type, load_npy_grid
+from worksite_engine.site.file_type import file_type_of
+from worksite_engine.site.grid_upload import check_grid_placement, load_npy_grid
 from worksite_engine.site.linear_units import metres_per_unit
 from worksite_engine.site.terrain_checks import check_grid
 from worksite_engine.site.terrain_surface import TerrainSurface
@@ -65,7 +66,7 @@ def parse_height_grid(
         No or bad cell size, a malformed table, an empty, non-numeric or non-finite cell
         (with row and column), or no valid cell.
     """
-    file_type = grid_file_type(filename_or_type, HEIGHT_GRID_FILE_TYPES, "height grid", TerrainFileError)
+    file_type = file_type_of(filename_or_type, HEIGHT_GRID_FILE_TYPES, "height grid file", TerrainFileError)
     cell_size_m = check_grid_placement(cell_size_m, x0_m, y0_m, "height grid", TerrainFileError)
     label = f"The height grid {file_type.upper()}"
     values = _csv_values(data, label) if file_type == "csv" else _npy_values(data, label)

@@ -15,7 +15,8 @@ import numpy as np
 
 from worksite_engine.site.csv_grid import read_csv_cells
 from worksite_engine.site.errors import MaterialMapError, UnknownSoilClassError
-from worksite_engine.site.grid_upload import check_grid_placement, grid_file_type, load_npy_grid
+from worksite_engine.site.file_type import file_type_of
+from worksite_engine.site.grid_upload import check_grid_placement, load_npy_grid
 from worksite_engine.site.material_map import MaterialMap
 from worksite_engine.site.soil_classes import SOIL_CLASS_IDS, normalise_soil_class
 
@@ -59,7 +60,7 @@ def parse_material_grid(
     MaterialMapError
         No or bad cell size, unreadable file, an empty cell, or a mapping to an unknown class.
     """
-    file_type = grid_file_type(filename_or_type, MATERIAL_GRID_FILE_TYPES, "material grid", MaterialMapError)
+    file_type = file_type_of(filename_or_type, MATERIAL_GRID_FILE_TYPES, "material grid file", MaterialMapError)
     cell_size_m = check_grid_placement(cell_size_m, x0_m, y0_m, "material grid", MaterialMapError)
     mapping = _checked_mapping(class_mapping)
     label = f"The material grid {file_type.upper()}"

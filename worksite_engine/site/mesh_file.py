@@ -16,12 +16,12 @@ otherwise count the plan area twice.
 from __future__ import annotations
 
 import io
-from pathlib import PurePath
 
 import numpy as np
 import trimesh
 
 from worksite_engine.site.errors import TerrainFileError
+from worksite_engine.site.file_type import file_type_of
 from worksite_engine.site.linear_units import metres_per_unit
 from worksite_engine.site.terrain_checks import check_tin
 from worksite_engine.site.terrain_surface import TerrainSurface
@@ -29,17 +29,6 @@ from worksite_engine.site.tin_geometry import drop_unused_vertices
 
 MESH_FILE_TYPES = ("stl", "obj", "ply", "glb")
 _UPWARD_NORMAL_Z = 1.0e-6  # faces steeper than this are sides, not ground
-
-
-def mesh_file_type(filename_or_type: str) -> str:
-    """``"stl"`` from ``"site.STL"`` or ``"stl"``; refuses types other than :data:`MESH_FILE_TYPES`."""
-    suffix = PurePath(filename_or_type).suffix
-    file_type = (suffix[1:] if suffix else filename_or_type).lower().lstrip(".")
-    if file_type not in MESH_FILE_TYPES:
-        raise TerrainFileError(
-            f"{filename_or_type!r} is not a mesh type the planner reads; use one of {', '.join(MESH_FILE_TYPES)}."
-        )
-    return file_type
 
 
 def parse_mesh(
@@ -69,7 +58,7 @@ def parse_mesh(
         The file cannot be read as that type, holds no triangles, has non-finite
         coordinates, or is flat in plan (not a ground surface).
     """
-    file_type = mesh_file_type(filename_or_type)
+    file_type = file_type_of(filename_or_type, MESH_FILE_TYPES, "mesh type the planner reads", TerrainFileError)
     label = f"The {file_type.upper()} mesh"
     if up_axis not in ("z", "y"):
         raise TerrainFileError(f"up_axis is {up_axis!r}; it must be 'z' or 'y'.", field="up_axis")
