@@ -10,11 +10,8 @@ from __future__ import annotations
 
 import csv
 import io
-from collections.abc import Callable
 
-from worksite_engine.site.errors import SiteFileError
-
-ErrorType = Callable[..., SiteFileError]
+from worksite_engine.site.errors import ErrorType
 
 
 def read_csv_cells(data: bytes, label: str, error: ErrorType) -> tuple[list[list[str]], list[int]]:

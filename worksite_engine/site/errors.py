@@ -9,6 +9,8 @@ option or file field at fault, so a form can highlight it.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 from worksite_engine.errors import WorksiteInputError
 
 
@@ -22,6 +24,10 @@ class SiteFileError(WorksiteInputError):
         self.line = line
         self.column = column
         self.field = field
+
+
+# The error a shared reader raises: the caller's own subclass, so a height grid and a material grid refuse alike.
+ErrorType = Callable[..., SiteFileError]
 
 
 class TerrainFileError(SiteFileError):

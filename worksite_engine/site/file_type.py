@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import PurePath
 
-from worksite_engine.site.csv_grid import ErrorType
+from worksite_engine.site.errors import ErrorType
 
 
 def file_type_of(filename_or_type: str, allowed: tuple[str, ...], kind: str, error: ErrorType) -> str:

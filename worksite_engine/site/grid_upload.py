@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from worksite_engine.site.csv_grid import ErrorType
+from worksite_engine.site.errors import ErrorType
 
 
 def check_grid_placement(cell_size_m: float | None, x0_m: float, y0_m: float, noun: str, error: ErrorType) -> float:

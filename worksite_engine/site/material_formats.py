@@ -16,6 +16,7 @@ from worksite_engine.site.errors import MaterialMapError
 from worksite_engine.site.material_geojson import CoordinateKind, parse_material_geojson
 from worksite_engine.site.material_grid import parse_material_grid
 from worksite_engine.site.material_map import MaterialMap
+from worksite_engine.site.upload_options import refuse_unused_options
 
 SUPPORTED_MATERIAL_EXTENSIONS = (".csv", ".npy", ".geojson", ".json")
 
@@ -62,18 +63,17 @@ def parse_material_map(
             field="filename",
         )
     is_grid = extension in (".csv", ".npy")
-    options = {
+    given = {
         "cell_size_m": cell_size_m,
         "x0_m": x0_m,
         "y0_m": y0_m,
         "class_property": class_property,
         "coordinates": coordinates,
     }
-    foreign = ("class_property", "coordinates") if is_grid else ("cell_size_m", "x0_m", "y0_m")
-    unused = [name for name in foreign if options[name] is not None]
-    if unused:
-        kind = "A material grid" if is_grid else "A GeoJSON material map"
-        raise MaterialMapError(f"{kind} does not use {', '.join(unused)}; leave it empty.", field=unused[0])
+    if is_grid:
+        refuse_unused_options("A material grid", given, ("cell_size_m", "x0_m", "y0_m"), MaterialMapError)
+    else:
+        refuse_unused_options("A GeoJSON material map", given, ("class_property", "coordinates"), MaterialMapError)
     if is_grid:
         grid_mapping = {key: value for key, value in (class_mapping or {}).items() if value is not None}
         if class_mapping and len(grid_mapping) != len(class_mapping):

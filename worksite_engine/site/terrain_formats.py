@@ -22,6 +22,7 @@ from worksite_engine.site.height_grid import parse_height_grid
 from worksite_engine.site.landxml import parse_landxml
 from worksite_engine.site.mesh_file import parse_mesh
 from worksite_engine.site.terrain_surface import TerrainSurface
+from worksite_engine.site.upload_options import refuse_unused_options
 
 _FORMAT_OF_EXTENSION = {
     ".xml": "LandXML",
@@ -97,24 +98,14 @@ def parse_terrain(
             field="filename",
         )
     given = {
-        name
-        for name, value in (
-            ("surface_name", surface_name),
-            ("cell_size_m", cell_size_m),
-            ("nodata", nodata),
-            ("linear_unit", linear_unit),
-            ("x0_m", x0_m),
-            ("y0_m", y0_m),
-        )
-        if value is not None
+        "surface_name": surface_name,
+        "cell_size_m": cell_size_m,
+        "nodata": nodata,
+        "linear_unit": linear_unit,
+        "x0_m": x0_m,
+        "y0_m": y0_m,
     }
-    unused = sorted(given - _OPTIONS_OF_FORMAT[file_format])
-    if unused:
-        pronoun = "it" if len(unused) == 1 else "them"
-        raise TerrainFileError(
-            f"A {file_format} file does not use {', '.join(unused)}; leave {pronoun} empty.",
-            field=unused[0],
-        )
+    refuse_unused_options(f"A {file_format} file", given, _OPTIONS_OF_FORMAT[file_format], TerrainFileError)
     if file_format == "LandXML":
         return parse_landxml(data, surface_name=surface_name, linear_unit=linear_unit)
     if file_format == "ESRI ASCII grid":
