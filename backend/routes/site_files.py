@@ -1,7 +1,9 @@
 """``/api/v1/sites/{site_id}/terrain``, ``.../materials`` and ``.../files``: uploads and their summaries.
 
 Each upload is parsed completely before anything is stored; a file that fails is refused with
-the engine's sentence (and its line or field) and leaves nothing behind.
+the engine's sentence (and its line or field) and leaves nothing behind. The routes are plain
+functions, so FastAPI runs them in its thread pool: parsing a large file (seconds of CPU) and the
+database work stay off the event loop that serves every other request.
 """
 
 from __future__ import annotations
@@ -43,11 +45,11 @@ def file_public(row: SiteFile) -> SiteFilePublic:
     )
 
 
-async def _read(upload: UploadFile) -> tuple[str, bytes]:
+def _read(upload: UploadFile) -> tuple[str, bytes]:
     filename = upload.filename or ""
     if not filename:
         raise ServiceError(422, "the uploaded file has no name; its extension tells its format", field="file")
-    data = await upload.read()
+    data = upload.file.read()
     if not data:
         raise ServiceError(422, f"{filename} is empty", field="file")
     return filename, data
@@ -95,7 +97,7 @@ def _latest_terrain_summary(session: Session, site_id: int) -> dict[str, Any] | 
     operation_id="upload_terrain",
     responses=UPLOAD_ERRORS,
 )
-async def upload_terrain(
+def upload_terrain(
     site_id: RowId,
     session: SessionDep,
     caller: CallerDep,
@@ -111,7 +113,7 @@ async def upload_terrain(
 ) -> SiteFilePublic:
     site = visible_site(session, caller, site_id)
     require_write(caller)
-    filename, data = await _read(file)
+    filename, data = _read(file)
     summary = api.summarize_terrain_upload(
         filename,
         data,
@@ -131,7 +133,7 @@ async def upload_terrain(
     operation_id="upload_material_map",
     responses=UPLOAD_ERRORS,
 )
-async def upload_material_map(
+def upload_material_map(
     site_id: RowId,
     session: SessionDep,
     caller: CallerDep,
@@ -149,7 +151,7 @@ async def upload_material_map(
 ) -> SiteFilePublic:
     site = visible_site(session, caller, site_id)
     require_write(caller)
-    filename, data = await _read(file)
+    filename, data = _read(file)
     mapping: dict[str, str | None] | None = None
     if class_mapping:
         try:
