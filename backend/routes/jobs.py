@@ -22,36 +22,24 @@ router = APIRouter(prefix="/jobs", tags=["jobs"])
 EVENT_POLL_S = 0.25
 # An event stream ends after this long even if the job has not finished; the page reconnects.
 EVENT_STREAM_MAX_S = 600.0
+
+
+def _event_schema(event: str, data_schema: dict[str, object]) -> dict[str, object]:
+    """One Server-Sent Event: its name, and its data as a JSON string of ``data_schema``."""
+    return {
+        "type": "object",
+        "required": ["event", "data"],
+        "properties": {
+            "event": {"const": event},
+            "data": {"type": "string", "contentMediaType": "application/json", "contentSchema": data_schema},
+        },
+    }
+
+
 JOB_EVENT_SCHEMA = {
     "oneOf": [
-        {
-            "type": "object",
-            "required": ["event", "data"],
-            "properties": {
-                "event": {"const": "job"},
-                "data": {
-                    "type": "string",
-                    "contentMediaType": "application/json",
-                    "contentSchema": {"$ref": "#/components/schemas/JobPublic"},
-                },
-            },
-        },
-        {
-            "type": "object",
-            "required": ["event", "data"],
-            "properties": {
-                "event": {"const": "end"},
-                "data": {
-                    "type": "string",
-                    "contentMediaType": "application/json",
-                    "contentSchema": {
-                        "type": "object",
-                        "required": ["job_id"],
-                        "properties": {"job_id": {"type": "integer"}},
-                    },
-                },
-            },
-        },
+        _event_schema("job", {"$ref": "#/components/schemas/JobPublic"}),
+        _event_schema("end", {"type": "object", "required": ["job_id"], "properties": {"job_id": {"type": "integer"}}}),
     ]
 }
 
