@@ -8,7 +8,6 @@ sec. 2.2.1.5, eq. 55-64). A bound is a two-element list ``[low, high]``;
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 from typing import Annotated, Literal
 
@@ -64,7 +63,8 @@ class TransportBounds(StrictModel):
     forward_final_drive_speed_rad_s: Bound = (0.0, 100.0)
     x_m: Bound = (-4.0, 10.0)
     y_m: Bound = (None, None)
-    steering_rad: Bound = (-math.pi / 4, math.pi / 4)
+    # null: the machine's articulation stops (the report's +-pi/4 is wider than a 40-degree frame can turn).
+    steering_rad: Bound | None = None
     # (0, 5) when the scenario raises the bucket (eq. 57/61); a lowering scenario defaults to (-5, 0).
     lift_cylinder_speed_m_s: Bound | None = None
     fuel_injection_mg_per_cycle: Bound | None = None

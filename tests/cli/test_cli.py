@@ -178,3 +178,11 @@ def test_simulate_refuses_a_bad_command_with_signal_and_time(tmp_path: Path, cap
     assert main(["simulate", "--inputs", str(bad), "--out", str(tmp_path / "o")]) == EXIT_BAD_INPUT
     err = capsys.readouterr().err
     assert "lift_valve" in err and "t = 2.5 s" in err
+
+
+def test_steering_past_the_articulation_stops_is_refused(tmp_path: Path, reference_document: dict, capsys) -> None:
+    # The report's +-pi/4 is wider than the reference machine's 40-degree frame; the plan must not ask for it.
+    bounds = {**reference_document.get("bounds", {}), "steering_rad": [-0.785, 0.785]}
+    document = {**reference_document, "bounds": bounds}
+    assert main(["optimize", "--scenario", str(write(tmp_path, document))]) == EXIT_BAD_INPUT
+    assert "articulation stops" in capsys.readouterr().err

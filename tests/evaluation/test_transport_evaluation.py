@@ -48,11 +48,6 @@ def test_optimized_transport_keeps_within_the_baselines_time(evaluation) -> None
     assert 60.0 <= rows["baseline simulation (g)"][4] <= 130.0
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="issue 4 is open: with the pump line's cavitation floor the replayed transport saves 21.6 %, not 25 %; "
-    "the control model does not price power-down lowering (README, Known limits)",
-)
 def test_optimized_transport_saves_a_quarter_of_the_fuel(evaluation) -> None:
     rows = dict(evaluation.rows())
     baseline, optimized = rows["baseline simulation (g)"], rows["optimized simulation (g)"]

@@ -9,6 +9,7 @@ import pytest
 
 from api_schemas.scenario import TransportScenario, parse_scenario
 from worksite_engine import api
+from worksite_engine.vehicle.params import load_machine
 
 REPORT_TIME_S, REPORT_FUEL_G = 10.39, 54.81
 
@@ -48,7 +49,8 @@ def test_reference_trajectory_meets_the_boundary_conditions(reference_scenario: 
     # Bounds of eq. 57-64 hold on the grid.
     assert np.all(np.array(traj["engine_speed_rad_s"]) >= 90 - 1e-6)
     assert np.all(np.array(traj["engine_speed_rad_s"]) <= 250 + 1e-6)
-    assert np.all(np.abs(traj["steering_rad"]) <= math.pi / 4 + 1e-6)
+    stop_rad = load_machine("reference-midsize").steering.max_articulation_angle_rad  # not the report's pi/4
+    assert np.all(np.abs(traj["steering_rad"]) <= stop_rad + 1e-6)
     assert np.all(np.array(traj["fuel_injection_mg_per_cycle"]) <= 105 + 1e-6)
     # dx/dt = speed * cos(heading): the signed speed convention of the trajectory files.
     x, heading = np.array(traj["x_m"]), np.array(traj["heading_rad"])

@@ -50,6 +50,7 @@ def machine_limits(machine: MachineParams) -> dict[str, Bound]:
         "engine_speed_rad_s": (machine.engine.min_operating_speed_rad_s, machine.engine.high_idle_speed_rad_s),
         "fuel_injection_mg_per_cycle": (0.0, machine.engine.max_fuel_injection_mg_per_cycle),
         "brake_torque_n_m": (0.0, machine.driveline.service_brake_max_torque_n_m),
+        "steering_rad": (-machine.steering.max_articulation_angle_rad, machine.steering.max_articulation_angle_rad),
     }
 
 
@@ -66,7 +67,7 @@ def transport_stages(model: ControlModel, bounds: TransportBounds, intervals: in
         "engine_speed_rad_s": bound("engine_speed_rad_s"),
         "x_m": interval_from_bound(bounds.x_m),
         "y_m": interval_from_bound(bounds.y_m),
-        "steering_rad": interval_from_bound(bounds.steering_rad),
+        "steering_rad": bound("steering_rad"),
         "lift_cylinder_m": (0.0, machine.lift.lift_cylinder_stroke_m),
         "lift_cylinder_speed_m_s": bound("lift_cylinder_speed_m_s"),
     }
@@ -179,6 +180,12 @@ def check_scenario(scenario: TransportScenario, machine: MachineParams, stages: 
             f"bounds [{low:g}, {high:g}] rad/s"
         )
     low, high = stages[0].state_interval("steering_rad")
+    stop_rad = machine.steering.max_articulation_angle_rad
+    if low < -stop_rad or high > stop_rad:
+        raise ScenarioError(
+            f"bounds.steering_rad [{low:g}, {high:g}] rad reaches past the articulation stops of machine "
+            f"{machine.model_id} (+-{stop_rad:g} rad); narrow it or leave it null for the stops"
+        )
     if not low <= scenario.start.steering_rad <= high:
         raise ScenarioError(f"start.steering_rad = {scenario.start.steering_rad:g} is outside [{low:g}, {high:g}] rad")
 
