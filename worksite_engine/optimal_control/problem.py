@@ -41,6 +41,8 @@ import numpy as np
 from worksite_engine.optimal_control.stage import Stage
 
 PROBLEM_PARAMETER_NAMES: tuple[str, ...] = ("payload_kg", "weight_time", "weight_fuel")
+# nlpsol options that take a derivative function, and the name each solver gives it ("nlp_" + name).
+DERIVATIVES = (("grad_f", "grad_f"), ("jac_g", "jac_g"), ("hess_lag", "hess_l"))
 
 # IPOPT statuses that mean the returned point is a local optimum to tolerance.
 CONVERGED_STATUSES = {"Solve_Succeeded"}
@@ -308,6 +310,9 @@ class MultiStageProblem:
                         "ipopt.warm_start_init_point": "yes",
                         "ipopt.warm_start_bound_push": 1e-6,
                         "ipopt.warm_start_mult_bound_push": 1e-6,
+                        "ipopt.warm_start_bound_frac": 1e-6,
+                        "ipopt.warm_start_slack_bound_push": 1e-6,
+                        "ipopt.warm_start_slack_bound_frac": 1e-6,
                         "ipopt.mu_init": 1e-4,
                     }
                 )
@@ -317,6 +322,11 @@ class MultiStageProblem:
                         self._scale.size, self._constraint_count, len(PROBLEM_PARAMETER_NAMES)
                     )
                 options["iteration_callback"] = self._iteration_callback
+            if self._solvers:
+                # The NLP's derivatives are the same whatever IPOPT is told: reuse the first solver's
+                # instead of generating them again (about three quarters of a solver's construction).
+                first = next(iter(self._solvers.values()))
+                options.update({option: first.get_function(f"nlp_{function}") for option, function in DERIVATIVES})
             name = f"multistage_{'warm' if warm else 'cold'}{'_listened' if listened else ''}"
             self._solvers[key] = ca.nlpsol(name, "ipopt", self._nlp, options)
         return self._solvers[key]
