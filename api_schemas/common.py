@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -22,6 +22,11 @@ class StrictModel(BaseModel):
 
 # A bound is [low, high]; null for either end means unbounded on that side.
 Bound = tuple[FiniteFloat | None, FiniteFloat | None]
+
+
+# The gear of each moving stage: "fixed", the machine's planning gear (the report's single ratio);
+# "search", the best of the machine's gear set per stage (worksite_engine/optimal_control/gears.py).
+GearSelection = Literal["fixed", "search"]
 
 
 class Solver(StrictModel):

@@ -11,7 +11,16 @@ from typing import Literal
 
 from pydantic import Field, model_validator
 
-from api_schemas.common import NO_NUL_PATTERN, Bound, FiniteFloat, NonNegativeFloat, PositiveFloat, Solver, StrictModel
+from api_schemas.common import (
+    NO_NUL_PATTERN,
+    Bound,
+    FiniteFloat,
+    GearSelection,
+    NonNegativeFloat,
+    PositiveFloat,
+    Solver,
+    StrictModel,
+)
 
 
 class PileSpec(StrictModel):
@@ -97,6 +106,12 @@ class CycleMesh(StrictModel):
     collocation_degree: int = Field(3, ge=1, le=9)
 
 
+class CycleSolver(Solver):
+    # Twice the transport's iteration budget: hard digs (fat clay near the bucket's capacity) converge in
+    # 360-690 iterations (docs/model-decisions.md #67); the wall-time limit still stops a runaway solve.
+    max_iterations: int = Field(1000, ge=1, le=10_000)
+
+
 class CycleScenario(StrictModel):
     kind: Literal["cycle"]
     name: str = Field("cycle", max_length=200, pattern=NO_NUL_PATTERN)
@@ -110,8 +125,9 @@ class CycleScenario(StrictModel):
     pile: PileSpec
     dump: DumpPose
     start_engine_speed_rad_s: FiniteFloat = 120.0  # eq. 132
+    gear_selection: GearSelection = "fixed"
     weights: CycleWeights = CycleWeights()
     human_reference: HumanReference = HumanReference()
     bounds: CycleBounds = CycleBounds()
     mesh: CycleMesh = CycleMesh()
-    solver: Solver = Solver()
+    solver: CycleSolver = CycleSolver()

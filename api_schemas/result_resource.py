@@ -6,7 +6,7 @@ from datetime import datetime
 
 from pydantic import BaseModel
 
-from api_schemas.solution import SolverStatistics, StageSummary, Verification
+from api_schemas.solution import GearTrialSummary, SolverStatistics, StageSummary, Verification
 
 
 class ResultPublic(BaseModel):
@@ -21,6 +21,7 @@ class ResultPublic(BaseModel):
     stages: list[StageSummary]
     verification: Verification | None
     solver: SolverStatistics
+    gear_search: list[GearTrialSummary] = []  # every solve of a gear search; empty with gear_selection "fixed"
     point_count: int
     created_at: datetime
     trajectory_url: str | None

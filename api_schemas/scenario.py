@@ -13,7 +13,7 @@ from typing import Annotated, Literal
 
 from pydantic import Field, TypeAdapter, ValidationError, model_validator
 
-from api_schemas.common import NO_NUL_PATTERN, Bound, FiniteFloat, NonNegativeFloat, Solver, StrictModel
+from api_schemas.common import NO_NUL_PATTERN, Bound, FiniteFloat, GearSelection, NonNegativeFloat, Solver, StrictModel
 from api_schemas.cycle_scenario import CycleScenario
 
 
@@ -106,6 +106,7 @@ class TransportScenario(StrictModel):
     payload_kg: NonNegativeFloat
     start: StartPose
     end: EndPose
+    gear_selection: GearSelection = "fixed"
     weights: Weights = Weights()
     bounds: TransportBounds = TransportBounds()
     mesh: Mesh = Mesh()

@@ -15,6 +15,19 @@ class StageSummary(BaseModel):
     name: str
     duration_s: float
     fuel_g: float
+    # The engaged gear (1 = first, in the stage's direction) and its turbine-to-final-drive ratio; null in
+    # neutral (the standing digging stage).
+    gear: int | None = None
+    gear_ratio: float | None = None
+
+
+class GearTrialSummary(BaseModel):
+    """One solve of a gear search (scenario ``gear_selection: "search"``)."""
+
+    gears: list[int | None]  # per stage, as in ``stages``
+    status: str  # "optimal", "failed", or "cannot hold the stop" (not solved: see the README)
+    cost: float | None
+    kept: bool  # it became the best so far
 
 
 class Verification(BaseModel):
@@ -54,6 +67,8 @@ class TransportSolution(BaseModel):
     trajectory: dict[str, list[float] | list[str]] | None
     verification: Verification | None
     solver: SolverStatistics
+    # Every solve of the gear search, in order; empty with gear_selection "fixed".
+    gear_search: list[GearTrialSummary] = []
 
 
 class ParetoPoint(BaseModel):

@@ -40,7 +40,10 @@ def baseline_s(scenario: CycleScenario) -> float:
     problem, model = loading_cycle._cycle_problem(loading_cycle._problem_key(scenario))
     x = np.zeros(model.state_count)
     x[0], x[1] = 150.0, 20.0
-    u, p = np.zeros(model.control_count), np.array([0.0, 1.0, 0.0, 1.0, 1.0])
+    machine = model.machine
+    values = {"payload_kg": 0.0, "gear_direction": 1.0, "lift_pumping": 0.0, "digging": 1.0, "vehicle_moving": 1.0}
+    values["gear_ratio"] = machine.driveline.turbine_to_final_drive_ratio
+    u, p = np.zeros(model.control_count), np.array([values[name] for name in model.parameter_names])
     u[0] = 50.0
     started = time.perf_counter()
     for _ in range(10_000):

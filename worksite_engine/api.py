@@ -14,15 +14,25 @@ import numpy as np
 
 from api_schemas.cycle_scenario import CycleScenario, CycleWeights
 from api_schemas.scenario import Scenario, ScenarioFileError, Weights, load_scenario_file, parse_scenario
-from api_schemas.solution import ParetoCurve, ParetoPoint, SolverStatistics, StageSummary, TransportSolution
+from api_schemas.solution import (
+    GearTrialSummary,
+    ParetoCurve,
+    ParetoPoint,
+    SolverStatistics,
+    StageSummary,
+    TransportSolution,
+)
 from worksite_engine.errors import ScenarioError, WorksiteInputError
+from worksite_engine.optimal_control.gears import gear_number, stage_gear_ratio
 from worksite_engine.optimal_control.loading_cycle import (
     DiggingResult,
     check_cycle_scenario,
     solve_cycle,
     solve_digging,
 )
+from worksite_engine.optimal_control.problem import StageValues
 from worksite_engine.optimal_control.solution import CycleSolution
+from worksite_engine.optimal_control.stage import Stage
 from worksite_engine.optimal_control.transport import check_transport_scenario, solve_transport
 from worksite_engine.site.material_formats import parse_material_map
 from worksite_engine.site.material_map import check_material_extent, summarize_material
@@ -189,6 +199,7 @@ def to_schema(scenario: Scenario, solution: CycleSolution) -> TransportSolution:
             f"{100 * verification.fuel_tolerance_fraction:g} %); refine the mesh (mesh.intervals_per_stage)"
         )
     good = status == "optimal"
+    machine = load_machine(scenario.machine)
     trajectory = None
     if good:
         columns = solution.trajectory(scenario.payload_kg)
@@ -208,8 +219,7 @@ def to_schema(scenario: Scenario, solution: CycleSolution) -> TransportSolution:
         solve_time_s=solution.solve_time_s,
         iterations=raw.iterations,
         stages=[
-            StageSummary(name=stage.name, duration_s=values.duration_s, fuel_g=values.fuel_g)
-            for stage, values in zip(solution.stages, raw.stages, strict=True)
+            _stage_summary(machine, stage, values) for stage, values in zip(solution.stages, raw.stages, strict=True)
         ]
         if good
         else [],
@@ -222,6 +232,21 @@ def to_schema(scenario: Scenario, solution: CycleSolution) -> TransportSolution:
             construction_time_s=solution.construction_time_s,
             ipopt_time_s=raw.solve_time_s,
         ),
+        gear_search=[
+            GearTrialSummary(gears=list(t.gears), status=t.status, cost=t.cost, kept=t.kept)
+            for t in solution.gear_trials
+        ],
+    )
+
+
+def _stage_summary(machine: MachineParams, stage: Stage, values: StageValues) -> StageSummary:
+    ratio = stage_gear_ratio(stage, values.parameters)
+    return StageSummary(
+        name=stage.name,
+        duration_s=values.duration_s,
+        fuel_g=values.fuel_g,
+        gear=gear_number(machine, stage, ratio),
+        gear_ratio=ratio,
     )
 
 

@@ -25,6 +25,12 @@ from worksite_engine.vehicle.simulation import SimulationError
 EXIT_OK, EXIT_SOLVE_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
 
+def _gear_label(gear: int | None, ratio: float | None) -> str:
+    if ratio is None:
+        return "neutral"
+    return f"{gear}" if gear is not None else f"{ratio:g}:1"
+
+
 def _summary(solution: TransportSolution) -> str:
     lines = [
         f"scenario   {solution.scenario}  (machine {solution.machine})",
@@ -37,9 +43,15 @@ def _summary(solution: TransportSolution) -> str:
             f"fuel       {solution.fuel_g:8.2f} g",
             f"cost       {solution.cost:8.2f}",
             "",
-            f"{'stage':<10} {'duration_s':>10} {'fuel_g':>8}",
+            f"{'stage':<20} {'duration_s':>10} {'fuel_g':>8} {'gear':>8}",
         ]
-        lines += [f"{s.name:<10} {s.duration_s:>10.2f} {s.fuel_g:>8.2f}" for s in solution.stages]
+        lines += [
+            f"{s.name:<20} {s.duration_s:>10.2f} {s.fuel_g:>8.2f} {_gear_label(s.gear, s.gear_ratio):>8}"
+            for s in solution.stages
+        ]
+        if solution.gear_search:
+            solved = sum(t.status == "optimal" for t in solution.gear_search)
+            lines.append(f"gear search: {len(solution.gear_search)} trials, {solved} solved (solution.json lists them)")
     if solution.verification is not None:
         v = solution.verification
         lines += [

@@ -71,6 +71,7 @@ def get_result(job_id: RowId, session: SessionDep, caller: CallerDep) -> ResultP
         stages=summary["stages"],
         verification=summary["verification"],
         solver=summary["solver"],
+        gear_search=summary.get("gear_search", []),  # results stored before gear choice have none
         point_count=result.point_count,
         created_at=result.created_at,
         trajectory_url=f"{base}/trajectory" if has_trajectory else None,

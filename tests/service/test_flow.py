@@ -102,3 +102,18 @@ def test_gzip_trajectory_is_the_same_document(service: Service) -> None:
     )
     assert zipped.headers.get("content-encoding") == "gzip"
     assert zipped.json() == plain.json()
+
+
+def test_a_gear_search_reaches_the_fleet_system(service: Service) -> None:
+    site = service.post("/api/v1/sites", json={"name": "gears"}).json()
+    document = reference_scenario(gear_selection="search")
+    scenario = service.post(f"/api/v1/sites/{site['id']}/scenarios", json=document).json()
+    job_url = service.post("/api/v1/jobs", json={"scenario_id": scenario["id"]}).headers["location"]
+    assert service.wait_for_job(job_url)["status"] == "succeeded"
+    result = service.get(f"{job_url}/result").json()
+    trials = result["gear_search"]
+    assert len(trials) > 1 and trials[0]["kept"]
+    assert all(len(trial["gears"]) == len(result["stages"]) for trial in trials)
+    solved = [trial["cost"] for trial in trials if trial["status"] == "optimal"]
+    assert result["cost"] == min(solved)
+    assert all(stage["gear"] >= 1 and stage["gear_ratio"] > 0 for stage in result["stages"])

@@ -58,8 +58,13 @@ def _controls(
     return np.array([fuel, steering_rate, lift_accel, brake], dtype=float)
 
 
-def _params(payload: float = 0.0, direction: float = FORWARD, lift_pumping: float = 1.0) -> np.ndarray:
-    return np.array([payload, direction, lift_pumping], dtype=float)
+PLANNING_GEAR_RATIO = load_machine("reference-midsize").driveline.turbine_to_final_drive_ratio
+
+
+def _params(
+    payload: float = 0.0, direction: float = FORWARD, lift_pumping: float = 1.0, gear_ratio: float = PLANNING_GEAR_RATIO
+) -> np.ndarray:
+    return np.array([payload, direction, lift_pumping, gear_ratio], dtype=float)
 
 
 def _x_dot(model: ControlModel, x: np.ndarray, u: np.ndarray, p: np.ndarray) -> np.ndarray:

@@ -34,6 +34,7 @@ import numpy as np
 
 from api_schemas.cycle_scenario import CycleScenario
 from worksite_engine.errors import ScenarioError
+from worksite_engine.optimal_control.gears import CumulativeIterations, StageGears, solve_in_gears
 from worksite_engine.optimal_control.problem import (
     EndValue,
     IterationListener,
@@ -256,6 +257,7 @@ def cycle_stages(model: ControlModel, scenario: CycleScenario, profile: PileProf
                 "bucket_angular_accel_rad_s2": frozen,
             },
             end_pinned_states=pinned,
+            solve_parameters=("gear_ratio",),
         )
 
     tip_x, tip_z = ca.SX.sym("tip_x"), ca.SX.sym("tip_z")
@@ -284,6 +286,8 @@ def cycle_stages(model: ControlModel, scenario: CycleScenario, profile: PileProf
                 "digging": 1.0,
                 "vehicle_moving": 1.0 if moving else 0.0,
                 "payload_kg": 0.0,
+                # In neutral no gear is engaged and the ratio has no effect; moving, the gear is chosen per solve.
+                **({} if moving else {"gear_ratio": machine.driveline.turbine_to_final_drive_ratio}),
             },
             intervals=n_digging,
             duration_bounds_s=digging_duration,
@@ -303,6 +307,7 @@ def cycle_stages(model: ControlModel, scenario: CycleScenario, profile: PileProf
             },
             end_pinned_states=pinned,
             end_constraint=end,
+            solve_parameters=("gear_ratio",) if moving else (),
         )
 
     approach = ("x_m", "y_m", "heading_rad", "steering_rad", "lift_cylinder_m", "lift_cylinder_speed_m_s")
@@ -514,18 +519,26 @@ def solve_cycle(
     construction_time_s = problem.construction_time_s if _cycle_problem.cache_info().currsize > built else 0.0
     stages = cycle_stages(model, scenario, setting.profile)
     start, ends = boundary_conditions(scenario, where)
-    previous: RawSolve | None = warm_start.raw if warm_start is not None and warm_start.ok else None
     guess = initial_guess(stages, start, ends, where, setting.profile)
-    raw = problem.solve(
-        start,
-        ends,
-        cycle_parameters(scenario),
-        guess,
-        warm_start=previous,
-        on_iteration=on_iteration,
-        bounds_from=stages,
+    listener = CumulativeIterations(on_iteration) if on_iteration is not None else None
+
+    def solve_with(gears: StageGears, warm: CycleSolution | None) -> CycleSolution:
+        previous: RawSolve | None = warm.raw if warm is not None and warm.ok else None
+        raw = problem.solve(
+            start,
+            ends,
+            cycle_parameters(scenario),
+            guess,
+            warm_start=previous,
+            on_iteration=listener,
+            bounds_from=stages,
+            stage_parameters=gears,
+        )
+        return judged_solution(stages, raw, scenario.payload_kg, construction_time_s, started, restart_each_stage=True)
+
+    return solve_in_gears(
+        scenario.gear_selection, model.machine, stages, solve_with, scenario.payload_kg, warm_start, started
     )
-    return judged_solution(stages, raw, scenario.payload_kg, construction_time_s, started, restart_each_stage=True)
 
 
 @dataclass(frozen=True)

@@ -14,7 +14,7 @@ of each stage to the first node of the next, so states are continuous across
 stages.
 
 Everything that changes from one scenario to the next (start state, pinned end
-values, bounds, payload, weights) enters the NLP as bounds or parameters, so
+values, bounds, payload, weights, each stage's gear) enters the NLP as bounds or parameters, so
 a problem is built once per stage structure and re-solved without rebuilding,
 which is what makes warm re-solves cheap.
 
@@ -86,6 +86,7 @@ class StageValues:
     controls: np.ndarray
     duration_s: float
     fuel_g: float = math.nan
+    parameters: dict[str, float] = field(default_factory=dict)  # the stage's solve parameters
 
 
 @dataclass
@@ -214,8 +215,14 @@ class MultiStageProblem:
         return ca.Function("radau_interval", [x0, xc, u, p, h], [ca.vertcat(*residuals), x_end, fuel])
 
     def _build(self) -> None:
-        problem_p = ca.MX.sym("problem_p", len(PROBLEM_PARAMETER_NAMES))
-        param = dict(zip(PROBLEM_PARAMETER_NAMES, ca.vertsplit(problem_p), strict=True))
+        global_p = ca.MX.sym("problem_p", len(PROBLEM_PARAMETER_NAMES))
+        param = dict(zip(PROBLEM_PARAMETER_NAMES, ca.vertsplit(global_p), strict=True))
+        # Each stage's solve parameters follow the problem's own in the NLP's parameter vector.
+        stage_symbols = [
+            {name: ca.MX.sym(f"{stage.name}_{name}") for name in stage.solve_parameters} for stage in self.stages
+        ]
+        problem_p = ca.vertcat(global_p, *[symbol for symbols in stage_symbols for symbol in symbols.values()])
+        self._parameter_count = int(problem_p.numel())
         variables: list[ca.MX] = []
         scales: list[np.ndarray] = []
         constraints: list[ca.MX] = []
@@ -239,7 +246,7 @@ class MultiStageProblem:
             return symbol * ca.repmat(ca.DM(scale), 1, cols), index
 
         interval_functions: dict[int, ca.Function] = {}
-        for stage in self.stages:
+        for stage, symbols in zip(self.stages, stage_symbols, strict=True):
             model = stage.model
             n, nx = stage.intervals, model.state_count
             # Stages sharing a model share its collocation function (parameters differ, not the function).
@@ -248,7 +255,7 @@ class MultiStageProblem:
             interval = interval_functions[id(model)].map(n)
             model_p = ca.vertcat(
                 *[
-                    stage.model_parameters[name] if name in stage.model_parameters else param[name]
+                    stage.model_parameters[name] if name in stage.model_parameters else {**param, **symbols}[name]
                     for name in model.parameter_names
                 ]
             )
@@ -319,7 +326,7 @@ class MultiStageProblem:
             if listened:
                 if self._iteration_callback is None:
                     self._iteration_callback = _IterationCallback(
-                        self._scale.size, self._constraint_count, len(PROBLEM_PARAMETER_NAMES)
+                        self._scale.size, self._constraint_count, self._parameter_count
                     )
                 options["iteration_callback"] = self._iteration_callback
             if self._solvers:
@@ -380,13 +387,24 @@ class MultiStageProblem:
         warm_start: RawSolve | None = None,
         on_iteration: IterationListener | None = None,
         bounds_from: Sequence[Stage] | None = None,
+        stage_parameters: Sequence[Mapping[str, float]] | None = None,
     ) -> RawSolve:
         """Solve for one scenario. ``warm_start`` reuses a previous solution's primal and duals;
         ``on_iteration`` hears each IPOPT iteration and may stop the solve by returning True.
         ``bounds_from`` replaces the built stages' bounds (same models, meshes and pins: only the
-        bounds differ, e.g. a site's limits), so a built problem serves scenarios that differ in them."""
+        bounds differ, e.g. a site's limits), so a built problem serves scenarios that differ in them.
+        ``stage_parameters`` gives each stage's solve parameters (none needed for stages without any)."""
         lower, upper = self._bounds(start_state, end_values, bounds_from)
-        p = np.array([parameters[name] for name in PROBLEM_PARAMETER_NAMES], dtype=float)
+        per_stage = [dict(values) for values in stage_parameters] if stage_parameters else [{} for _ in self.stages]
+        solved = [
+            {name: float(values[name]) for name in stage.solve_parameters}
+            for stage, values in zip(self.stages, per_stage, strict=True)
+        ]
+        p = np.array(
+            [parameters[name] for name in PROBLEM_PARAMETER_NAMES]
+            + [value for values in solved for value in values.values()],
+            dtype=float,
+        )
         zeros = np.zeros(self._constraint_count)
         below = zeros.copy()
         below[self._equality_count :] = -np.inf
@@ -418,6 +436,7 @@ class MultiStageProblem:
                 controls=physical[layout.controls],
                 duration_s=float(physical[layout.duration]),
                 fuel_g=float(stage_fuel[k]),
+                parameters=solved[k],
             )
             for k, layout in enumerate(self._layouts)
         ]

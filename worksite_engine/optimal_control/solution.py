@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from api_schemas.solution import Verification
 from worksite_engine.optimal_control.problem import RawSolve
 from worksite_engine.optimal_control.stage import Stage
+
+if TYPE_CHECKING:
+    from worksite_engine.optimal_control.gears import GearTrial
 
 
 @dataclass
@@ -27,6 +31,7 @@ class CycleSolution:
     construction_time_s: float
     solve_time_s: float
     verification: Verification | None = None
+    gear_trials: list[GearTrial] = field(default_factory=list)  # a gear search's solves, in order
 
     @property
     def ok(self) -> bool:
@@ -59,7 +64,7 @@ class CycleSolution:
             times.append(grid[:n])
             states.append(values.states[:n])
             controls.append(np.vstack([values.controls, values.controls[-1:]])[:n])
-            stage_parameters = {"payload_kg": payload_kg, **stage.model_parameters}
+            stage_parameters = stage.parameter_values(payload_kg, values.parameters)
             parameters.append(np.tile([stage_parameters[name] for name in model.parameter_names], (n, 1)))
             names.extend([stage.name] * n)
             t0 += values.duration_s

@@ -9,6 +9,7 @@ transport phase live in :mod:`worksite_engine.optimal_control.transport`.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import casadi as ca
@@ -25,7 +26,9 @@ class Stage:
 
     ``state_bounds`` and ``control_bounds`` map a signal name to (low, high);
     a signal not named is unbounded. ``model_parameters`` gives every model
-    parameter except those the problem supplies at solve time (the payload).
+    parameter except those supplied at solve time: the payload (one for the
+    whole problem) and the stage's ``solve_parameters`` (given per stage and
+    per solve, so that a gear search re-solves one built problem).
     ``end_pinned_states`` are given values (or intervals) at solve time;
     ``end_constraint``, if any, maps the stage's last state to residuals held
     at zero (the bucket tip ending on the pile's surface, eq. 125).
@@ -40,6 +43,14 @@ class Stage:
     control_bounds: dict[str, Interval]
     end_pinned_states: tuple[str, ...]
     end_constraint: ca.Function | None = None
+    solve_parameters: tuple[str, ...] = ()
+
+    def parameter_values(self, payload_kg: float, solved: Mapping[str, float]) -> dict[str, float]:
+        """Every model parameter of this stage, given the payload and this solve's stage parameters."""
+        missing = [name for name in self.solve_parameters if name not in solved]
+        if missing:
+            raise ValueError(f"stage {self.name} needs solve parameters {missing}")
+        return {"payload_kg": payload_kg, **self.model_parameters, **{n: solved[n] for n in self.solve_parameters}}
 
     def state_interval(self, name: str) -> Interval:
         return self.state_bounds.get(name, UNBOUNDED)

@@ -16,6 +16,7 @@ import numpy as np
 
 from api_schemas.scenario import Bound, TransportBounds, TransportScenario
 from worksite_engine.errors import ScenarioError
+from worksite_engine.optimal_control.gears import CumulativeIterations, StageGears, solve_in_gears
 from worksite_engine.optimal_control.problem import (
     IterationListener,
     MultiStageProblem,
@@ -89,6 +90,7 @@ def transport_stages(model: ControlModel, bounds: TransportBounds, intervals: in
             state_bounds={**shared_states, "final_drive_speed_rad_s": interval_from_bound(final_drive)},
             control_bounds=controls,
             end_pinned_states=pinned,
+            solve_parameters=("gear_ratio",),
         )
 
     return [
@@ -303,7 +305,16 @@ def solve_transport(
         "weight_time": scenario.weights.time,
         "weight_fuel": scenario.weights.fuel,
     }
-    previous: RawSolve | None = warm_start.raw if warm_start is not None and warm_start.ok else None
     guess = initial_guess(stages, start, end_values[-1])
-    raw = problem.solve(start, end_values, parameters, guess, warm_start=previous, on_iteration=on_iteration)
-    return judged_solution(stages, raw, scenario.payload_kg, construction_time_s, started)
+    listener = CumulativeIterations(on_iteration) if on_iteration is not None else None
+
+    def solve_with(gears: StageGears, warm: CycleSolution | None) -> CycleSolution:
+        previous: RawSolve | None = warm.raw if warm is not None and warm.ok else None
+        raw = problem.solve(
+            start, end_values, parameters, guess, warm_start=previous, on_iteration=listener, stage_parameters=gears
+        )
+        return judged_solution(stages, raw, scenario.payload_kg, construction_time_s, started)
+
+    return solve_in_gears(
+        scenario.gear_selection, machine, stages, solve_with, scenario.payload_kg, warm_start, started
+    )

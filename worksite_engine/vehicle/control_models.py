@@ -14,10 +14,12 @@ Resolved gaps of the report (see docs/model-decisions.md for the full list):
   The bounds of eq. 57-64 (engine 90-250, final drive -120..100) are only
   plausible in rad/s (250 rad/s = 2387 rpm, 100 rad/s = 12.8 km/h), which
   confirms the choice.
-* Reverse. The report's eq. 34/38 fix one gear. A reversing loader engages a
-  reverse gear: the turbine still turns forwards while the final drive turns
-  backwards. The parameter ``gear_direction`` d (+1 forward, -1 reverse) gives
-  w_t = d * 2.184 * w_f and T_drive = d * 2.184 * T_t. With the forward gear
+* Gears. The report's eq. 34/38 fix one gear, ratio 2.184. Here the ratio k is
+  the parameter ``gear_ratio``, given per stage (the machine's planning ratio, or
+  one its gear search tries; docs/model-decisions.md #66). A reversing loader
+  engages a reverse gear: the turbine still turns forwards while the final drive
+  turns backwards. The parameter ``gear_direction`` d (+1 forward, -1 reverse)
+  gives w_t = d * k * w_f and T_drive = d * k * T_t. With the forward gear
   and w_f < 0 (rolling back) the turbine is driven backwards, speed ratio < 0,
   and the converter-mode quadratic then gives the rising pump torque of a
   converter braking its turbine.
@@ -69,7 +71,8 @@ TRANSPORT_CONTROL_NAMES: tuple[str, ...] = (
     "lift_cylinder_accel_m_s2",
     "brake_torque_n_m",
 )
-TRANSPORT_PARAMETER_NAMES: tuple[str, ...] = ("payload_kg", "gear_direction", "lift_pumping")
+# gear_ratio: the engaged gear's turbine-to-final-drive ratio (its magnitude; gear_direction gives the sign).
+TRANSPORT_PARAMETER_NAMES: tuple[str, ...] = ("payload_kg", "gear_direction", "lift_pumping", "gear_ratio")
 # Typical magnitudes, used to scale the optimizer's decision variables to order one.
 TRANSPORT_STATE_SCALE: tuple[float, ...] = (100.0, 100.0, 10.0, 10.0, 1.0, 1.0, 1.0, 1.0)
 TRANSPORT_CONTROL_SCALE: tuple[float, ...] = (100.0, 1.0, 1.0, 1000.0)
@@ -138,6 +141,7 @@ def drive_terms(
     payload_kg: ca.SX,
     gear_direction: ca.SX,
     lift_pumping: ca.SX,
+    gear_ratio: ca.SX,
     work_pump_torque_n_m: ca.SX | float = 0.0,
     resistance_torque_n_m: ca.SX | float = 0.0,
 ) -> DriveTerms:
@@ -152,7 +156,6 @@ def drive_terms(
         control["brake_torque_n_m"],
     )
     engine, driveline, lift = machine.engine, machine.driveline, machine.lift
-    gear_ratio = driveline.turbine_to_final_drive_ratio
     meters_per_rad = machine.wheel_radius_per_final_drive_m
     vehicle_mass_kg = machine.mass.operating_mass_kg + payload_kg
     lift_mass_kg = machine.mass.bucket_mass_kg + payload_kg
@@ -206,8 +209,8 @@ def transport_model(machine: MachineParams) -> ControlModel:
     p = ca.SX.sym("p", len(TRANSPORT_PARAMETER_NAMES))
     state = dict(zip(TRANSPORT_STATE_NAMES, ca.vertsplit(x), strict=True))
     control = dict(zip(TRANSPORT_CONTROL_NAMES, ca.vertsplit(u), strict=True))
-    payload_kg, gear_direction, lift_pumping = ca.vertsplit(p)
-    terms = drive_terms(machine, state, control, payload_kg, gear_direction, lift_pumping)
+    payload_kg, gear_direction, lift_pumping, gear_ratio = ca.vertsplit(p)
+    terms = drive_terms(machine, state, control, payload_kg, gear_direction, lift_pumping, gear_ratio)
     # Steering, eq. 44; lifting, eq. 45-46.
     x_dot = ca.vertcat(
         terms.d_engine_speed,

@@ -11,7 +11,7 @@ plus the bucket tip's digging states. Parameters switch what each stage does:
 * ``vehicle_moving`` (0/1): with 0 (bucket loading 2, the stationary stage) the driveline is
   held by the brake and not integrated (the report's stationary model, eq. 65-70, has no
   driveline); the converter then runs at stall and absorbs engine torque (eq. 74);
-* ``gear_direction``, ``lift_pumping``, ``payload_kg`` as in the transport model.
+* ``gear_direction``, ``lift_pumping``, ``gear_ratio``, ``payload_kg`` as in the transport model.
 
 Digging model (report eq. 65-69 and 112-117, in the pile's own frame: ``tip_x_m`` is the
 distance from the pile's toe along the loader's heading into the pile, ``tip_z_m`` the height):
@@ -68,7 +68,14 @@ DIGGING_STATE_NAMES: tuple[str, ...] = (
 )
 CYCLE_STATE_NAMES = TRANSPORT_STATE_NAMES + DIGGING_STATE_NAMES
 CYCLE_CONTROL_NAMES = TRANSPORT_CONTROL_NAMES + ("bucket_accel_m_s2", "bucket_angular_accel_rad_s2")
-CYCLE_PARAMETER_NAMES: tuple[str, ...] = ("payload_kg", "gear_direction", "lift_pumping", "digging", "vehicle_moving")
+CYCLE_PARAMETER_NAMES: tuple[str, ...] = (
+    "payload_kg",
+    "gear_direction",
+    "lift_pumping",
+    "gear_ratio",
+    "digging",
+    "vehicle_moving",
+)
 CYCLE_STATE_SCALE = TRANSPORT_STATE_SCALE + (1.0, 1.0, 1.0, 1.0, 1.0, 1.0)
 CYCLE_CONTROL_SCALE = TRANSPORT_CONTROL_SCALE + (1.0, 1.0)
 # Width of the smoothed corner of the cutting depth at the surface, m.
@@ -97,7 +104,7 @@ def loading_cycle_model(machine: MachineParams, pile: PileSetting) -> ControlMod
     p = ca.SX.sym("p", len(CYCLE_PARAMETER_NAMES))
     state = dict(zip(CYCLE_STATE_NAMES, ca.vertsplit(x), strict=True))
     control = dict(zip(CYCLE_CONTROL_NAMES, ca.vertsplit(u), strict=True))
-    payload_kg, gear_direction, lift_pumping, digging, vehicle_moving = ca.vertsplit(p)
+    payload_kg, gear_direction, lift_pumping, gear_ratio, digging, vehicle_moving = ca.vertsplit(p)
     geometry = machine.geometry
 
     tip_x, tip_z, angle = state["tip_x_m"], state["tip_z_m"], state["bucket_angle_rad"]
@@ -124,6 +131,7 @@ def loading_cycle_model(machine: MachineParams, pile: PileSetting) -> ControlMod
         payload_kg,
         gear_direction,
         lift_pumping,
+        gear_ratio,
         work_pump_torque_n_m=dig_pump_torque,
         resistance_torque_n_m=resistance_torque,
     )
