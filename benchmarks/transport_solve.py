@@ -35,9 +35,12 @@ COLD_TARGET_S, WARM_TARGET_S = 1.0, 0.3
 
 
 def baseline_s() -> float:
-    model = transport_model(load_machine("reference-midsize"))
+    machine = load_machine("reference-midsize")
+    model = transport_model(machine)
     x = np.array([150.0, 50.0, 0.0, 0.0, 0.0, 0.1, 0.3, 0.1])
-    u, p = np.array([50.0, 0.0, 0.0, 0.0]), np.array([5000.0, 1.0])
+    values = {"payload_kg": 5000.0, "gear_direction": 1.0, "lift_pumping": 1.0}
+    values["gear_ratio"] = machine.driveline.turbine_to_final_drive_ratio
+    u, p = np.array([50.0, 0.0, 0.0, 0.0]), np.array([values[name] for name in model.parameter_names])
     started = time.perf_counter()
     for _ in range(10_000):
         model.dynamics(x, u, p)
