@@ -106,12 +106,6 @@ class CycleMesh(StrictModel):
     collocation_degree: int = Field(3, ge=1, le=9)
 
 
-class CycleSolver(Solver):
-    # Twice the transport's iteration budget: hard digs (fat clay near the bucket's capacity) converge in
-    # 360-690 iterations (docs/model-decisions.md #67); the wall-time limit still stops a runaway solve.
-    max_iterations: int = Field(1000, ge=1, le=10_000)
-
-
 class CycleScenario(StrictModel):
     kind: Literal["cycle"]
     name: str = Field("cycle", max_length=200, pattern=NO_NUL_PATTERN)
@@ -130,4 +124,8 @@ class CycleScenario(StrictModel):
     human_reference: HumanReference = HumanReference()
     bounds: CycleBounds = CycleBounds()
     mesh: CycleMesh = CycleMesh()
-    solver: CycleSolver = CycleSolver()
+    solver: Solver = Solver()
+    # Where a solve without a warm start begins (docs/model-decisions.md #67): "geometric", a guessed V,
+    # dig path and V, restarting from the separately solved phases if that fails; "solved_phases", from
+    # the phases at once (slower on typical cycles, sometimes a better optimum on hard ones).
+    initial_guess: Literal["geometric", "solved_phases"] = "geometric"

@@ -204,3 +204,22 @@ def test_cycle_pareto_curve_is_monotone() -> None:
     curve = api.pareto(_load("cycle_reference"), (0.2, 0.35, 0.6))
     assert all(point.status == "optimal" for point in curve.points), curve.points
     assert curve.monotone
+
+
+def test_the_separately_solved_phases_lead_to_the_same_optimum(reference) -> None:
+    # Report sec. 2.2.3 starts the combined problem from its separately solved phases.
+    scenario, geometric = reference
+    phases = solve_cycle(scenario.model_copy(update={"initial_guess": "solved_phases"}))
+    assert phases.ok and phases.verification is not None and phases.verification.passed
+    assert phases.raw.cost == pytest.approx(geometric.raw.cost, rel=1e-4)
+
+
+def test_a_failed_start_from_the_geometric_guess_restarts_from_the_solved_phases(reference) -> None:
+    # The reference cycle needs about 90 iterations from the geometric guess, while each phase and the
+    # combined solve from the phases need fewer than 80: a budget of 80 makes the first start fail.
+    scenario, unconstrained = reference
+    tight = scenario.model_copy(update={"solver": scenario.solver.model_copy(update={"max_iterations": 80})})
+    solution = solve_cycle(tight)
+    assert "restarting from the separately solved phases" in solution.message
+    assert solution.ok and solution.verification is not None and solution.verification.passed
+    assert solution.raw.cost == pytest.approx(unconstrained.raw.cost, rel=1e-4)

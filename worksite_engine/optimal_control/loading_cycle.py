@@ -364,6 +364,48 @@ def _cycle_problem(key: str) -> tuple[MultiStageProblem, ControlModel]:
     return problem, model
 
 
+# The cycle's phases as stage ranges: transport after dumping, bucket loading, transport with lifting.
+PHASES: tuple[tuple[int, int], ...] = ((0, 2), (2, 4), (4, 6))
+
+
+@cache
+def _phase_problem(key: str, first: int, last: int) -> MultiStageProblem:
+    """One phase of the cycle as a problem of its own (the same stages and settings), memoized per process."""
+    problem, _model = _cycle_problem(key)
+    return MultiStageProblem(problem.stages[first:last], problem.collocation_degree, problem.settings)
+
+
+def solved_phases(
+    key: str,
+    stages: list[Stage],
+    start: dict[str, float],
+    ends: list[dict[str, EndValue]],
+    guess: list[StageValues],
+    parameters: dict[str, float],
+    gears: StageGears,
+    listener: IterationListener | None = None,
+) -> list[StageValues]:
+    """Each phase solved on its own, from where the previous one ended, starting from ``guess``: the
+    starting point the report uses for the combined problem (sec. 2.2.3). A phase that does not
+    converge still hands on its last iterate; only the combined solve is judged."""
+    names = stages[0].model.state_names
+    values: list[StageValues] = []
+    state = dict(start)
+    for first, last in PHASES:
+        raw = _phase_problem(key, first, last).solve(
+            state,
+            ends[first:last],
+            parameters,
+            guess[first:last],
+            on_iteration=listener,
+            bounds_from=stages[first:last],
+            stage_parameters=gears[first:last],
+        )
+        values += raw.stages
+        state = dict(zip(names, (float(v) for v in raw.stages[-1].states[-1]), strict=True))
+    return values
+
+
 def boundary_conditions(
     scenario: CycleScenario, where: CycleLayout
 ) -> tuple[dict[str, float], list[dict[str, EndValue]]]:
@@ -522,19 +564,39 @@ def solve_cycle(
     guess = initial_guess(stages, start, ends, where, setting.profile)
     listener = CumulativeIterations(on_iteration) if on_iteration is not None else None
 
-    def solve_with(gears: StageGears, warm: CycleSolution | None) -> CycleSolution:
-        previous: RawSolve | None = warm.raw if warm is not None and warm.ok else None
+    parameters = cycle_parameters(scenario)
+
+    def run(gears: StageGears, initial: list[StageValues], previous: RawSolve | None) -> CycleSolution:
         raw = problem.solve(
             start,
             ends,
-            cycle_parameters(scenario),
-            guess,
+            parameters,
+            initial,
             warm_start=previous,
             on_iteration=listener,
             bounds_from=stages,
             stage_parameters=gears,
         )
         return judged_solution(stages, raw, scenario.payload_kg, construction_time_s, started, restart_each_stage=True)
+
+    def solve_with(gears: StageGears, warm: CycleSolution | None) -> CycleSolution:
+        """From ``warm`` if given; else from the geometric guess, restarting from the separately solved
+        phases if that fails (or from those phases at once, with ``initial_guess: "solved_phases"``)."""
+        if warm is not None and warm.ok:
+            return run(gears, guess, warm.raw)
+        first = run(gears, guess, None) if scenario.initial_guess == "geometric" else None
+        if first is not None and first.ok:
+            return first
+        phases = solved_phases(key, stages, start, ends, guess, parameters, gears, listener)
+        second = run(gears, phases, problem.primal_start(start, ends, phases, stages))
+        if first is not None and second.ok:
+            second.message = (
+                f"{second.message} after restarting from the separately solved phases "
+                f"(from the geometric guess {first.message})"
+            )
+        elif first is not None:
+            second.message = f"{first.message}; restarted from the separately solved phases: {second.message}"
+        return second
 
     return solve_in_gears(
         scenario.gear_selection, model.machine, stages, solve_with, scenario.payload_kg, warm_start, started

@@ -378,6 +378,30 @@ class MultiStageProblem:
             primal[layout.duration] = values.duration_s
         return primal / self._scale
 
+    def primal_start(
+        self,
+        start_state: Mapping[str, float],
+        end_values: Sequence[Mapping[str, EndValue]],
+        guess: Sequence[StageValues],
+        stages: Sequence[Stage] | None = None,
+    ) -> RawSolve:
+        """A warm start from a primal point alone (multipliers zero), e.g. separately solved phases: IPOPT
+        then starts near the point rather than pushing it into the interior as a cold start does."""
+        lower, upper = self._bounds(start_state, end_values, stages)
+        primal = np.clip(self._primal(guess), lower, upper)
+        return RawSolve(
+            converged=False,
+            return_status="primal start",
+            message="a primal starting point",
+            iterations=0,
+            solve_time_s=0.0,
+            cost=math.nan,
+            stages=list(guess),
+            primal=primal,
+            lam_x=np.zeros_like(primal),
+            lam_g=np.zeros(self._constraint_count),
+        )
+
     def solve(
         self,
         start_state: Mapping[str, float],
