@@ -69,6 +69,7 @@ def main() -> None:
     for _ in range(args.runs):
         baselines.append(baseline_s(scenario))
         loading_cycle._cycle_problem.cache_clear()
+        loading_cycle._phase_problem.cache_clear()
         solution, wall, cpu = timed(lambda: solve_cycle(scenario))
         assert solution.ok, solution.message  # type: ignore[attr-defined]
         cold.append((wall, cpu, solution.construction_time_s, solution.raw.iterations, solution.cycle_time_s))  # type: ignore[attr-defined]

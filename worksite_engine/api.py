@@ -179,7 +179,8 @@ def solve(
 
     def on_iteration(iteration: int) -> bool:
         share = 0.05 + SOLVE_PROGRESS_SHARE * min(iteration / limit, 1.0)
-        return progress(share, f"IPOPT iteration {iteration} (limit {limit})")
+        # A gear search or a restart runs several solves; ``iteration`` counts across them.
+        return progress(share, f"IPOPT iteration {iteration} (limit {limit} per solve)")
 
     solution = solver(scenario, warm_start, on_iteration)
     progress(1.0, solution.message)

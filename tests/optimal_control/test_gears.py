@@ -72,3 +72,18 @@ def test_first_gear_cannot_hold_a_stop_on_the_reports_brake_bound_but_can_on_the
     capacity = machine.driveline.service_brake_capacity_n_m
     full_brake = transport_stages(transport_model(machine), TransportBounds(brake_torque_n_m=(0.0, capacity)), 10)
     assert holds_a_stop(full_brake[1], first, payload_kg=0.0)
+
+
+def test_a_cancelled_search_stops_at_once(reference_scenario: TransportScenario) -> None:
+    planning_iterations = api.solve(reference_scenario).raw.iterations
+    seen: list[str] = []
+
+    def cancel_during_the_first_trial(fraction: float, message: str) -> bool:
+        seen.append(message)
+        return sum(m.startswith("IPOPT iteration") for m in seen) > planning_iterations + 2
+
+    scenario = reference_scenario.model_copy(update={"gear_selection": "search"})
+    solution = api.solve(scenario, progress=cancel_during_the_first_trial)
+    solved = [t for t in solution.gear_trials if t.status not in ("cannot hold the stop",)]
+    assert len(solved) == 2  # the planning gears, then the one trial the cancellation stopped
+    assert solution.gear_trials[-1].status == "failed" and not solution.gear_trials[-1].kept

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from api_schemas.common import GearSelection
 from worksite_engine.optimal_control.solution import CycleSolution
 from worksite_engine.optimal_control.stage import Stage
 from worksite_engine.vehicle.params import MachineParams
@@ -43,7 +44,8 @@ GearSolve = Callable[[StageGears, CycleSolution | None], CycleSolution]
 @dataclass(frozen=True)
 class GearTrial:
     """One solve of a gear search: each stage's gear number (None where none is engaged) and its result;
-    ``kept`` when it became the best so far (a later trial may beat it)."""
+    ``kept`` when it became the best so far (a later trial may beat it). ``status`` is the solve's, or
+    "failed verification" (converged, but its replay disagreed), or "cannot hold the stop" (not solved)."""
 
     gears: tuple[int | None, ...]
     status: str
@@ -100,8 +102,8 @@ def holds_a_stop(stage: Stage, ratio: float, payload_kg: float) -> bool:
     return bool(x_dot[model.index("final_drive_speed_rad_s")] * direction <= 0.0)
 
 
-def _acceptable(solution: CycleSolution) -> bool:
-    return solution.ok and solution.verification is not None and solution.verification.passed
+def _trial_status(solution: CycleSolution) -> str:
+    return "failed verification" if solution.ok and not solution.verified else solution.status
 
 
 def search_gears(
@@ -119,9 +121,10 @@ def search_gears(
     """
     gears = planning_gears(machine, stages)
     best = solve(gears, warm_start)
-    trials = [GearTrial(_numbers(machine, stages, gears), best.status, best.raw.cost if best.ok else None, True)]
-    if not _acceptable(best):
-        best.gear_trials = trials
+    cost = best.raw.cost if best.ok else None
+    trials = [GearTrial(_numbers(machine, stages, gears), _trial_status(best), cost, best.verified)]
+    best.gear_trials = trials
+    if not best.verified:
         return best
     tried = {trials[0].gears}
     for _ in range(MAX_SWEEPS):
@@ -129,31 +132,33 @@ def search_gears(
         for k, stage in enumerate(stages):
             if GEAR_PARAMETER not in stage.solve_parameters:
                 continue
-            current = gears[k][GEAR_PARAMETER]
             ends_at_rest = "final_drive_speed_rad_s" in stage.end_pinned_states
             for ratio in gear_set(machine, stage):
                 candidate = [dict(g) for g in gears]
                 candidate[k][GEAR_PARAMETER] = ratio
                 numbers = _numbers(machine, stages, candidate)
-                if ratio == current or numbers in tried:
+                if numbers in tried:  # the incumbent's own gears are always in it
                     continue
                 tried.add(numbers)
                 if ends_at_rest and not holds_a_stop(stage, ratio, payload_kg):
                     trials.append(GearTrial(numbers, "cannot hold the stop", None, False))
                     continue
                 trial = solve(candidate, best)
-                better = _acceptable(trial) and trial.raw.cost < best.raw.cost * (1.0 - IMPROVEMENT_FRACTION)
-                trials.append(GearTrial(numbers, trial.status, trial.raw.cost if trial.ok else None, better))
+                better = trial.verified and trial.raw.cost < best.raw.cost * (1.0 - IMPROVEMENT_FRACTION)
+                trials.append(GearTrial(numbers, _trial_status(trial), trial.raw.cost if trial.ok else None, better))
+                if trial.stopped:  # cancelled, or out of time: hand back the best so far
+                    best.gear_trials = trials
+                    return best
                 if better:
-                    best, gears, current, improved = trial, candidate, ratio, True
+                    trial.gear_trials = trials
+                    best, gears, improved = trial, candidate, True
         if not improved:
             break
-    best.gear_trials = trials
     return best
 
 
 def solve_in_gears(
-    selection: str,
+    selection: GearSelection,
     machine: MachineParams,
     stages: Sequence[Stage],
     solve: GearSolve,
@@ -165,6 +170,8 @@ def solve_in_gears(
     ``started_s`` (a ``time.perf_counter()``) and covers the whole search."""
     if selection == "fixed":
         return solve(planning_gears(machine, stages), warm_start)
+    if selection != "search":
+        raise ValueError(f"unknown gear selection {selection!r}")
     best = search_gears(machine, stages, solve, payload_kg, warm_start)
     best.solve_time_s = time.perf_counter() - started_s
     return best
@@ -173,9 +180,9 @@ def solve_in_gears(
 class CumulativeIterations:
     """An IPOPT listener over several solves: it counts iterations across them, so progress never runs back."""
 
-    def __init__(self, listener: Callable[[int], bool] | None) -> None:
+    def __init__(self, listener: Callable[[int], bool]) -> None:
         self.listener, self.total = listener, 0
 
     def __call__(self, iteration: int) -> bool:
         self.total += 1
-        return bool(self.listener(self.total)) if self.listener is not None else False
+        return bool(self.listener(self.total))

@@ -83,7 +83,6 @@ BUCKET_ANGLE_RAD: Interval = (0.0, math.pi / 2)
 BUCKET_ACCEL_M_S2: Interval = (-1.0, 1.0)
 BUCKET_ANGULAR_ACCEL_RAD_S2: Interval = (-1.0, 1.0)
 # Transport-stage limits the report keeps across its tables (eq. 128-131, 57-64).
-STEERING_RAD: Interval = (-2 * math.pi / 9, 2 * math.pi / 9)
 STEERING_RATE_RAD_S: Interval = (-5 * math.pi / 36, 5 * math.pi / 36)
 REVERSE_FINAL_DRIVE_RAD_S: Interval = (-100.0, 0.0)
 FORWARD_FINAL_DRIVE_RAD_S: Interval = (0.0, 100.0)
@@ -243,7 +242,7 @@ def cycle_stages(model: ControlModel, scenario: CycleScenario, profile: PileProf
             state_bounds={
                 **common_states,
                 "final_drive_speed_rad_s": REVERSE_FINAL_DRIVE_RAD_S if direction < 0 else FORWARD_FINAL_DRIVE_RAD_S,
-                "steering_rad": STEERING_RAD,
+                "steering_rad": limits["steering_rad"],  # the machine's stops (eq. 128-131's 40 deg, #65)
                 "lift_cylinder_speed_m_s": (0.0, 5.0) if lifting else (-5.0, 0.0),
             },
             control_bounds={
@@ -585,7 +584,7 @@ def solve_cycle(
         if warm is not None and warm.ok:
             return run(gears, guess, warm.raw)
         first = run(gears, guess, None) if scenario.initial_guess == "geometric" else None
-        if first is not None and first.ok:
+        if first is not None and (first.verified or first.stopped):
             return first
         phases = solved_phases(key, stages, start, ends, guess, parameters, gears, listener)
         second = run(gears, phases, problem.primal_start(start, ends, phases, stages))

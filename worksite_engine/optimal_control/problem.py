@@ -420,6 +420,10 @@ class MultiStageProblem:
         ``stage_parameters`` gives each stage's solve parameters (none needed for stages without any)."""
         lower, upper = self._bounds(start_state, end_values, bounds_from)
         per_stage = [dict(values) for values in stage_parameters] if stage_parameters else [{} for _ in self.stages]
+        for stage, values in zip(self.stages, per_stage, strict=True):
+            missing = [name for name in stage.solve_parameters if name not in values]
+            if missing:
+                raise ValueError(f"stage {stage.name} needs solve parameters {missing}")
         solved = [
             {name: float(values[name]) for name in stage.solve_parameters}
             for stage, values in zip(self.stages, per_stage, strict=True)

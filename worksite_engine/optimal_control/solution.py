@@ -11,6 +11,9 @@ from api_schemas.solution import Verification
 from worksite_engine.optimal_control.problem import RawSolve
 from worksite_engine.optimal_control.stage import Stage
 
+# IPOPT statuses after which a caller should not try again: a cancellation or a spent time budget.
+STOPPED_STATUSES = {"User_Requested_Stop", "Maximum_WallTime_Exceeded", "Maximum_CpuTime_Exceeded"}
+
 if TYPE_CHECKING:
     from worksite_engine.optimal_control.gears import GearTrial
 
@@ -36,6 +39,16 @@ class CycleSolution:
     @property
     def ok(self) -> bool:
         return self.status == "optimal"
+
+    @property
+    def verified(self) -> bool:
+        """Converged and passed the independent replay: a plan that can be handed on."""
+        return self.ok and self.verification is not None and self.verification.passed
+
+    @property
+    def stopped(self) -> bool:
+        """IPOPT was told to stop (cancelled) or ran out of its time: nothing more should be tried."""
+        return self.raw.return_status in STOPPED_STATUSES
 
     @property
     def cycle_time_s(self) -> float:

@@ -45,6 +45,11 @@ class Stage:
     end_constraint: ca.Function | None = None
     solve_parameters: tuple[str, ...] = ()
 
+    def __post_init__(self) -> None:
+        both = set(self.solve_parameters) & set(self.model_parameters)
+        if both:
+            raise ValueError(f"stage {self.name}: {sorted(both)} are both fixed and given per solve")
+
     def parameter_values(self, payload_kg: float, solved: Mapping[str, float]) -> dict[str, float]:
         """Every model parameter of this stage, given the payload and this solve's stage parameters."""
         missing = [name for name in self.solve_parameters if name not in solved]
