@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import math
 
 import numpy as np
@@ -156,3 +157,12 @@ def test_return_trip_lowering_the_empty_bucket_solves_and_verifies(reference_doc
     lift_speed = np.array(result.trajectory["lift_cylinder_speed_m_s"])
     assert np.all(lift_speed <= 1e-6) and lift_speed.min() < 0
     assert np.all(np.array(result.trajectory["main_pump_torque_n_m"]) == 0.0)
+
+
+def test_a_warm_start_that_fails_falls_back_to_a_cold_start(reference_scenario: TransportScenario) -> None:
+    good = api.solve(reference_scenario)
+    broken = copy.deepcopy(good)
+    broken.raw.primal = np.full_like(good.raw.primal, np.nan)  # IPOPT cannot start from this
+    solution = api.solve(reference_scenario, warm_start=broken)
+    assert solution.verified
+    assert solution.raw.cost == pytest.approx(good.raw.cost, rel=1e-6)

@@ -579,10 +579,13 @@ def solve_cycle(
         return judged_solution(stages, raw, scenario.payload_kg, construction_time_s, started, restart_each_stage=True)
 
     def solve_with(gears: StageGears, warm: CycleSolution | None) -> CycleSolution:
-        """From ``warm`` if given; else from the geometric guess, restarting from the separately solved
-        phases if that fails (or from those phases at once, with ``initial_guess: "solved_phases"``)."""
+        """From ``warm`` if given, starting cold if that fails; cold, from the geometric guess, restarting
+        from the separately solved phases if that fails (or from those phases at once, with
+        ``initial_guess: "solved_phases"``)."""
         if warm is not None and warm.ok:
-            return run(gears, guess, warm.raw)
+            warmed = run(gears, guess, warm.raw)
+            if warmed.verified or warmed.stopped:
+                return warmed
         first = run(gears, guess, None) if scenario.initial_guess == "geometric" else None
         if first is not None and (first.verified or first.stopped):
             return first

@@ -41,6 +41,11 @@ import numpy as np
 from worksite_engine.optimal_control.stage import Stage
 
 PROBLEM_PARAMETER_NAMES: tuple[str, ...] = ("payload_kg", "weight_time", "weight_fuel")
+# A warm start that needs more iterations than this has lost its advantage over a cold start (about 90 for
+# the six-stage cycle; warm re-solves take 15-55): it is stopped, and callers start cold instead.
+WARM_MAX_ITERATIONS = 150
+# The return status of :meth:`MultiStageProblem.primal_start`'s point, which is not a solution.
+PRIMAL_START = "primal start"
 # nlpsol options that take a derivative function, and the name each solver gives it ("nlp_" + name).
 DERIVATIVES = (("grad_f", "grad_f"), ("jac_g", "jac_g"), ("hess_lag", "hess_l"))
 
@@ -301,17 +306,19 @@ class MultiStageProblem:
             "ipopt.max_wall_time": self.settings.max_wall_time_s,
             "ipopt.mu_strategy": self.settings.mu_strategy,
         }
-        self._solvers: dict[tuple[bool, bool], ca.Function] = {}
+        self._solvers: dict[tuple[str, bool], ca.Function] = {}
         self._iteration_callback: _IterationCallback | None = None
-        self._solver(warm=False, listened=False)  # the plain cold solver is always needed: build it now
+        self._solver("cold", listened=False)  # the plain cold solver is always needed: build it now
 
-    def _solver(self, warm: bool, listened: bool) -> ca.Function:
-        """The NLP solver, built on first use: ``warm`` tells IPOPT to trust the given primal and dual
-        point; ``listened`` attaches the per-iteration callback (progress reports, cancellation)."""
-        key = (warm, listened)
+    def _solver(self, start: str, listened: bool) -> ca.Function:
+        """The NLP solver, built on first use. ``start``: "cold"; "warm", IPOPT trusts the given primal
+        and dual point of a previous solution and has WARM_MAX_ITERATIONS; "primal", the same trust in
+        a primal point alone (:meth:`primal_start`), with the full iteration budget. ``listened``
+        attaches the per-iteration callback (progress reports, cancellation)."""
+        key = (start, listened)
         if key not in self._solvers:
             options = dict(self._solver_options)
-            if warm:
+            if start != "cold":
                 options.update(
                     {
                         "ipopt.warm_start_init_point": "yes",
@@ -323,6 +330,8 @@ class MultiStageProblem:
                         "ipopt.mu_init": 1e-4,
                     }
                 )
+            if start == "warm":
+                options["ipopt.max_iter"] = min(self.settings.max_iterations, WARM_MAX_ITERATIONS)
             if listened:
                 if self._iteration_callback is None:
                     self._iteration_callback = _IterationCallback(
@@ -334,7 +343,7 @@ class MultiStageProblem:
                 # instead of generating them again (about three quarters of a solver's construction).
                 first = next(iter(self._solvers.values()))
                 options.update({option: first.get_function(f"nlp_{function}") for option, function in DERIVATIVES})
-            name = f"multistage_{'warm' if warm else 'cold'}{'_listened' if listened else ''}"
+            name = f"multistage_{start}{'_listened' if listened else ''}"
             self._solvers[key] = ca.nlpsol(name, "ipopt", self._nlp, options)
         return self._solvers[key]
 
@@ -391,7 +400,7 @@ class MultiStageProblem:
         primal = np.clip(self._primal(guess), lower, upper)
         return RawSolve(
             converged=False,
-            return_status="primal start",
+            return_status=PRIMAL_START,
             message="a primal starting point",
             iterations=0,
             solve_time_s=0.0,
@@ -437,7 +446,8 @@ class MultiStageProblem:
         below = zeros.copy()
         below[self._equality_count :] = -np.inf
         arguments = {"lbx": lower, "ubx": upper, "lbg": below, "ubg": zeros, "p": p}
-        solver = self._solver(warm=warm_start is not None, listened=on_iteration is not None)
+        start = "cold" if warm_start is None else "primal" if warm_start.return_status == PRIMAL_START else "warm"
+        solver = self._solver(start, listened=on_iteration is not None)
         if warm_start is not None:
             arguments.update(x0=warm_start.primal, lam_x0=warm_start.lam_x, lam_g0=warm_start.lam_g)
         else:

@@ -308,12 +308,19 @@ def solve_transport(
     guess = initial_guess(stages, start, end_values[-1])
     listener = CumulativeIterations(on_iteration) if on_iteration is not None else None
 
-    def solve_with(gears: StageGears, warm: CycleSolution | None) -> CycleSolution:
-        previous: RawSolve | None = warm.raw if warm is not None and warm.ok else None
+    def run(gears: StageGears, previous: RawSolve | None) -> CycleSolution:
         raw = problem.solve(
             start, end_values, parameters, guess, warm_start=previous, on_iteration=listener, stage_parameters=gears
         )
         return judged_solution(stages, raw, scenario.payload_kg, construction_time_s, started)
+
+    def solve_with(gears: StageGears, warm: CycleSolution | None) -> CycleSolution:
+        """From ``warm`` if given, starting cold if that fails; else cold."""
+        if warm is not None and warm.ok:
+            warmed = run(gears, warm.raw)
+            if warmed.verified or warmed.stopped:
+                return warmed
+        return run(gears, None)
 
     return solve_in_gears(
         scenario.gear_selection, machine, stages, solve_with, scenario.payload_kg, warm_start, started
