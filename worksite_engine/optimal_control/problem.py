@@ -258,9 +258,10 @@ class MultiStageProblem:
             if id(model) not in interval_functions:
                 interval_functions[id(model)] = self._interval_function(stage)
             interval = interval_functions[id(model)].map(n)
+            supplied = {**param, **symbols}  # what the NLP's parameter vector gives this stage
             model_p = ca.vertcat(
                 *[
-                    stage.model_parameters[name] if name in stage.model_parameters else {**param, **symbols}[name]
+                    stage.model_parameters[name] if name in stage.model_parameters else supplied[name]
                     for name in model.parameter_names
                 ]
             )
@@ -428,15 +429,8 @@ class MultiStageProblem:
         bounds differ, e.g. a site's limits), so a built problem serves scenarios that differ in them.
         ``stage_parameters`` gives each stage's solve parameters (none needed for stages without any)."""
         lower, upper = self._bounds(start_state, end_values, bounds_from)
-        per_stage = [dict(values) for values in stage_parameters] if stage_parameters else [{} for _ in self.stages]
-        for stage, values in zip(self.stages, per_stage, strict=True):
-            missing = [name for name in stage.solve_parameters if name not in values]
-            if missing:
-                raise ValueError(f"stage {stage.name} needs solve parameters {missing}")
-        solved = [
-            {name: float(values[name]) for name in stage.solve_parameters}
-            for stage, values in zip(self.stages, per_stage, strict=True)
-        ]
+        given = stage_parameters or [{} for _ in self.stages]
+        solved = [stage.solved_values(values) for stage, values in zip(self.stages, given, strict=True)]
         p = np.array(
             [parameters[name] for name in PROBLEM_PARAMETER_NAMES]
             + [value for values in solved for value in values.values()],

@@ -77,8 +77,7 @@ class CycleSolution:
             times.append(grid[:n])
             states.append(values.states[:n])
             controls.append(np.vstack([values.controls, values.controls[-1:]])[:n])
-            stage_parameters = stage.parameter_values(payload_kg, values.parameters)
-            parameters.append(np.tile([stage_parameters[name] for name in model.parameter_names], (n, 1)))
+            parameters.append(np.tile(stage.parameter_vector(payload_kg, values.parameters), (n, 1)))
             names.extend([stage.name] * n)
             t0 += values.duration_s
         x, u, p = np.vstack(states), np.vstack(controls), np.vstack(parameters)

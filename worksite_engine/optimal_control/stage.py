@@ -13,6 +13,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 import casadi as ca
+import numpy as np
 
 from worksite_engine.vehicle.control_models import ControlModel
 
@@ -50,12 +51,17 @@ class Stage:
         if both:
             raise ValueError(f"stage {self.name}: {sorted(both)} are both fixed and given per solve")
 
-    def parameter_values(self, payload_kg: float, solved: Mapping[str, float]) -> dict[str, float]:
-        """Every model parameter of this stage, given the payload and this solve's stage parameters."""
-        missing = [name for name in self.solve_parameters if name not in solved]
+    def solved_values(self, given: Mapping[str, float]) -> dict[str, float]:
+        """This stage's solve parameters out of ``given``, in ``solve_parameters`` order."""
+        missing = [name for name in self.solve_parameters if name not in given]
         if missing:
             raise ValueError(f"stage {self.name} needs solve parameters {missing}")
-        return {"payload_kg": payload_kg, **self.model_parameters, **{n: solved[n] for n in self.solve_parameters}}
+        return {name: float(given[name]) for name in self.solve_parameters}
+
+    def parameter_vector(self, payload_kg: float, solved: Mapping[str, float]) -> np.ndarray:
+        """The model's parameter vector p for this stage, given the payload and this solve's stage parameters."""
+        values = {"payload_kg": payload_kg, **self.model_parameters, **self.solved_values(solved)}
+        return np.array([values[name] for name in self.model.parameter_names], dtype=float)
 
     def state_interval(self, name: str) -> Interval:
         return self.state_bounds.get(name, UNBOUNDED)

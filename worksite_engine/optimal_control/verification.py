@@ -27,8 +27,7 @@ FUEL_TOLERANCE_FRACTION = 0.02
 def stage_segments(stages: Sequence[Stage], values: Sequence[StageValues], payload_kg: float) -> list[InputSegment]:
     segments: list[InputSegment] = []
     for stage, stage_values in zip(stages, values, strict=True):
-        parameters = stage.parameter_values(payload_kg, stage_values.parameters)
-        p = np.array([parameters[name] for name in stage.model.parameter_names], dtype=float)
+        p = stage.parameter_vector(payload_kg, stage_values.parameters)
         h = stage_values.duration_s / stage.intervals
         segments.extend(InputSegment(h, u, p) for u in stage_values.controls)
     return segments
