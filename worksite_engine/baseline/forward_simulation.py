@@ -5,7 +5,9 @@ full-order (or reduced-order) simulation model, closed loop, at the simulator's
 control step:
 
 * driving: the gear follows the phase's direction of travel (1st while digging,
-  automatic up to 2nd otherwise, neutral while dumping); throttle is a PI on the
+  automatic up to 2nd otherwise, neutral while dumping), and once the machine is to stand for the
+  rest of its phase it is declutched on the brake (transmission cut-off, standard on wheel loaders:
+  revving for the hydraulics in gear would push it on against the brakes); throttle is a PI on the
   vehicle-speed error with a feed-forward of the reference speed, and the brake
   takes over when the machine runs faster than the reference (the engine-speed
   demand below can push it faster, and an operator brakes against that);
@@ -17,7 +19,8 @@ control step:
   the steering unit's articulation per wheel radian, plus a proportional
   correction on articulation.
 
-The pile's resistance while digging is not modelled (no thrust or soil force).
+Without a pile the pile's resistance while digging is not modelled (no thrust or soil force); with
+one (``simulate_baseline(..., pile=...)``) it comes from the machine's state.
 Tracking is reported as RMSE in percent of each reference's range.
 """
 
@@ -31,9 +34,10 @@ import numpy as np
 from worksite_engine.baseline.engine_speed import EngineSpeedEstimate, estimate_engine_speed
 from worksite_engine.baseline.profiles import PHASE_NAMES, BaselineProfile
 from worksite_engine.vehicle.hydraulics import cylinder_areas_m2
-from worksite_engine.vehicle.machine_assembly import machine_model
-from worksite_engine.vehicle.machine_simulation import MachineTrace, simulate_machine
+from worksite_engine.vehicle.machine_assembly import Order, machine_model
+from worksite_engine.vehicle.machine_simulation import Controller, MachineModel, MachineTrace, simulate_machine
 from worksite_engine.vehicle.params import MachineParams
+from worksite_engine.vehicle.pile_contact import PileContact, PileContactOperator, PilePlacement
 
 # Operator gains, tuned by hand for a loader of this class (units: per unit of the error named).
 THROTTLE_PER_M_S = 0.6
@@ -43,6 +47,9 @@ THROTTLE_PER_RAD_S_ENGINE = 0.05
 VALVE_PER_M = 8.0
 ARTICULATION_GAIN_PER_S = 4.0
 TORQUE_OUTPUTS = ("engine_torque_n_m", "converter_pump_torque_n_m", "main_pump_torque_n_m", "brake_pump_torque_n_m")
+# Meeting a pile, the operator corrects the speed by 0.5 m/s per metre behind the reference: a 2 s
+# time constant, slow against the speed loop, quick enough to meet the pile within ~0.1 m.
+PILE_POSITION_GAIN_PER_S = 0.5
 # Below this reference speed the operator treats the machine as meant to be standing.
 STANDING_M_S = 0.05
 
@@ -96,12 +103,17 @@ class BaselineOperator:
         profile: BaselineProfile,
         estimate: EngineSpeedEstimate,
         pedal_feed_forward: tuple[np.ndarray, np.ndarray] | None = None,
+        position_gain_per_s: float = 0.0,
     ) -> None:
         """``pedal_feed_forward``: (throttle, brake) on ``profile.time_s`` to apply, with the speed loop
         only correcting around them (used to replay an optimizer's controls); without it the throttle
-        tracks the reference engine speed as a human operator would."""
+        tracks the reference engine speed as a human operator would. ``position_gain_per_s``: the
+        reference speed is corrected by this much per metre the machine is behind (or ahead of) its
+        reference position along its heading, as a driver who watches where the bucket will meet the
+        pile does; 0 tracks speed only."""
         self.machine, self.profile, self.estimate = machine, profile, estimate
         self._pedals = pedal_feed_forward
+        self._position_gain_per_s = position_gain_per_s
         self.end_s = float(profile.time_s[-1])
         self._speed_integral = 0.0
         self._last_t = 0.0
@@ -120,6 +132,7 @@ class BaselineOperator:
             / (steer.cylinder_effective_area_m2 * steer.articulation_lever_arm_m)
         )
         self._direction = {name: self._phase_direction(name) for name in set(profile.phase)}
+        self._stopped_for_phase = _stopped_for_rest_of_phase(profile)
 
     def _phase_direction(self, name: str) -> int:
         speeds = np.asarray(self.profile.vehicle_speed_m_s)[np.asarray(self.profile.phase) == name]
@@ -143,6 +156,12 @@ class BaselineOperator:
         dt = max(t_s - self._last_t, 0.0)
         self._last_t = t_s
         v_ref = self._reference("vehicle_speed_m_s", t_s)
+        if self._position_gain_per_s and direction and "x_m" in states:
+            heading = states["heading_rad"]
+            behind_m = (self._reference("x_m", t_s) - states["x_m"]) * math.cos(heading) + (
+                self._reference("y_m", t_s) - states["y_m"]
+            ) * math.sin(heading)
+            v_ref += self._position_gain_per_s * behind_m
         v = outputs.get("vehicle_speed_m_s", 0.0)
         error = direction * (v_ref - v) if direction else -abs(v)
         if direction and abs(v_ref) > STANDING_M_S:
@@ -166,6 +185,8 @@ class BaselineOperator:
                 / (self.machine.engine.high_idle_speed_rad_s - self.machine.engine.low_idle_speed_rad_s),
             )
         gear = 0 if direction == 0 else direction * (1 if phase == PHASE_NAMES[0] else 2)
+        if self._stopped_for_phase[min(int(np.searchsorted(self.profile.time_s, t_s)), len(self.profile.phase) - 1)]:
+            gear = 0  # stopped for the rest of the phase: declutched on the brake (transmission cut-off)
         lift = self._reference("lift_cylinder_speed_m_s", t_s) / self._lift_full_m_s + VALVE_PER_M * (
             self._reference("lift_cylinder_m", t_s)
             - states.get("lift_cylinder_m", self._reference("lift_cylinder_m", t_s))
@@ -193,6 +214,16 @@ class BaselineOperator:
         }
 
 
+def _stopped_for_rest_of_phase(profile: BaselineProfile) -> np.ndarray:
+    """Per sample: the reference stands from here to the end of its phase (the operator then declutches)."""
+    standing = np.abs(profile.vehicle_speed_m_s) <= STANDING_M_S
+    out = np.zeros(standing.shape, dtype=bool)
+    for k in range(len(standing) - 1, -1, -1):
+        same_phase = k + 1 < len(standing) and profile.phase[k + 1] == profile.phase[k]
+        out[k] = standing[k] and (out[k + 1] if same_phase else True)
+    return out
+
+
 def rmse_percent(measured: np.ndarray, reference: np.ndarray) -> float:
     """RMS error in percent of the reference's range; NaN for a reference that does not move."""
     span = float(np.ptp(reference))
@@ -201,9 +232,44 @@ def rmse_percent(measured: np.ndarray, reference: np.ndarray) -> float:
     return float(100.0 * np.sqrt(np.mean((measured - reference) ** 2)) / span)
 
 
-def simulate_baseline(machine: MachineParams, profile: BaselineProfile, order: str = "full") -> BaselineRun:
-    """Track the baseline profiles on the ``order`` model; RMSE, fuel and mean torques per phase."""
+def start_state_at(model: MachineModel, profile: BaselineProfile, commands: dict[str, float]) -> np.ndarray:
+    """The model's rest state, placed where the profile starts: pose and both cylinders (a pile is met there)."""
+    state = model.initial_state(commands)
+    for name, values in (
+        ("x_m", profile.x_m),
+        ("y_m", profile.y_m),
+        ("heading_rad", profile.heading_rad),
+        ("lift_cylinder_m", profile.lift_cylinder_m),
+        ("tilt_cylinder_m", profile.tilt_cylinder_m),
+    ):
+        state[model.state_names.index(name)] = float(values[0])
+    return state
+
+
+def simulate_baseline(
+    machine: MachineParams,
+    profile: BaselineProfile,
+    order: Order = "full",
+    pile: PilePlacement | None = None,
+    payload_kg: float = math.inf,
+) -> BaselineRun:
+    """Track the baseline profiles on the ``order`` model; RMSE, fuel and mean torques per phase.
+
+    With a ``pile`` the machine meets it: its resistance and the payload dug (at most
+    ``payload_kg``) come from the machine's own state (:mod:`worksite_engine.vehicle.pile_contact`),
+    and the operator watches where the machine is as well as how fast it goes
+    (``PILE_POSITION_GAIN_PER_S``).
+    """
     estimate = estimate_engine_speed(machine, profile)
-    operator = BaselineOperator(machine, profile, estimate)
-    trace = simulate_machine(machine_model(machine, order), operator)  # type: ignore[arg-type]
+    model = machine_model(machine, order)
+    operator: Controller = BaselineOperator(machine, profile, estimate)
+    start = None
+    if pile is not None:
+        operator = PileContactOperator(
+            BaselineOperator(machine, profile, estimate, position_gain_per_s=PILE_POSITION_GAIN_PER_S),
+            PileContact(machine, pile),
+            payload_kg,
+        )
+        start = start_state_at(model, profile, operator.initial_commands())
+    trace = simulate_machine(model, operator, initial_state=start)
     return BaselineRun.from_trace(profile, estimate, trace)

@@ -95,3 +95,30 @@ def integrate_pose(
     x = start[0] + cumulative_trapezoid(speed_m_s * np.cos(heading), time_s, initial=0.0)
     y = start[1] + cumulative_trapezoid(speed_m_s * np.sin(heading), time_s, initial=0.0)
     return x, y, heading
+
+
+@dataclass(frozen=True)
+class SampledMove:
+    """A move given point by point: ``displacement`` (from the phase's start value) at phase-local ``time_s``.
+
+    Evaluated like a :class:`Trapezoid` (displacement, speed, acceleration), linearly between the
+    points and held at the ends; speed and acceleration are the gradients of the samples.
+    """
+
+    time_s: np.ndarray
+    displacement: np.ndarray
+
+    @property
+    def end_s(self) -> float:
+        return float(self.time_s[-1])
+
+    def evaluate(self, tau_s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        t = np.asarray(tau_s, dtype=float)
+        speed = np.gradient(self.displacement, self.time_s)
+        accel = np.gradient(speed, self.time_s)
+        inside = (t >= self.time_s[0]) & (t <= self.time_s[-1])
+        return (
+            np.interp(t, self.time_s, self.displacement),
+            np.where(inside, np.interp(t, self.time_s, speed), 0.0),
+            np.where(inside, np.interp(t, self.time_s, accel), 0.0),
+        )

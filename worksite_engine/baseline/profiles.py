@@ -20,11 +20,14 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq, least_squares
 
-from worksite_engine.baseline.motion import Trapezoid, integrate_pose, steer_profile
+from worksite_engine.baseline.motion import SampledMove, Trapezoid, integrate_pose, steer_profile
+from worksite_engine.baseline.pile_dig import pile_dig
 from worksite_engine.baseline.scene import BaselineScene
 from worksite_engine.errors import ScenarioError
+from worksite_engine.vehicle.bucket_pose import level_tilt_cylinder_m
 from worksite_engine.vehicle.linkage import bucket_pin_height_m
 from worksite_engine.vehicle.params import MachineParams
+from worksite_engine.vehicle.pile_contact import PilePlacement
 
 PHASE_NAMES = (
     "bucket_loading",
@@ -48,7 +51,7 @@ class _Phase:
     duration_s: float
     drive: Trapezoid | None = None
     articulation_peak_rad: float = 0.0
-    lift: Trapezoid | None = None
+    lift: Trapezoid | SampledMove | None = None
     tilt: Trapezoid | None = None
     lift_start_m: float = 0.0
     tilt_start_m: float = 0.0
@@ -176,33 +179,52 @@ def solve_v_leg(
     return s_r, g_r, s_f, g_f
 
 
-def _phases(scene: BaselineScene, machine: MachineParams) -> tuple[list[_Phase], float]:
+def _phases(scene: BaselineScene, machine: MachineParams, pile: PilePlacement | None) -> tuple[list[_Phase], float]:
     x_dump = dump_lift_cylinder_m(machine, scene.dump_pin_height_m)
     carry, level, rack, dumped = scene.lift_carry_m, scene.tilt_level_m, scene.tilt_rackback_m, scene.tilt_dumped_m
-    pile = (scene.pile_x_m, scene.pile_y_m, scene.pile_heading_rad)
+    pile_pose = (scene.pile_x_m, scene.pile_y_m, scene.pile_heading_rad)
     dump = (scene.dump_x_m, scene.dump_y_m, scene.dump_heading_rad)
 
-    # 1. Dig: crowd at dig speed for the dig time; rack back from half-way; break out to carry height at the end.
-    v_dig = scene.dig_speed_m_s
-    crowd = v_dig * (
-        scene.dig_duration_s - v_dig / (2 * scene.acceleration_m_s2) - v_dig / (2 * scene.deceleration_m_s2)
-    )
-    dig_drive = Trapezoid(crowd, v_dig, scene.acceleration_m_s2, scene.deceleration_m_s2)
-    rack_back = _cylinder(scene, level, rack, scene.tilt_speed_m_s, 0.5 * scene.dig_duration_s)
-    break_out = _cylinder(scene, 0.0, carry, scene.lift_raise_speed_m_s)
-    break_out = _cylinder(scene, 0.0, carry, scene.lift_raise_speed_m_s, scene.dig_duration_s - break_out.duration_s)
-    dig_s = max(scene.dig_duration_s, dig_drive.duration_s, rack_back.end_s, break_out.end_s)
-    dig = _Phase(PHASE_NAMES[0], dig_s, dig_drive, 0.0, break_out, rack_back, 0.0, level, 0.0, scene.payload_kg)
-    dug = (pile[0] + crowd * math.cos(pile[2]), pile[1] + crowd * math.sin(pile[2]), pile[2])
+    # 1. Dig. Without a pile: crowd at dig speed for the dig time; rack back from half-way; break out to
+    # carry height at the end. Into a pile that resists: crowd following its surface (pile_dig).
+    if pile is None:
+        v_dig = scene.dig_speed_m_s
+        crowd = v_dig * (
+            scene.dig_duration_s - v_dig / (2 * scene.acceleration_m_s2) - v_dig / (2 * scene.deceleration_m_s2)
+        )
+        dig_drive = Trapezoid(crowd, v_dig, scene.acceleration_m_s2, scene.deceleration_m_s2)
+        rack_back = _cylinder(scene, level, rack, scene.tilt_speed_m_s, 0.5 * scene.dig_duration_s)
+        break_out = _cylinder(scene, 0.0, carry, scene.lift_raise_speed_m_s)
+        break_out = _cylinder(
+            scene, 0.0, carry, scene.lift_raise_speed_m_s, scene.dig_duration_s - break_out.duration_s
+        )
+        dig_s = max(scene.dig_duration_s, dig_drive.duration_s, rack_back.end_s, break_out.end_s)
+        dig_lift: Trapezoid | SampledMove = break_out
+        dug_lift = carry
+    else:
+        cut = pile_dig(scene, machine, pile)
+        crowd, dig_drive, rack_back, dig_lift, dig_s, dug_lift = (
+            cut.crowd.distance,
+            cut.crowd,
+            cut.tilt,
+            cut.lift,
+            cut.duration_s,
+            cut.end_lift_m,
+        )
+        level = level_tilt_cylinder_m(machine)
+    dig = _Phase(PHASE_NAMES[0], dig_s, dig_drive, 0.0, dig_lift, rack_back, 0.0, level, 0.0, scene.payload_kg)
+    dug = (pile_pose[0] + crowd * math.cos(pile_pose[2]), pile_pose[1] + crowd * math.sin(pile_pose[2]), pile_pose[2])
 
     # 2-3. Back out of the pile and drive to the truck, lifting on the way.
     s_r, g_r, s_f, g_f = solve_v_leg(scene, machine, dug, dump)
     back = _drive(scene, -s_r)
     forward = _drive(scene, s_f)
-    raise_ = _cylinder(scene, carry, x_dump, scene.lift_raise_speed_m_s, scene.lift_delay_s)
-    p2 = _Phase(PHASE_NAMES[1], back.duration_s, back, g_r, None, None, carry, rack, scene.payload_kg, scene.payload_kg)
+    raise_ = _cylinder(scene, dug_lift, x_dump, scene.lift_raise_speed_m_s, scene.lift_delay_s)
+    p2 = _Phase(
+        PHASE_NAMES[1], back.duration_s, back, g_r, None, None, dug_lift, rack, scene.payload_kg, scene.payload_kg
+    )
     p3_s = max(forward.duration_s, raise_.end_s)
-    p3 = _Phase(PHASE_NAMES[2], p3_s, forward, g_f, raise_, None, carry, rack, scene.payload_kg, scene.payload_kg)
+    p3 = _Phase(PHASE_NAMES[2], p3_s, forward, g_f, raise_, None, dug_lift, rack, scene.payload_kg, scene.payload_kg)
 
     # 4. Dump standing at the truck.
     tip = _cylinder(scene, rack, dumped, scene.tilt_speed_m_s)
@@ -212,7 +234,7 @@ def _phases(scene: BaselineScene, machine: MachineParams) -> tuple[list[_Phase],
 
     # 5-6. Back away lowering to carry height, then drive into the pile setting the bucket down and then
     # levelling it (one after the other: lowering and levelling at once would need more than full pump flow).
-    s_r2, g_r2, s_f2, g_f2 = solve_v_leg(scene, machine, dump, pile)
+    s_r2, g_r2, s_f2, g_f2 = solve_v_leg(scene, machine, dump, pile_pose)
     back2, forward2 = _drive(scene, -s_r2), _drive(scene, s_f2)
     lower = _cylinder(scene, x_dump, carry, scene.lift_lower_speed_m_s)
     p5_s = max(back2.duration_s, lower.end_s)
@@ -256,12 +278,18 @@ def _evaluate(phases: list[_Phase], scene: BaselineScene, t: np.ndarray) -> tupl
     return out, index
 
 
-def baseline_profiles(machine: MachineParams, scene: BaselineScene | None = None) -> BaselineProfile:
-    """Build and check the rule-based baseline cycle's reference profiles for ``machine``."""
+def baseline_profiles(
+    machine: MachineParams, scene: BaselineScene | None = None, pile: PilePlacement | None = None
+) -> BaselineProfile:
+    """Build and check the rule-based baseline cycle's reference profiles for ``machine``.
+
+    With a ``pile``, the dig follows its surface and cuts the payload's cross-section from it
+    (:mod:`worksite_engine.baseline.pile_dig`); without one it is the fixed crowd of the scene.
+    """
     from worksite_engine.baseline.validation import validate_profile
 
     scene = scene or BaselineScene()
-    phases, x_dump = _phases(scene, machine)
+    phases, x_dump = _phases(scene, machine, pile)
     total = sum(ph.duration_s for ph in phases)
     n = int(round(total / scene.time_step_s))
     fine = np.linspace(0.0, total, n * _SUBSTEPS + 1)

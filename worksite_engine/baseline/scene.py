@@ -47,6 +47,12 @@ class BaselineScene:
     # Digging: crowd into the pile in 1st gear at ~1.4 km/h for about 6 s (typical fill time).
     dig_speed_m_s: float = 0.4
     dig_duration_s: float = 6.0
+    # Digging into a pile that resists (baseline/pile_dig.py): the cutting edge runs this far below
+    # the surface while crowding. Judgement: about a third of a 3 m^3 GP bucket's ~1.1 m floor, a bite
+    # a 17 t machine carries in 1st gear without stalling; the edge then breaks out to the surface
+    # over this long, lifting, as the rack-back finishes.
+    dig_cut_depth_m: float = 0.35
+    break_out_s: float = 1.0
     # Dumping: about 3 s with the machine standing at the truck (bucket tipped out and shaken).
     dump_duration_s: float = 3.0
     # Steering: a brisk but not aggressive articulation rate (the machine's fast rate is ~0.22 rad/s),

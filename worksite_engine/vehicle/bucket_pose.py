@@ -1,0 +1,110 @@
+"""Where the bucket tip is, relative to the machine, from the two cylinder extensions, and back.
+
+Extensions are from fully retracted, as in the simulation model's ``lift_cylinder_m`` and
+``tilt_cylinder_m``. Positions are in the machine's own vertical plane: the distance of the tip
+ahead of the machine's reference point along its heading, and its height above level ground.
+
+The linkage (:mod:`worksite_engine.vehicle.linkage`) measures from joint Y on the front frame.
+Where Y sits on the machine follows from the optimizer's cycle model, whose approach pose puts the
+tip ``geometry.bucket_reach_m`` ahead of the reference point with the bucket on the ground and its
+floor level: Y is ``bucket_reach_m`` minus the linkage's tip distance in that pose ahead of the
+reference point. The two models then agree on where the bucket meets the pile.
+
+Pitch follows the cycle model's convention (``bucket_angle_rad``): 0 with the floor level, positive
+curled up (racked back); the linkage's own orientation is tip-down positive.
+"""
+
+from __future__ import annotations
+
+from functools import cache
+
+import numpy as np
+from scipy.optimize import brentq, least_squares
+
+from worksite_engine.vehicle.linkage import bucket_orientation_rad, height_above_ground_m, tip_position_m
+from worksite_engine.vehicle.params import MachineParams
+
+
+@cache
+def level_tilt_cylinder_m(machine: MachineParams) -> float:
+    """Tilt extension that holds the bucket floor level with the lift fully retracted (bucket on the ground)."""
+    link = machine.linkage
+
+    def pitch(tilt_m: float) -> float:
+        return bucket_pitch_rad(machine, 0.0, tilt_m)
+
+    return float(brentq(pitch, 0.0, link.tilt_cylinder_stroke_m, xtol=1e-9))
+
+
+@cache
+def _mount_offset_m(machine: MachineParams) -> float:
+    link = machine.linkage
+    level_x_m, _ = tip_position_m(
+        link, link.lift_cylinder_min_length_m, link.tilt_cylinder_min_length_m + level_tilt_cylinder_m(machine)
+    )
+    return machine.geometry.bucket_reach_m - float(level_x_m)
+
+
+def tip_ahead_m(machine: MachineParams, lift_m: float, tilt_m: float) -> float:
+    """Distance of the bucket tip ahead of the machine's reference point, m."""
+    link = machine.linkage
+    x_m, _ = tip_position_m(link, link.lift_cylinder_min_length_m + lift_m, link.tilt_cylinder_min_length_m + tilt_m)
+    return float(x_m) + _mount_offset_m(machine)
+
+
+def tip_height_m(machine: MachineParams, lift_m: float, tilt_m: float) -> float:
+    """Height of the bucket tip above level ground, m."""
+    link = machine.linkage
+    _, y_m = tip_position_m(link, link.lift_cylinder_min_length_m + lift_m, link.tilt_cylinder_min_length_m + tilt_m)
+    return float(height_above_ground_m(link, y_m))
+
+
+def bucket_pitch_rad(machine: MachineParams, lift_m: float, tilt_m: float) -> float:
+    """Bucket pitch, 0 with the floor level, positive racked back (the cycle model's ``bucket_angle_rad``)."""
+    link = machine.linkage
+    return -float(
+        bucket_orientation_rad(link, link.lift_cylinder_min_length_m + lift_m, link.tilt_cylinder_min_length_m + tilt_m)
+    )
+
+
+def cylinders_for_tip(
+    machine: MachineParams, height_m: float, pitch_rad: float, guess: tuple[float, float]
+) -> tuple[float, float]:
+    """Lift and tilt extensions (m) that put the tip at ``height_m`` with the bucket at ``pitch_rad``.
+
+    The closest pose within both strokes when no pose meets both: the height is held first (a
+    height miss weighs 1 per metre, a pitch miss 0.2 per radian), since the height sets the cut.
+    """
+    link = machine.linkage
+
+    def miss(z: np.ndarray) -> np.ndarray:
+        lift_m, tilt_m = float(z[0]), float(z[1])
+        return np.array(
+            [
+                tip_height_m(machine, lift_m, tilt_m) - height_m,
+                0.2 * (bucket_pitch_rad(machine, lift_m, tilt_m) - pitch_rad),
+            ]
+        )
+
+    fit = least_squares(
+        miss,
+        np.clip(np.asarray(guess, dtype=float), 0.0, [link.lift_cylinder_stroke_m, link.tilt_cylinder_stroke_m]),
+        bounds=([0.0, 0.0], [link.lift_cylinder_stroke_m, link.tilt_cylinder_stroke_m]),
+        xtol=1e-10,
+        ftol=1e-12,
+    )
+    return float(fit.x[0]), float(fit.x[1])
+
+
+def lift_for_tip_height(machine: MachineParams, height_m: float, tilt_m: float) -> float:
+    """Lift extension (m) that puts the tip at ``height_m`` at tilt extension ``tilt_m`` (clipped to the stroke)."""
+    stroke = machine.linkage.lift_cylinder_stroke_m
+
+    def miss(lift_m: float) -> float:
+        return tip_height_m(machine, lift_m, tilt_m) - height_m
+
+    if miss(0.0) >= 0.0:
+        return 0.0
+    if miss(stroke) <= 0.0:
+        return stroke
+    return float(brentq(miss, 0.0, stroke, xtol=1e-9))
