@@ -9,6 +9,7 @@ from typing import Literal
 from pydantic import ValidationError
 
 from api_schemas.common import FiniteFloat, NonNegativeFloat, StrictModel
+from api_schemas.cycle_scenario import CycleWeights
 from api_schemas.scenario import ScenarioFileError, Weights, describe_validation_error
 
 
@@ -31,6 +32,8 @@ class EvaluationScenario(StrictModel):
     # Time weight 3 per s against 1 per g: on this scene, the point of the trade-off curve whose
     # replay on the full-order model saves the most fuel while finishing well inside the baseline's time.
     weights: Weights = Weights(time=3.0, fuel=1.0)
+    # `worksite evaluate-cycle`: the whole cycle's weights, as in cycle scenarios (eq. 118; the report's).
+    cycle_weights: CycleWeights = CycleWeights()
 
 
 def load_evaluation_file(path: Path) -> EvaluationScenario:

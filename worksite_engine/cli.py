@@ -147,6 +147,26 @@ def _evaluate(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _evaluate_cycle(args: argparse.Namespace) -> int:
+    from worksite_engine.evaluation.cycle_evaluation import cycle_evaluation_csv, evaluate_cycle_scenario
+
+    evaluation = evaluate_cycle_scenario(load_evaluation_file(args.scenario))
+    print("whole cycle on the full-order model, both meeting the pile (dump phase excluded)")
+    print(f"{'g of fuel':<24}{'baseline':>10}{'optimized':>11}{'benefit':>10}")
+    for label, base, optimized in evaluation.rows():
+        print(f"{label:<24}{base:>10.2f}{optimized:>11.2f}{100 * (1 - optimized / base):>9.1f}%")
+    print(
+        f"cycle time: baseline {evaluation.baseline_time_s():.2f} s, optimized {evaluation.optimized_time_s:.2f} s "
+        f"(plan {evaluation.solution.fuel_g:.2f} g); payload dug: baseline {evaluation.baseline_payload_kg:.0f} kg, "
+        f"optimized {evaluation.optimized_payload_kg:.0f} kg (carried at most {evaluation.scenario.payload_kg:g} kg)"
+    )
+    args.out.mkdir(parents=True, exist_ok=True)
+    path = args.out / "cycle_evaluation.csv"
+    path.write_text(cycle_evaluation_csv(evaluation), encoding="utf-8")
+    print(f"wrote {path}")
+    return EXIT_OK
+
+
 def _dig(args: argparse.Namespace) -> int:
     result = api.dig(args.machine, args.material, args.resistance)
     solution = result.solution
@@ -201,6 +221,12 @@ def build_parser(more_commands: CommandAdder | None = None) -> argparse.Argument
     evaluate.add_argument("--scenario", type=Path, required=True, help="evaluation scenario JSON")
     evaluate.add_argument("--out", type=Path, default=Path("out"))
     evaluate.set_defaults(run=_evaluate)
+    evaluate_cycle = commands.add_parser(
+        "evaluate-cycle", help="baseline against the optimized six-stage cycle, both on the full-order model"
+    )
+    evaluate_cycle.add_argument("--scenario", type=Path, required=True, help="evaluation scenario JSON")
+    evaluate_cycle.add_argument("--out", type=Path, default=Path("out"))
+    evaluate_cycle.set_defaults(run=_evaluate_cycle)
     dig = commands.add_parser("dig", help="optimize the digging phase alone (report eq. 79-91)")
     dig.add_argument("--machine", default="reference-midsize")
     dig.add_argument("--material", default="gravel")

@@ -36,6 +36,7 @@ from worksite_engine.baseline.profiles import PHASE_NAMES, BaselineProfile
 from worksite_engine.vehicle.hydraulics import cylinder_areas_m2
 from worksite_engine.vehicle.machine_assembly import Order, machine_model
 from worksite_engine.vehicle.machine_simulation import Controller, MachineModel, MachineTrace, simulate_machine
+from worksite_engine.vehicle.machine_state import lift_stroke_m, tilt_stroke_m
 from worksite_engine.vehicle.params import MachineParams
 from worksite_engine.vehicle.pile_contact import PileContact, PileContactOperator, PilePlacement
 
@@ -50,6 +51,10 @@ TORQUE_OUTPUTS = ("engine_torque_n_m", "converter_pump_torque_n_m", "main_pump_t
 # Meeting a pile, the operator corrects the speed by 0.5 m/s per metre behind the reference: a 2 s
 # time constant, slow against the speed loop, quick enough to meet the pile within ~0.1 m.
 PILE_POSITION_GAIN_PER_S = 0.5
+# The phases in which the operator watches the machine's position: driving to the pile and into it.
+PILE_PHASES = (PHASE_NAMES[5], PHASE_NAMES[0])
+# Cylinder references are kept this far from either end of the stroke.
+STOP_MARGIN_M = 0.01
 # Below this reference speed the operator treats the machine as meant to be standing.
 STANDING_M_S = 0.05
 
@@ -107,10 +112,10 @@ class BaselineOperator:
     ) -> None:
         """``pedal_feed_forward``: (throttle, brake) on ``profile.time_s`` to apply, with the speed loop
         only correcting around them (used to replay an optimizer's controls); without it the throttle
-        tracks the reference engine speed as a human operator would. ``position_gain_per_s``: the
-        reference speed is corrected by this much per metre the machine is behind (or ahead of) its
-        reference position along its heading, as a driver who watches where the bucket will meet the
-        pile does; 0 tracks speed only."""
+        tracks the reference engine speed as a human operator would. ``position_gain_per_s``: in the
+        PILE_PHASES the reference speed is corrected by this much per metre the machine is behind (or
+        ahead of) its reference position along its heading, as a driver who watches where the bucket
+        will meet the pile does; 0 tracks speed only."""
         self.machine, self.profile, self.estimate = machine, profile, estimate
         self._pedals = pedal_feed_forward
         self._position_gain_per_s = position_gain_per_s
@@ -125,6 +130,7 @@ class BaselineOperator:
             full_flow / cylinder_areas_m2(work.lift_bore_m, work.lift_rod_m, work.lift_cylinder_count)[0]
         )
         self._tilt_full_m_s = full_flow / cylinder_areas_m2(work.tilt_bore_m, work.tilt_rod_m, 1.0)[0]
+        self._lift_stroke_m, self._tilt_stroke_m = lift_stroke_m(machine), tilt_stroke_m(machine)
         steer = machine.steering
         self._articulation_per_wheel_rad = (
             steer.gerotor_displacement_m3_rad
@@ -150,13 +156,22 @@ class BaselineOperator:
     def initial_commands(self) -> dict[str, float]:
         return self(0.0, {}, {})
 
+    def _valve(self, name: str, t_s: float, states: dict[str, float], full_m_s: float, stroke_m: float) -> float:
+        """Valve opening: the reference speed's feed-forward plus a correction on position. A reference
+        within STOP_MARGIN_M of a stroke end is held there, its speed dropped: an operator does not hold
+        a lever with the cylinder against its stop (the pump would stand at its relief pressure)."""
+        position = self._reference(f"{name}_cylinder_m", t_s)
+        held = float(np.clip(position, STOP_MARGIN_M, stroke_m - STOP_MARGIN_M))
+        speed = self._reference(f"{name}_cylinder_speed_m_s", t_s) if held == position else 0.0
+        return speed / full_m_s + VALVE_PER_M * (held - states.get(f"{name}_cylinder_m", held))
+
     def __call__(self, t_s: float, states: dict[str, float], outputs: dict[str, float]) -> dict[str, float]:
         phase = self._phase(t_s)
         direction = self._direction[phase]
         dt = max(t_s - self._last_t, 0.0)
         self._last_t = t_s
         v_ref = self._reference("vehicle_speed_m_s", t_s)
-        if self._position_gain_per_s and direction and "x_m" in states:
+        if self._position_gain_per_s and direction and phase in PILE_PHASES and "x_m" in states:
             heading = states["heading_rad"]
             behind_m = (self._reference("x_m", t_s) - states["x_m"]) * math.cos(heading) + (
                 self._reference("y_m", t_s) - states["y_m"]
@@ -187,14 +202,8 @@ class BaselineOperator:
         gear = 0 if direction == 0 else direction * (1 if phase == PHASE_NAMES[0] else 2)
         if self._stopped_for_phase[min(int(np.searchsorted(self.profile.time_s, t_s)), len(self.profile.phase) - 1)]:
             gear = 0  # stopped for the rest of the phase: declutched on the brake (transmission cut-off)
-        lift = self._reference("lift_cylinder_speed_m_s", t_s) / self._lift_full_m_s + VALVE_PER_M * (
-            self._reference("lift_cylinder_m", t_s)
-            - states.get("lift_cylinder_m", self._reference("lift_cylinder_m", t_s))
-        )
-        tilt = self._reference("tilt_cylinder_speed_m_s", t_s) / self._tilt_full_m_s + VALVE_PER_M * (
-            self._reference("tilt_cylinder_m", t_s)
-            - states.get("tilt_cylinder_m", self._reference("tilt_cylinder_m", t_s))
-        )
+        lift = self._valve("lift", t_s, states, self._lift_full_m_s, self._lift_stroke_m)
+        tilt = self._valve("tilt", t_s, states, self._tilt_full_m_s, self._tilt_stroke_m)
         articulation = outputs.get("articulation_rad", 0.0)
         wheel = (
             self._reference("articulation_rate_rad_s", t_s)

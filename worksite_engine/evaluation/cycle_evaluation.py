@@ -42,6 +42,7 @@ from typing import Any
 import numpy as np
 
 from api_schemas.cycle_scenario import CycleScenario
+from api_schemas.evaluation import EvaluationScenario
 from api_schemas.solution import TransportSolution
 from worksite_engine import api
 from worksite_engine.baseline.engine_speed import EngineSpeedEstimate
@@ -54,7 +55,9 @@ from worksite_engine.baseline.forward_simulation import (
 from worksite_engine.baseline.profiles import PHASE_NAMES, BaselineProfile, baseline_profiles, dump_lift_cylinder_m
 from worksite_engine.baseline.scene import BaselineScene
 from worksite_engine.errors import WorksiteError
+from worksite_engine.evaluation.transport_evaluation import baseline_scene
 from worksite_engine.optimal_control.loading_cycle import CARRY_LIFT_CYLINDER_M, STAGE_NAMES, pile_setting
+from worksite_engine.trajectory_files import table_csv
 from worksite_engine.vehicle.bucket_pose import cylinders_for_tip, level_tilt_cylinder_m, tip_ahead_m
 from worksite_engine.vehicle.machine_assembly import machine_model
 from worksite_engine.vehicle.machine_simulation import simulate_machine
@@ -71,6 +74,8 @@ STAGE_PHASES = dict(
     )
 )
 COMPARED_PHASES = tuple(name for name in PHASE_NAMES if name != PHASE_NAMES[3])
+# The replay levels the dumped bucket at the baseline operator's tilt speed (baseline/scene.py).
+TILT_SPEED_M_S = BaselineScene().tilt_speed_m_s
 # The replay lowers the plan's carry height to the ground over this last part of the approach.
 SET_DOWN_S = 1.0
 
@@ -165,11 +170,13 @@ def _reference(
     traj = {name: np.asarray(values, dtype=float) for name, values in solution.trajectory.items() if name != "stage"}
     stage = np.asarray(solution.trajectory["stage"])
     t = traj["t_s"]
-    # Keep the last sample of each stage only (stages share their boundary instant).
+    # Stages share their boundary instant: keep one sample there (the later stage's).
     keep = np.concatenate([np.diff(t) > 1e-9, [True]])
     t, stage = t[keep], stage[keep]
     traj = {name: values[keep] for name, values in traj.items()}
-    bounds_by_stage = {name: (float(t[stage == name][0]), float(t[stage == name][-1])) for name in STAGE_NAMES}
+    # A stage runs from its first sample to the next stage's first (the shared instant is the later stage's).
+    starts = [float(t[stage == name][0]) for name in STAGE_NAMES]
+    bounds_by_stage = dict(zip(STAGE_NAMES, zip(starts, [*starts[1:], float(t[-1])], strict=True), strict=True))
     first = lambda name: bounds_by_stage[name][0]  # noqa: E731
     last = lambda name: bounds_by_stage[name][1]  # noqa: E731
     digging = np.isin(stage, STAGE_NAMES[2:4])
@@ -181,7 +188,9 @@ def _reference(
         t, last(STAGE_NAMES[1]) - SET_DOWN_S, last(STAGE_NAMES[1])
     )
     lift = np.where(t > last(STAGE_NAMES[1]), traj["lift_cylinder_m"], lift)
-    tilt = start_tilt_m + (level - start_tilt_m) * _ramp(t, first(STAGE_NAMES[0]), last(STAGE_NAMES[1]))
+    # As the baseline's operator does: level the bucket once it is down, ending as the approach ends.
+    level_s = (level - start_tilt_m) / TILT_SPEED_M_S
+    tilt = start_tilt_m + (level - start_tilt_m) * _ramp(t, last(STAGE_NAMES[1]) - level_s, last(STAGE_NAMES[1]))
 
     # Digging: the tip's height and pitch give the cylinders, its distance into the pile the machine's place.
     reach = machine.geometry.bucket_reach_m
@@ -300,6 +309,28 @@ def evaluate_cycle(
     start = {name: float(values[k]) for name, values in baseline.trace.states.items()}
     optimized, payload = replay_cycle(machine, scenario, solution, start, pile)
     return CycleEvaluation(scenario, baseline, baseline_payload, solution, optimized, payload)
+
+
+def evaluate_cycle_scenario(scenario: EvaluationScenario) -> CycleEvaluation:
+    """``worksite evaluate-cycle``: an evaluation file's scene, machine and cycle weights."""
+    template = CycleScenario.model_validate(
+        {
+            "kind": "cycle",
+            "machine": scenario.machine,
+            "payload_kg": max(scenario.scene.payload_kg, 1.0),
+            "pile": {"x_m": 0.0, "y_m": 0.0, "heading_rad": 0.0},
+            "dump": {"x_m": 10.0, "y_m": 0.0, "heading_rad": 0.0},
+            "weights": scenario.cycle_weights.model_dump(),
+        }
+    )
+    return evaluate_cycle(scenario.machine, baseline_scene(scenario.scene), template)
+
+
+def cycle_evaluation_csv(evaluation: CycleEvaluation) -> str:
+    rows = [[label, base, optimized, 100.0 * (1.0 - optimized / base)] for label, base, optimized in evaluation.rows()]
+    rows.append(["time_s", evaluation.baseline_time_s(), evaluation.optimized_time_s, math.nan])
+    rows.append(["payload_dug_kg", evaluation.baseline_payload_kg, evaluation.optimized_payload_kg, math.nan])
+    return table_csv(["row", "baseline", "optimized", "benefit_percent"], rows, number_format=".3f")
 
 
 def _dug_payload_kg(machine: MachineParams, pile: PilePlacement, run: BaselineRun) -> float:

@@ -27,7 +27,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from api_schemas.evaluation import EvaluationScenario
+from api_schemas.evaluation import EvaluationScenario, EvaluationScene
 from api_schemas.scenario import EndPose, StartPose, TransportBounds, TransportScenario, Weights
 from api_schemas.solution import TransportSolution
 from worksite_engine import api
@@ -231,9 +231,9 @@ def evaluate_transport(
     return TransportEvaluation(baseline, baseline_testbed, loaded, empty)
 
 
-def evaluate_scenario(scenario: EvaluationScenario) -> TransportEvaluation:
-    scene = scenario.scene
-    baseline_scene = replace(
+def baseline_scene(scene: EvaluationScene) -> BaselineScene:
+    """The baseline's scene with an evaluation file's pile, truck, payload and dump height."""
+    return replace(
         BaselineScene(),
         pile_x_m=scene.pile_x_m,
         pile_y_m=scene.pile_y_m,
@@ -242,7 +242,10 @@ def evaluate_scenario(scenario: EvaluationScenario) -> TransportEvaluation:
         payload_kg=scene.payload_kg,
         dump_pin_height_m=scene.dump_pin_height_m,
     )
-    return evaluate_transport(scenario.machine, baseline_scene, scenario.weights)
+
+
+def evaluate_scenario(scenario: EvaluationScenario) -> TransportEvaluation:
+    return evaluate_transport(scenario.machine, baseline_scene(scenario.scene), scenario.weights)
 
 
 def evaluation_csv(evaluation: TransportEvaluation) -> str:
