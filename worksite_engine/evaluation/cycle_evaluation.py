@@ -74,8 +74,6 @@ STAGE_PHASES = dict(
     )
 )
 COMPARED_PHASES = tuple(name for name in PHASE_NAMES if name != PHASE_NAMES[3])
-# The replay levels the dumped bucket at the baseline operator's tilt speed (baseline/scene.py).
-TILT_SPEED_M_S = BaselineScene().tilt_speed_m_s
 # The replay lowers the plan's carry height to the ground over this last part of the approach.
 SET_DOWN_S = 1.0
 
@@ -188,9 +186,7 @@ def _reference(
         t, last(STAGE_NAMES[1]) - SET_DOWN_S, last(STAGE_NAMES[1])
     )
     lift = np.where(t > last(STAGE_NAMES[1]), traj["lift_cylinder_m"], lift)
-    # As the baseline's operator does: level the bucket once it is down, ending as the approach ends.
-    level_s = (level - start_tilt_m) / TILT_SPEED_M_S
-    tilt = start_tilt_m + (level - start_tilt_m) * _ramp(t, last(STAGE_NAMES[1]) - level_s, last(STAGE_NAMES[1]))
+    tilt = start_tilt_m + (level - start_tilt_m) * _ramp(t, first(STAGE_NAMES[0]), last(STAGE_NAMES[1]))
 
     # Digging: the tip's height and pitch give the cylinders, its distance into the pile the machine's place.
     reach = machine.geometry.bucket_reach_m
