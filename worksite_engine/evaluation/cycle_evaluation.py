@@ -160,19 +160,25 @@ def _ramp(t: np.ndarray, start_s: float, end_s: float) -> np.ndarray:
     return np.clip((t - start_s) / max(end_s - start_s, 1e-9), 0.0, 1.0)
 
 
+def _plan_samples(solution: TransportSolution) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """The plan's trajectory columns and stage names, one sample per instant (stages share their
+    boundary instant; the later stage's sample is kept)."""
+    assert solution.trajectory is not None
+    t = np.asarray(solution.trajectory["t_s"], dtype=float)
+    keep = np.concatenate([np.diff(t) > 1e-9, [True]])
+    columns = {
+        name: np.asarray(values, dtype=float)[keep] for name, values in solution.trajectory.items() if name != "stage"
+    }
+    return columns, np.asarray(solution.trajectory["stage"])[keep]
+
+
 def _reference(
     machine: MachineParams, scenario: CycleScenario, solution: TransportSolution, start_tilt_m: float
 ) -> BaselineProfile:
     """The optimized cycle as the tracking operator's reference (see the module docstring)."""
-    assert solution.trajectory is not None
-    traj = {name: np.asarray(values, dtype=float) for name, values in solution.trajectory.items() if name != "stage"}
-    stage = np.asarray(solution.trajectory["stage"])
+    traj, stage = _plan_samples(solution)
     t = traj["t_s"]
-    # Stages share their boundary instant: keep one sample there (the later stage's).
-    keep = np.concatenate([np.diff(t) > 1e-9, [True]])
-    t, stage = t[keep], stage[keep]
-    traj = {name: values[keep] for name, values in traj.items()}
-    # A stage runs from its first sample to the next stage's first (the shared instant is the later stage's).
+    # A stage runs from its first sample to the next stage's first.
     starts = [float(t[stage == name][0]) for name in STAGE_NAMES]
     bounds_by_stage = dict(zip(STAGE_NAMES, zip(starts, [*starts[1:], float(t[-1])], strict=True), strict=True))
     first = lambda name: bounds_by_stage[name][0]  # noqa: E731
@@ -231,7 +237,7 @@ def _reference(
                 (STAGE_NAMES[4], STAGE_NAMES[4]),
                 (STAGE_NAMES[5], STAGE_NAMES[5]),
             )
-        ),  # fmt: skip
+        ),
         vehicle_speed_m_s=speed,
         vehicle_accel_m_s2=np.gradient(speed, t),
         articulation_rad=traj["steering_rad"],
@@ -259,14 +265,11 @@ def replay_cycle(
 ) -> tuple[BaselineRun, float]:
     """Replay ``solution`` on the full-order model from ``start_state`` (placed at the plan's start pose)."""
     profile = _reference(machine, scenario, solution, start_state["tilt_cylinder_m"])
-    assert solution.trajectory is not None
-    traj = solution.trajectory
-    t_plan = np.asarray(traj["t_s"], dtype=float)
-    keep = np.concatenate([np.diff(t_plan) > 1e-9, [True]])
-    w = np.asarray(traj["engine_speed_rad_s"], dtype=float)[keep]
+    traj, _stage = _plan_samples(solution)
+    w = traj["engine_speed_rad_s"]
     full_fuel = np.maximum(full_load_fuel_mg_per_cycle(machine.engine, machine.engine_map, w), 1e-6)
-    throttle = np.clip(np.asarray(traj["fuel_injection_mg_per_cycle"], dtype=float)[keep] / full_fuel, 0.0, 1.0)
-    brake = np.asarray(traj["brake_torque_n_m"], dtype=float)[keep] / machine.driveline.service_brake_capacity_n_m
+    throttle = np.clip(traj["fuel_injection_mg_per_cycle"] / full_fuel, 0.0, 1.0)
+    brake = traj["brake_torque_n_m"] / machine.driveline.service_brake_capacity_n_m
     zeros = np.zeros_like(w)
     estimate = EngineSpeedEstimate(w, w, zeros, zeros, zeros, zeros, zeros)
     operator = PileContactOperator(
