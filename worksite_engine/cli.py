@@ -160,6 +160,8 @@ def _evaluate_cycle(args: argparse.Namespace) -> int:
         f"(plan {evaluation.solution.fuel_g:.2f} g); payload dug: baseline {evaluation.baseline_payload_kg:.0f} kg, "
         f"optimized {evaluation.optimized_payload_kg:.0f} kg (carried at most {evaluation.scenario.payload_kg:g} kg)"
     )
+    base_miss, optimized_miss = evaluation.end_miss_m
+    print(f"end pose missed by: baseline {base_miss:.2f} m, optimized {optimized_miss:.2f} m")
     args.out.mkdir(parents=True, exist_ok=True)
     path = args.out / "cycle_evaluation.csv"
     path.write_text(cycle_evaluation_csv(evaluation), encoding="utf-8")

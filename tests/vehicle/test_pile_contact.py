@@ -37,8 +37,17 @@ def _pile(profile=None, heading_rad: float = 0.0) -> PilePlacement:
     )
 
 
-def _state(x_m: float, lift_m: float, tilt_m: float, heading_rad: float = 0.0, y_m: float = 0.0) -> dict[str, float]:
-    return {"x_m": x_m, "y_m": y_m, "heading_rad": heading_rad, "lift_cylinder_m": lift_m, "tilt_cylinder_m": tilt_m}
+def _state(
+    x_m: float, lift_m: float, tilt_m: float, heading_rad: float = 0.0, y_m: float = 0.0, wheels_rad_s: float = 1.0
+) -> dict[str, float]:
+    return {
+        "x_m": x_m,
+        "y_m": y_m,
+        "heading_rad": heading_rad,
+        "lift_cylinder_m": lift_m,
+        "tilt_cylinder_m": tilt_m,
+        "final_drive_speed_rad_s": wheels_rad_s,
+    }
 
 
 def test_depth_is_the_surface_above_the_tip_by_hand() -> None:
@@ -83,6 +92,16 @@ def test_forces_act_on_a_tip_cutting_in_and_not_on_one_backing_out() -> None:
     assert cutting["soil_force_y_n"] == pytest.approx(-force_n)
     backing = contact.step(0.10, _state(1.0, lift, tilt))
     assert backing == {"bucket_thrust_n": 0.0, "soil_force_x_n": 0.0, "soil_force_y_n": 0.0}
+
+
+def test_a_tip_cutting_while_the_machine_backs_away_loads_the_linkage_not_the_wheels() -> None:
+    contact = PileContact(MACHINE, _pile())
+    level = level_tilt_cylinder_m(MACHINE)
+    contact.step(0.0, _state(1.0, 0.10, level, wheels_rad_s=-2.0))
+    # The lift swings the tip forward into the pile faster than the machine backs away.
+    forces = contact.step(0.05, _state(0.99, 0.12, level, wheels_rad_s=-2.0))
+    assert forces["soil_force_x_n"] > 1000.0
+    assert forces["bucket_thrust_n"] == 0.0
 
 
 def test_fill_is_depth_times_advance() -> None:

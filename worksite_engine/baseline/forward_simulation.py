@@ -48,11 +48,12 @@ THROTTLE_PER_RAD_S_ENGINE = 0.05
 VALVE_PER_M = 8.0
 ARTICULATION_GAIN_PER_S = 4.0
 TORQUE_OUTPUTS = ("engine_torque_n_m", "converter_pump_torque_n_m", "main_pump_torque_n_m", "brake_pump_torque_n_m")
-# Meeting a pile, the operator corrects the speed by 0.5 m/s per metre behind the reference: a 2 s
+# Approaching a pile or the truck, the operator corrects the speed by 0.5 m/s per metre behind: a 2 s
 # time constant, slow against the speed loop, quick enough to meet the pile within ~0.1 m.
-PILE_POSITION_GAIN_PER_S = 0.5
-# The phases in which the operator watches the machine's position: driving to the pile and into it.
-PILE_PHASES = (PHASE_NAMES[5], PHASE_NAMES[0])
+APPROACH_POSITION_GAIN_PER_S = 0.5
+# The phases in which the operator watches the machine's position: driving forward to a target, the
+# pile (and into it) or the truck. Backing out, speed only.
+APPROACH_PHASES = (PHASE_NAMES[5], PHASE_NAMES[0], PHASE_NAMES[2])
 # Cylinder references are kept this far from either end of the stroke.
 STOP_MARGIN_M = 0.01
 # Below this reference speed the operator treats the machine as meant to be standing.
@@ -113,7 +114,7 @@ class BaselineOperator:
         """``pedal_feed_forward``: (throttle, brake) on ``profile.time_s`` to apply, with the speed loop
         only correcting around them (used to replay an optimizer's controls); without it the throttle
         tracks the reference engine speed as a human operator would. ``position_gain_per_s``: in the
-        PILE_PHASES the reference speed is corrected by this much per metre the machine is behind (or
+        APPROACH_PHASES the reference speed is corrected by this much per metre the machine is behind (or
         ahead of) its reference position along its heading, as a driver who watches where the bucket
         will meet the pile does; 0 tracks speed only."""
         self.machine, self.profile, self.estimate = machine, profile, estimate
@@ -149,9 +150,13 @@ class BaselineOperator:
     def _reference(self, name: str, t_s: float) -> float:
         return float(np.interp(t_s, self.profile.time_s, getattr(self.profile, name)))
 
-    def _phase(self, t_s: float) -> str:
+    def _sample(self, t_s: float) -> int:
+        """The reference sample in force at ``t_s`` (the last at or before it)."""
         k = min(int(np.searchsorted(self.profile.time_s, t_s, side="right")) - 1, len(self.profile.phase) - 1)
-        return self.profile.phase[max(k, 0)]
+        return max(k, 0)
+
+    def _phase(self, t_s: float) -> str:
+        return self.profile.phase[self._sample(t_s)]
 
     def initial_commands(self) -> dict[str, float]:
         return self(0.0, {}, {})
@@ -171,7 +176,7 @@ class BaselineOperator:
         dt = max(t_s - self._last_t, 0.0)
         self._last_t = t_s
         v_ref = self._reference("vehicle_speed_m_s", t_s)
-        if self._position_gain_per_s and direction and phase in PILE_PHASES and "x_m" in states:
+        if self._position_gain_per_s and direction and phase in APPROACH_PHASES and "x_m" in states:
             heading = states["heading_rad"]
             behind_m = (self._reference("x_m", t_s) - states["x_m"]) * math.cos(heading) + (
                 self._reference("y_m", t_s) - states["y_m"]
@@ -200,7 +205,7 @@ class BaselineOperator:
                 / (self.machine.engine.high_idle_speed_rad_s - self.machine.engine.low_idle_speed_rad_s),
             )
         gear = 0 if direction == 0 else direction * (1 if phase == PHASE_NAMES[0] else 2)
-        if self._stopped_for_phase[min(int(np.searchsorted(self.profile.time_s, t_s)), len(self.profile.phase) - 1)]:
+        if self._stopped_for_phase[self._sample(t_s)]:
             gear = 0  # stopped for the rest of the phase: declutched on the brake (transmission cut-off)
         lift = self._valve("lift", t_s, states, self._lift_full_m_s, self._lift_stroke_m)
         tilt = self._valve("tilt", t_s, states, self._tilt_full_m_s, self._tilt_stroke_m)
@@ -267,7 +272,7 @@ def simulate_baseline(
     With a ``pile`` the machine meets it: its resistance and the payload dug (at most
     ``payload_kg``) come from the machine's own state (:mod:`worksite_engine.vehicle.pile_contact`),
     and the operator watches where the machine is as well as how fast it goes
-    (``PILE_POSITION_GAIN_PER_S``).
+    (``APPROACH_POSITION_GAIN_PER_S``).
     """
     estimate = estimate_engine_speed(machine, profile)
     model = machine_model(machine, order)
@@ -275,7 +280,7 @@ def simulate_baseline(
     start = None
     if pile is not None:
         operator = PileContactOperator(
-            BaselineOperator(machine, profile, estimate, position_gain_per_s=PILE_POSITION_GAIN_PER_S),
+            BaselineOperator(machine, profile, estimate, position_gain_per_s=APPROACH_POSITION_GAIN_PER_S),
             PileContact(machine, pile),
             payload_kg,
         )

@@ -5,8 +5,8 @@ Without a pile the baseline's dig is a fixed crowd with the bucket on the ground
 (:mod:`worksite_engine.vehicle.pile_contact`), an operator does not drive a grounded bucket metres
 into it: the machine would stall. A common technique, and the one here, is to crowd in at dig
 speed in 1st gear and raise the lift so that the cutting edge runs at a steady depth below the
-surface, racking back from half-way through the crowd, and at the end to break out, lifting the
-edge to the surface while the rack-back finishes. The crowd is as long as it takes the edge's path
+surface, to rack back once the crowd ends, and to break out, lifting the edge to the surface while
+the rack-back goes on. The crowd is as long as it takes the edge's path
 to cut the cross-section the payload needs, at the material's bulk density across the bucket.
 
 The lift is solved sample by sample from the linkage (:mod:`worksite_engine.vehicle.bucket_pose`):

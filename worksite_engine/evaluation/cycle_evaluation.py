@@ -22,9 +22,11 @@ at that pose gives where the machine must be. In the report's stationary stage t
 creeps forward in 1st gear: its drive, not the lift, pushes the tip into the pile.
 
 Tilt in transport, which the cycle model does not carry: after dumping it returns linearly to level
-over both empty stages; after the dig it holds where the dig left it. The dig leaves the machine
-further into the pile than the plan's (which digs standing); the reference position after it
-carries that offset, fading to none at the dump. Lift: the dig starts with the
+over both empty stages; after the dig it holds where the dig left it. The plan's braking is not
+fed forward while digging: it held a machine that digs standing. The dig leaves the machine
+further into the pile than the plan's; the reference position after it carries that offset,
+fading to none at the dump, and the operator makes it up driving forward to the truck, where it
+watches its position (``end_miss_m`` says how close each run ends). Lift: the dig starts with the
 bucket on the ground (the plan carries it 9 cm up; the replay lowers those in the last second of
 the approach), and transport with lifting starts from where the dig left the lift, the difference
 to the plan fading out over the reverse stage.
@@ -47,7 +49,7 @@ from api_schemas.solution import TransportSolution
 from worksite_engine import api
 from worksite_engine.baseline.engine_speed import EngineSpeedEstimate
 from worksite_engine.baseline.forward_simulation import (
-    PILE_POSITION_GAIN_PER_S,
+    APPROACH_POSITION_GAIN_PER_S,
     BaselineOperator,
     BaselineRun,
     simulate_baseline,
@@ -106,6 +108,16 @@ class CycleEvaluation:
         return float(self.optimized.profile.time_s[-1])
 
     @property
+    def end_miss_m(self) -> tuple[float, float]:
+        """How far (baseline, optimized) end from where their references end, m."""
+
+        def miss(run: BaselineRun) -> float:
+            states, profile = run.trace.states, run.profile
+            return math.hypot(states["x_m"][-1] - profile.x_m[-1], states["y_m"][-1] - profile.y_m[-1])
+
+        return miss(self.baseline), miss(self.optimized)
+
+    @property
     def saving_percent(self) -> float:
         return 100.0 * (1.0 - self.optimized_fuel_g / self.baseline_fuel_g())
 
@@ -161,15 +173,11 @@ def _ramp(t: np.ndarray, start_s: float, end_s: float) -> np.ndarray:
 
 
 def _plan_samples(solution: TransportSolution) -> tuple[dict[str, np.ndarray], np.ndarray]:
-    """The plan's trajectory columns and stage names, one sample per instant (stages share their
-    boundary instant; the later stage's sample is kept)."""
+    """The plan's trajectory columns and stage names. A stage's last node is the next stage's first
+    sample, so each stage runs from its first sample to the next stage's first."""
     assert solution.trajectory is not None
-    t = np.asarray(solution.trajectory["t_s"], dtype=float)
-    keep = np.concatenate([np.diff(t) > 1e-9, [True]])
-    columns = {
-        name: np.asarray(values, dtype=float)[keep] for name, values in solution.trajectory.items() if name != "stage"
-    }
-    return columns, np.asarray(solution.trajectory["stage"])[keep]
+    columns = {name: np.asarray(values, dtype=float) for name, values in solution.trajectory.items() if name != "stage"}
+    return columns, np.asarray(solution.trajectory["stage"])
 
 
 def _reference(
@@ -178,12 +186,12 @@ def _reference(
     """The optimized cycle as the tracking operator's reference (see the module docstring)."""
     traj, stage = _plan_samples(solution)
     t = traj["t_s"]
-    # A stage runs from its first sample to the next stage's first.
     starts = [float(t[stage == name][0]) for name in STAGE_NAMES]
     bounds_by_stage = dict(zip(STAGE_NAMES, zip(starts, [*starts[1:], float(t[-1])], strict=True), strict=True))
     first = lambda name: bounds_by_stage[name][0]  # noqa: E731
     last = lambda name: bounds_by_stage[name][1]  # noqa: E731
-    digging = np.isin(stage, STAGE_NAMES[2:4])
+    # The dig's own nodes, its end (the first sample of reverse 2) included.
+    digging = (t >= first(STAGE_NAMES[2])) & (t <= last(STAGE_NAMES[3]))
 
     speed = traj["speed_m_s"].copy()
     x, y, heading = traj["x_m"].copy(), traj["y_m"].copy(), traj["heading_rad"].copy()
@@ -216,15 +224,15 @@ def _reference(
     fade = 1.0 - _ramp(t, dig_t[-1], last(STAGE_NAMES[4]))
     lift = np.where(after, traj["lift_cylinder_m"] + offset * fade, lift)
     tilt = np.where(after, tilt[dig_index[-1]], tilt)
-    # The machine ends the dig further into the pile than the plan (which digs standing); the way back
-    # makes that up, the position's offset fading to none at the dump.
+    # The machine ends the dig further into the pile than the plan (which digs standing); the way to
+    # the dump makes that up, the reference position's offset fading to none at the dump.
     end = dig_index[-1]
     to_dump = 1.0 - _ramp(t, dig_t[-1], float(t[-1]))
     x = np.where(after, x + (x[end] - traj["x_m"][end]) * to_dump, x)
     y = np.where(after, y + (y[end] - traj["y_m"][end]) * to_dump, y)
 
     payload = scenario.payload_kg * _ramp(t, dig_t[0], dig_t[-1])
-    phase = tuple(STAGE_PHASES[str(s)] for s in stage)
+    phase = tuple(PHASE_NAMES[0] if dig else STAGE_PHASES[str(s)] for s, dig in zip(stage, digging, strict=True))
     return BaselineProfile(
         time_s=t,
         phase=phase,
@@ -270,6 +278,9 @@ def replay_cycle(
     full_fuel = np.maximum(full_load_fuel_mg_per_cycle(machine.engine, machine.engine_map, w), 1e-6)
     throttle = np.clip(traj["fuel_injection_mg_per_cycle"] / full_fuel, 0.0, 1.0)
     brake = traj["brake_torque_n_m"] / machine.driveline.service_brake_capacity_n_m
+    # The plan brakes to hold a machine that digs standing; the replayed machine drives into the pile
+    # there (its speed loop still brakes where it must).
+    brake = np.where(np.isin(profile.phase, PHASE_NAMES[0]), 0.0, brake)
     zeros = np.zeros_like(w)
     estimate = EngineSpeedEstimate(w, w, zeros, zeros, zeros, zeros, zeros)
     operator = PileContactOperator(
@@ -278,7 +289,7 @@ def replay_cycle(
             profile,
             estimate,
             pedal_feed_forward=(throttle, brake),
-            position_gain_per_s=PILE_POSITION_GAIN_PER_S,
+            position_gain_per_s=APPROACH_POSITION_GAIN_PER_S,
         ),
         PileContact(machine, pile),
         scenario.payload_kg,
@@ -299,7 +310,8 @@ def evaluate_cycle(
     pile = pile_placement(scenario, machine)
     profile = baseline_profiles(machine, scene, pile)
     baseline = simulate_baseline(machine, profile, pile=pile, payload_kg=scenario.payload_kg)
-    baseline_payload = _dug_payload_kg(machine, pile, baseline)
+    dump_start = next(start for name, start, _end in profile.phase_bounds_s if name == PHASE_NAMES[3])
+    baseline_payload = _dug_payload_kg(machine, pile, baseline, dump_start)
     solution = api.optimize(scenario)
     if solution.status != "optimal":
         raise CycleEvaluationError(f"the optimized cycle failed: {solution.message}")
@@ -332,10 +344,10 @@ def cycle_evaluation_csv(evaluation: CycleEvaluation) -> str:
     return table_csv(["row", "baseline", "optimized", "benefit_percent"], rows, number_format=".3f")
 
 
-def _dug_payload_kg(machine: MachineParams, pile: PilePlacement, run: BaselineRun) -> float:
-    """The payload a run dug: the fill its tip's recorded path cut (as the contact counted it)."""
+def _dug_payload_kg(machine: MachineParams, pile: PilePlacement, run: BaselineRun, until_s: float) -> float:
+    """The payload a run dug before ``until_s``: the fill its tip's recorded path cut (as the contact counted it)."""
     contact = PileContact(machine, pile)
     names = list(run.trace.states)
-    for k in range(run.trace.t_s.size):
+    for k in np.flatnonzero(run.trace.t_s < until_s):
         contact.step(float(run.trace.t_s[k]), {name: float(run.trace.states[name][k]) for name in names})
     return contact.payload_kg

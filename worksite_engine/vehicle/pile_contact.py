@@ -12,11 +12,13 @@ tip passes under, depth times the tip's advance into the pile, fills the bucket:
 :class:`PileContactOperator` wraps an operator (a simulator ``Controller``) and feeds those forces
 and that payload to the model as its inputs, held over each control step:
 
-* ``bucket_thrust_n`` = F^H, the pile resisting the machine's advance on the driveline (eq. 7, 111);
+* ``bucket_thrust_n`` = F^H while the machine drives forward, the pile resisting its advance on the
+  driveline (eq. 7, 111);
 * ``soil_force_x_n`` = F^H and ``soil_force_y_n`` = -F^N on the tip, through the linkage (eq. 20-21);
 * ``payload_kg`` = bulk density * bucket width * fill area, at most ``max_payload_kg`` (the load the
   operator means to take: what the edge cuts beyond it is shaken off and left), until the operator's
-  own reference payload starts to fall (the dump); from then on the reference's (one dig per replay).
+  own reference payload starts to fall (the dump); from then on the reference's, never more than
+  was carried (one dig per replay).
 
 The tip's sideways offset from the pile's centre line is ignored (both models are planar).
 """
@@ -96,7 +98,11 @@ class PileContact:
             cutting = min((x_m - self._last_x_m) / max(t_s - self._last_t_s, 1e-9) / ADVANCING_M_S, 1.0)
         self._last_x_m, self._last_t_s = x_m, t_s
         force_h, force_n = (cutting * float(f) for f in self.pile.resistance.forces_n(depth))
-        return {"bucket_thrust_n": force_h, "soil_force_x_n": force_h, "soil_force_y_n": -force_n}
+        # On the driveline the pile only resists a machine driving into it: the driveline applies the
+        # thrust against the wheels' direction, so a tip cutting (by the lift) while the machine backs
+        # away must not push it.
+        thrust = force_h if states.get("final_drive_speed_rad_s", 0.0) > 0.0 else 0.0
+        return {"bucket_thrust_n": thrust, "soil_force_x_n": force_h, "soil_force_y_n": -force_n}
 
     @property
     def payload_kg(self) -> float:
@@ -111,6 +117,7 @@ class PileContactOperator:
         self.end_s = operator.end_s
         self._reference_payload_kg = 0.0
         self._dumping = False
+        self._carried_kg = 0.0
 
     def initial_commands(self) -> dict[str, float]:
         return self.operator.initial_commands()
@@ -118,8 +125,11 @@ class PileContactOperator:
     def __call__(self, t_s: float, states: dict[str, float], outputs: dict[str, float]) -> dict[str, float]:
         commands = dict(self.operator(t_s, states, outputs))
         reference = commands.get("payload_kg", 0.0)
-        self._dumping = self._dumping or reference < self._reference_payload_kg - 1e-9
+        if not self._dumping and reference < self._reference_payload_kg - 1e-9:
+            self._dumping = True
+            self._carried_kg = min(self.contact.payload_kg, self.max_payload_kg)
         self._reference_payload_kg = reference
         commands.update(self.contact.step(t_s, states))
-        commands["payload_kg"] = reference if self._dumping else min(self.contact.payload_kg, self.max_payload_kg)
+        carried = min(self.contact.payload_kg, self.max_payload_kg)
+        commands["payload_kg"] = min(reference, self._carried_kg) if self._dumping else carried
         return commands
