@@ -116,7 +116,7 @@ class BaselineOperator:
         tracks the reference engine speed as a human operator would. ``position_gain_per_s``: in the
         APPROACH_PHASES the reference speed is corrected by this much per metre the machine is behind (or
         ahead of) its reference position along its heading, as a driver who watches where the bucket
-        will meet the pile does; 0 tracks speed only."""
+        will meet the pile or the truck does; 0 tracks speed only."""
         self.machine, self.profile, self.estimate = machine, profile, estimate
         self._pedals = pedal_feed_forward
         self._position_gain_per_s = position_gain_per_s

@@ -6,8 +6,8 @@ simulation models do not: their tip follows from the machine's pose and the two 
 step, to the pile's frame (distance from the toe along the pile's heading, height above the
 ground), and from the cutting depth max(h(x) - z, 0) (the ground itself is not dug) gives the
 pile's resistance with the same :class:`~worksite_engine.soil.resistance.PileResistance` the
-optimizer prices. The material the
-tip passes under, depth times the tip's advance into the pile, fills the bucket: the payload.
+optimizer prices. The material the tip passes under, depth times the tip's advance into the pile,
+fills the bucket: the payload.
 
 :class:`PileContactOperator` wraps an operator (a simulator ``Controller``) and feeds those forces
 and that payload to the model as its inputs, held over each control step:
