@@ -20,13 +20,12 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq
 
 from worksite_engine.baseline.motion import SampledMove, Trapezoid
 from worksite_engine.baseline.scene import BaselineScene
 from worksite_engine.errors import ScenarioError
 from worksite_engine.soil.pile_profiles import fill_area_m2
-from worksite_engine.vehicle.bucket_pose import level_tilt_cylinder_m, tip_ahead_m, tip_height_m
+from worksite_engine.vehicle.bucket_pose import level_tilt_cylinder_m, lift_for_tip_height, tip_pose_m
 from worksite_engine.vehicle.hydraulics import cylinder_areas_m2
 from worksite_engine.vehicle.params import MachineParams
 from worksite_engine.vehicle.pile_contact import PilePlacement
@@ -50,17 +49,11 @@ class PileDig:
 def _lift_for_cut(machine: MachineParams, pile: PilePlacement, advance_m: float, tilt_m: float, cut_m: float) -> float:
     """Lift extension putting the tip ``cut_m`` below the surface (or on the ground) where it then is."""
     reach = machine.geometry.bucket_reach_m
-    stroke = machine.linkage.lift_cylinder_stroke_m
 
-    def miss(lift_m: float) -> float:
-        x_m = advance_m + tip_ahead_m(machine, lift_m, tilt_m) - reach
-        return tip_height_m(machine, lift_m, tilt_m) - (float(pile.profile.height_m(x_m)) - cut_m)
+    def target_m(ahead_m: float) -> float:
+        return float(pile.profile.height_m(advance_m + ahead_m - reach)) - cut_m
 
-    if miss(0.0) >= 0.0:
-        return 0.0
-    if miss(stroke) <= 0.0:
-        return stroke
-    return float(brentq(miss, 0.0, stroke, xtol=1e-7))
+    return lift_for_tip_height(machine, target_m, tilt_m, xtol_m=1e-7)
 
 
 def _spare_lift_speed_m_s(machine: MachineParams, tilt_speed_m_s: np.ndarray) -> np.ndarray:
@@ -80,7 +73,8 @@ def _dig(scene: BaselineScene, machine: MachineParams, pile: PilePlacement, crow
     duration = max(crowd.duration_s + scene.break_out_s, tilt.end_s)
     tau = np.linspace(0.0, duration, int(math.ceil(duration / _STEP_S)) + 1)
     advance = crowd.evaluate(tau)[0]
-    tilt_m = level + tilt.evaluate(tau)[0]
+    tilt_moved_m, tilt_speed_m_s, _ = tilt.evaluate(tau)
+    tilt_m = level + tilt_moved_m
     # The full cut while crowding (the bucket stays on the ground until the surface is that far above
     # the edge), then out to the surface.
     break_out = np.clip((tau - crowd.duration_s) / scene.break_out_s, 0.0, 1.0)
@@ -89,15 +83,14 @@ def _dig(scene: BaselineScene, machine: MachineParams, pile: PilePlacement, crow
     # The operator moves the lift no faster than the scene's raise and lower speeds, and while racking
     # back raises it only with the flow the tilt leaves of the pump's (at high idle, 10 % kept for
     # steering); where the surface rises faster the cut runs deeper for a while.
-    raise_m_s = np.minimum(scene.lift_raise_speed_m_s, _spare_lift_speed_m_s(machine, tilt.evaluate(tau)[1]))
+    raise_m_s = np.minimum(scene.lift_raise_speed_m_s, _spare_lift_speed_m_s(machine, tilt_speed_m_s))
     lift = np.zeros_like(tau)
     for k in range(1, tau.size):
         dt = tau[k] - tau[k - 1]
         lift[k] = np.clip(wanted[k], lift[k - 1] - scene.lift_lower_speed_m_s * dt, lift[k - 1] + raise_m_s[k] * dt)
     reach = machine.geometry.bucket_reach_m
-    path_x = [a + tip_ahead_m(machine, lf, t) - reach for a, lf, t in zip(advance, lift, tilt_m, strict=True)]
-    path_z = [tip_height_m(machine, lf, t) for lf, t in zip(lift, tilt_m, strict=True)]
-    area = fill_area_m2(pile.profile, path_x, path_z)
+    tip = np.array([tip_pose_m(machine, lf, t) for lf, t in zip(lift, tilt_m, strict=True)])
+    area = fill_area_m2(pile.profile, (advance + tip[:, 0] - reach).tolist(), tip[:, 1].tolist())
     return PileDig(crowd, SampledMove(tau, lift), tilt, duration, float(lift[-1]), area)
 
 

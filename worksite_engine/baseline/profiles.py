@@ -86,6 +86,10 @@ class BaselineProfile:
     def duration_s(self) -> float:
         return float(self.time_s[-1])
 
+    def phase_window_s(self, name: str) -> tuple[float, float]:
+        """(start, end) of phase ``name``, s."""
+        return next((start, end) for phase, start, end in self.phase_bounds_s if phase == name)
+
     def phase_mask(self, name: str) -> np.ndarray:
         return np.array([p == name for p in self.phase])
 

@@ -39,15 +39,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
-from api_schemas.cycle_scenario import CycleScenario
+from api_schemas.cycle_scenario import CycleScenario, CycleWeights, DumpPose, PileSpec
 from api_schemas.evaluation import EvaluationScenario
 from api_schemas.solution import TransportSolution
 from worksite_engine import api
-from worksite_engine.baseline.engine_speed import EngineSpeedEstimate
 from worksite_engine.baseline.forward_simulation import (
     APPROACH_POSITION_GAIN_PER_S,
     BaselineOperator,
@@ -57,6 +55,7 @@ from worksite_engine.baseline.forward_simulation import (
 from worksite_engine.baseline.profiles import PHASE_NAMES, BaselineProfile, baseline_profiles, dump_lift_cylinder_m
 from worksite_engine.baseline.scene import BaselineScene
 from worksite_engine.errors import WorksiteError
+from worksite_engine.evaluation.plan_replay import plan_engine_speed, plan_pedals, state_at
 from worksite_engine.evaluation.transport_evaluation import baseline_scene
 from worksite_engine.optimal_control.loading_cycle import CARRY_LIFT_CYLINDER_M, STAGE_NAMES, pile_setting
 from worksite_engine.trajectory_files import table_csv
@@ -65,7 +64,6 @@ from worksite_engine.vehicle.machine_assembly import machine_model
 from worksite_engine.vehicle.machine_simulation import simulate_machine
 from worksite_engine.vehicle.params import MachineParams, load_machine
 from worksite_engine.vehicle.pile_contact import PileContact, PileContactOperator, PilePlacement
-from worksite_engine.vehicle.powertrain import full_load_fuel_mg_per_cycle
 
 # The baseline phase each cycle stage replays as (the operator picks its gear by phase).
 STAGE_PHASES = dict(
@@ -130,30 +128,28 @@ class CycleEvaluation:
         return [*rows, ("total", self.baseline_fuel_g(), self.optimized_fuel_g)]
 
 
-def cycle_scenario(
-    machine: MachineParams, scene: BaselineScene, template: CycleScenario | None = None
-) -> CycleScenario:
-    """The cycle the optimizer solves for the baseline's scene (``template`` gives the rest: weights, pile shape...)."""
+def cycle_scenario(machine: MachineParams, scene: BaselineScene, weights: CycleWeights | None = None) -> CycleScenario:
+    """The cycle the optimizer solves for the baseline's scene: the report's parabola of moist gravel
+    (the cycle scenarios' defaults), its toe one reach ahead of the dig start, dumping at the dump point."""
     reach = machine.geometry.bucket_reach_m
-    base: dict[str, Any] = (
-        template.model_dump(mode="json") if template is not None else {"kind": "cycle", "material": "gravel"}
+    return CycleScenario(
+        kind="cycle",
+        name="evaluation-cycle",
+        machine=machine.model_id,
+        payload_kg=scene.payload_kg,
+        pile=PileSpec(
+            x_m=scene.pile_x_m + reach * math.cos(scene.pile_heading_rad),
+            y_m=scene.pile_y_m + reach * math.sin(scene.pile_heading_rad),
+            heading_rad=scene.pile_heading_rad,
+        ),
+        dump=DumpPose(
+            x_m=scene.dump_x_m,
+            y_m=scene.dump_y_m,
+            heading_rad=scene.dump_heading_rad,
+            lift_cylinder_m=dump_lift_cylinder_m(machine, scene.dump_pin_height_m),
+        ),
+        weights=weights or CycleWeights(),
     )
-    pile: dict[str, Any] = dict(base.get("pile", {"profile": "parabola"}))
-    pile.update(
-        x_m=scene.pile_x_m + reach * math.cos(scene.pile_heading_rad),
-        y_m=scene.pile_y_m + reach * math.sin(scene.pile_heading_rad),
-        heading_rad=scene.pile_heading_rad,
-    )
-    dump = {
-        "x_m": scene.dump_x_m,
-        "y_m": scene.dump_y_m,
-        "heading_rad": scene.dump_heading_rad,
-        "lift_cylinder_m": dump_lift_cylinder_m(machine, scene.dump_pin_height_m),
-    }
-    return CycleScenario.model_validate(
-        {**base, "name": "evaluation-cycle", "machine": machine.model_id, "payload_kg": scene.payload_kg,
-         "pile": pile, "dump": dump}
-    )  # fmt: skip
 
 
 def pile_placement(scenario: CycleScenario, machine: MachineParams) -> PilePlacement:
@@ -273,16 +269,12 @@ def replay_cycle(
 ) -> tuple[BaselineRun, float]:
     """Replay ``solution`` on the full-order model from ``start_state`` (placed at the plan's start pose)."""
     profile = _reference(machine, scenario, solution, start_state["tilt_cylinder_m"])
-    traj, _stage = _plan_samples(solution)
-    w = traj["engine_speed_rad_s"]
-    full_fuel = np.maximum(full_load_fuel_mg_per_cycle(machine.engine, machine.engine_map, w), 1e-6)
-    throttle = np.clip(traj["fuel_injection_mg_per_cycle"] / full_fuel, 0.0, 1.0)
-    brake = traj["brake_torque_n_m"] / machine.driveline.service_brake_capacity_n_m
+    assert solution.trajectory is not None
+    throttle, brake = plan_pedals(machine, solution.trajectory)
     # The plan brakes to hold a machine that digs standing; the replayed machine drives into the pile
     # there (its speed loop still brakes where it must).
     brake = np.where(np.isin(profile.phase, PHASE_NAMES[0]), 0.0, brake)
-    zeros = np.zeros_like(w)
-    estimate = EngineSpeedEstimate(w, w, zeros, zeros, zeros, zeros, zeros)
+    estimate = plan_engine_speed(solution.trajectory)
     operator = PileContactOperator(
         BaselineOperator(
             machine,
@@ -302,39 +294,26 @@ def replay_cycle(
 
 
 def evaluate_cycle(
-    machine_id: str = "reference-midsize", scene: BaselineScene | None = None, template: CycleScenario | None = None
+    machine_id: str = "reference-midsize", scene: BaselineScene | None = None, weights: CycleWeights | None = None
 ) -> CycleEvaluation:
     machine = load_machine(machine_id)
     scene = scene or BaselineScene()
-    scenario = cycle_scenario(machine, scene, template)
+    scenario = cycle_scenario(machine, scene, weights)
     pile = pile_placement(scenario, machine)
     profile = baseline_profiles(machine, scene, pile)
     baseline = simulate_baseline(machine, profile, pile=pile, payload_kg=scenario.payload_kg)
-    dump_start = next(start for name, start, _end in profile.phase_bounds_s if name == PHASE_NAMES[3])
-    baseline_payload = _dug_payload_kg(machine, pile, baseline, dump_start)
+    baseline_payload = _dug_payload_kg(machine, pile, baseline, profile.phase_window_s(PHASE_NAMES[3])[0])
     solution = api.optimize(scenario)
     if solution.status != "optimal":
         raise CycleEvaluationError(f"the optimized cycle failed: {solution.message}")
-    after_dump = next(start for name, start, _end in profile.phase_bounds_s if name == PHASE_NAMES[4])
-    k = int(np.searchsorted(baseline.trace.t_s, after_dump))
-    start = {name: float(values[k]) for name, values in baseline.trace.states.items()}
+    start = state_at(baseline.trace, profile.phase_window_s(PHASE_NAMES[4])[0])
     optimized, payload = replay_cycle(machine, scenario, solution, start, pile)
     return CycleEvaluation(scenario, baseline, baseline_payload, solution, optimized, payload)
 
 
 def evaluate_cycle_scenario(scenario: EvaluationScenario) -> CycleEvaluation:
     """``worksite evaluate-cycle``: an evaluation file's scene, machine and cycle weights."""
-    template = CycleScenario.model_validate(
-        {
-            "kind": "cycle",
-            "machine": scenario.machine,
-            "payload_kg": max(scenario.scene.payload_kg, 1.0),
-            "pile": {"x_m": 0.0, "y_m": 0.0, "heading_rad": 0.0},
-            "dump": {"x_m": 10.0, "y_m": 0.0, "heading_rad": 0.0},
-            "weights": scenario.cycle_weights.model_dump(),
-        }
-    )
-    return evaluate_cycle(scenario.machine, baseline_scene(scenario.scene), template)
+    return evaluate_cycle(scenario.machine, baseline_scene(scenario.scene), scenario.cycle_weights)
 
 
 def cycle_evaluation_csv(evaluation: CycleEvaluation) -> str:

@@ -31,17 +31,16 @@ from api_schemas.evaluation import EvaluationScenario, EvaluationScene
 from api_schemas.scenario import EndPose, StartPose, TransportBounds, TransportScenario, Weights
 from api_schemas.solution import TransportSolution
 from worksite_engine import api
-from worksite_engine.baseline.engine_speed import EngineSpeedEstimate
 from worksite_engine.baseline.forward_simulation import BaselineOperator, BaselineRun, simulate_baseline
 from worksite_engine.baseline.profiles import PHASE_NAMES, BaselineProfile, baseline_profiles
 from worksite_engine.baseline.scene import BaselineScene
 from worksite_engine.baseline.testbed_replay import TestbedReplay, replay_on_testbed
 from worksite_engine.errors import WorksiteError
+from worksite_engine.evaluation.plan_replay import plan_engine_speed, plan_pedals, state_at
 from worksite_engine.trajectory_files import table_csv
 from worksite_engine.vehicle.machine_assembly import machine_model
 from worksite_engine.vehicle.machine_simulation import simulate_machine
 from worksite_engine.vehicle.params import MachineParams, load_machine
-from worksite_engine.vehicle.powertrain import full_load_fuel_mg_per_cycle
 
 LOADED_PHASES = (PHASE_NAMES[1], PHASE_NAMES[2])  # transport with lifting: drive back, drive forward lifting
 EMPTY_PHASES = (PHASE_NAMES[4], PHASE_NAMES[5])  # transport after dumping
@@ -115,8 +114,7 @@ class TransportEvaluation:
 
 
 def _phase_window(profile: BaselineProfile, phases: tuple[str, ...]) -> tuple[float, float]:
-    bounds = {name: (start, end) for name, start, end in profile.phase_bounds_s}
-    return bounds[phases[0]][0], bounds[phases[-1]][1]
+    return profile.phase_window_s(phases[0])[0], profile.phase_window_s(phases[-1])[1]
 
 
 def _pose(profile: BaselineProfile, t_s: float) -> tuple[float, float, float, float]:
@@ -152,7 +150,7 @@ def _scenario(
 
 def _reference_from_solution(
     solution: TransportSolution, payload_kg: float, phases: tuple[str, ...]
-) -> tuple[BaselineProfile, EngineSpeedEstimate]:
+) -> BaselineProfile:
     """The optimizer's trajectory as the tracking operator's reference (tilt held, payload constant)."""
     assert solution.trajectory is not None
     traj = {name: np.asarray(values) for name, values in solution.trajectory.items() if name != "stage"}
@@ -162,7 +160,7 @@ def _reference_from_solution(
     switch = next(k for k, s in enumerate(stage) if s == "forward")
     bounds = ((phases[0], float(t[0]), float(t[switch])), (phases[1], float(t[switch]), float(t[-1])))
     zeros = np.zeros_like(t)
-    profile = BaselineProfile(
+    return BaselineProfile(
         time_s=t,
         phase=names,
         phase_bounds_s=bounds,
@@ -182,9 +180,6 @@ def _reference_from_solution(
         dump_x_m=math.nan,
         dump_y_m=math.nan,
     )
-    w = traj["engine_speed_rad_s"]
-    estimate = EngineSpeedEstimate(w, w, zeros, zeros, zeros, zeros, zeros)
-    return profile, estimate
 
 
 def _replay(
@@ -199,20 +194,16 @@ def _replay(
     solution = api.optimize(scenario)
     if solution.status != "optimal":
         raise EvaluationError(f"the optimized {lift} transport ({' + '.join(phases)}) failed: {solution.message}")
-    profile, estimate = _reference_from_solution(solution, payload_kg, phases)
-    start_s = _phase_window(baseline.profile, phases)[0]
-    k = int(np.searchsorted(baseline.trace.t_s, start_s))
+    profile = _reference_from_solution(solution, payload_kg, phases)
+    state = state_at(baseline.trace, _phase_window(baseline.profile, phases)[0])
     model = machine_model(machine, "full")
-    start_state = np.array([baseline.trace.states[name][k] for name in model.state_names])
-    tilt = float(baseline.trace.states["tilt_cylinder_m"][k])
-    profile = replace(profile, tilt_cylinder_m=np.full_like(profile.time_s, tilt))
-    traj = solution.trajectory
-    assert traj is not None
-    speed = np.asarray(traj["engine_speed_rad_s"])
-    full_fuel = np.maximum(full_load_fuel_mg_per_cycle(machine.engine, machine.engine_map, speed), 1e-6)
-    throttle = np.clip(np.asarray(traj["fuel_injection_mg_per_cycle"]) / full_fuel, 0.0, 1.0)
-    brake = np.asarray(traj["brake_torque_n_m"]) / machine.driveline.service_brake_capacity_n_m
-    operator = BaselineOperator(machine, profile, estimate, pedal_feed_forward=(throttle, brake))
+    start_state = np.array([state[name] for name in model.state_names])
+    profile = replace(profile, tilt_cylinder_m=np.full_like(profile.time_s, state["tilt_cylinder_m"]))
+    assert solution.trajectory is not None
+    estimate = plan_engine_speed(solution.trajectory)
+    operator = BaselineOperator(
+        machine, profile, estimate, pedal_feed_forward=plan_pedals(machine, solution.trajectory)
+    )
     trace = simulate_machine(model, operator, initial_state=start_state)  # type: ignore[arg-type]
     run = BaselineRun.from_trace(profile, estimate, trace)
     return PhaseReplay(solution=solution, run=run, testbed=replay_on_testbed(machine, run, runs=5))

@@ -16,6 +16,7 @@ curled up (racked back); the linkage's own orientation is tip-down positive.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from functools import cache
 
 import numpy as np
@@ -45,18 +46,21 @@ def _mount_offset_m(machine: MachineParams) -> float:
     return machine.geometry.bucket_reach_m - float(level_x_m)
 
 
+def tip_pose_m(machine: MachineParams, lift_m: float, tilt_m: float) -> tuple[float, float]:
+    """(distance of the bucket tip ahead of the machine's reference point, its height above level ground), m."""
+    link = machine.linkage
+    x_m, y_m = tip_position_m(link, link.lift_cylinder_min_length_m + lift_m, link.tilt_cylinder_min_length_m + tilt_m)
+    return float(x_m) + _mount_offset_m(machine), float(height_above_ground_m(link, y_m))
+
+
 def tip_ahead_m(machine: MachineParams, lift_m: float, tilt_m: float) -> float:
     """Distance of the bucket tip ahead of the machine's reference point, m."""
-    link = machine.linkage
-    x_m, _ = tip_position_m(link, link.lift_cylinder_min_length_m + lift_m, link.tilt_cylinder_min_length_m + tilt_m)
-    return float(x_m) + _mount_offset_m(machine)
+    return tip_pose_m(machine, lift_m, tilt_m)[0]
 
 
 def tip_height_m(machine: MachineParams, lift_m: float, tilt_m: float) -> float:
     """Height of the bucket tip above level ground, m."""
-    link = machine.linkage
-    _, y_m = tip_position_m(link, link.lift_cylinder_min_length_m + lift_m, link.tilt_cylinder_min_length_m + tilt_m)
-    return float(height_above_ground_m(link, y_m))
+    return tip_pose_m(machine, lift_m, tilt_m)[1]
 
 
 def bucket_pitch_rad(machine: MachineParams, lift_m: float, tilt_m: float) -> float:
@@ -96,15 +100,23 @@ def cylinders_for_tip(
     return float(fit.x[0]), float(fit.x[1])
 
 
-def lift_for_tip_height(machine: MachineParams, height_m: float, tilt_m: float) -> float:
-    """Lift extension (m) that puts the tip at ``height_m`` at tilt extension ``tilt_m`` (clipped to the stroke)."""
+def lift_for_tip_height(
+    machine: MachineParams, height_m: float | Callable[[float], float], tilt_m: float, xtol_m: float = 1e-9
+) -> float:
+    """Lift extension (m) that puts the tip at ``height_m`` at tilt extension ``tilt_m`` (clipped to the stroke).
+
+    ``height_m`` may depend on where the tip then is: a function of its distance ahead of the
+    reference point (the lift swings the tip forward as it raises it).
+    """
     stroke = machine.linkage.lift_cylinder_stroke_m
+    target = height_m if callable(height_m) else (lambda _ahead_m: height_m)
 
     def miss(lift_m: float) -> float:
-        return tip_height_m(machine, lift_m, tilt_m) - height_m
+        ahead, height = tip_pose_m(machine, lift_m, tilt_m)
+        return height - target(ahead)
 
     if miss(0.0) >= 0.0:
         return 0.0
     if miss(stroke) <= 0.0:
         return stroke
-    return float(brentq(miss, 0.0, stroke, xtol=1e-9))
+    return float(brentq(miss, 0.0, stroke, xtol=xtol_m))

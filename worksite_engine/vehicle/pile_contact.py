@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 
 from worksite_engine.soil.pile_profiles import PileProfile
 from worksite_engine.soil.resistance import PileResistance
-from worksite_engine.vehicle.bucket_pose import tip_ahead_m, tip_height_m
+from worksite_engine.vehicle.bucket_pose import tip_pose_m
 from worksite_engine.vehicle.machine_simulation import Controller
 from worksite_engine.vehicle.params import MachineParams
 
@@ -67,19 +67,20 @@ class PileContact:
 
     def tip_in_pile_m(self, states: dict[str, float]) -> tuple[float, float, float]:
         """(distance from the toe into the pile, height above the ground, offset across it) of the tip, m."""
-        lift, tilt = states["lift_cylinder_m"], states["tilt_cylinder_m"]
-        ahead = tip_ahead_m(self.machine, lift, tilt)
+        ahead, height = tip_pose_m(self.machine, states["lift_cylinder_m"], states["tilt_cylinder_m"])
         heading = states["heading_rad"]
         tip_x = states["x_m"] + ahead * math.cos(heading) - self.pile.toe_x_m
         tip_y = states["y_m"] + ahead * math.sin(heading) - self.pile.toe_y_m
         along = tip_x * math.cos(self.pile.heading_rad) + tip_y * math.sin(self.pile.heading_rad)
         across = -tip_x * math.sin(self.pile.heading_rad) + tip_y * math.cos(self.pile.heading_rad)
-        return along, tip_height_m(self.machine, lift, tilt), across
+        return along, height, across
 
     def depth_m(self, states: dict[str, float]) -> float:
         """Material above the tip, max(h(x) - max(z, 0), 0): zero beside the pile, and the site's
         floor is not dug (a tip below grade cuts only the pile above the ground)."""
-        x_m, z_m, across_m = self.tip_in_pile_m(states)
+        return self._depth_at_m(*self.tip_in_pile_m(states))
+
+    def _depth_at_m(self, x_m: float, z_m: float, across_m: float) -> float:
         if abs(across_m) > self.pile.half_width_m:
             return 0.0
         return max(float(self.pile.profile.height_m(x_m)) - max(z_m, 0.0), 0.0)
@@ -90,8 +91,8 @@ class PileContact:
         The pile resists a tip that cuts into it: the forces are scaled by the tip's advance speed
         over ADVANCING_M_S (up to 1), so a bucket standing or backing out of the pile meets none.
         """
-        x_m = self.tip_in_pile_m(states)[0]
-        depth = self.depth_m(states)
+        x_m, z_m, across_m = self.tip_in_pile_m(states)
+        depth = self._depth_at_m(x_m, z_m, across_m)
         cutting = 0.0
         if self._last_x_m is not None and x_m > self._last_x_m:
             self.fill_area_m2 += depth * (x_m - self._last_x_m)
