@@ -216,9 +216,10 @@ def test_the_separately_solved_phases_lead_to_the_same_optimum(reference) -> Non
 
 def test_a_failed_start_from_the_geometric_guess_restarts_from_the_solved_phases(reference) -> None:
     # The reference cycle needs about 90 iterations from the geometric guess, while each phase and the
-    # combined solve from the phases need fewer than 80: a budget of 80 makes the first start fail.
+    # combined solve from the phases need fewer than 85 (82 for the combined): a budget of 85 makes the
+    # first start fail and the restart succeed.
     scenario, unconstrained = reference
-    tight = scenario.model_copy(update={"solver": scenario.solver.model_copy(update={"max_iterations": 80})})
+    tight = scenario.model_copy(update={"solver": scenario.solver.model_copy(update={"max_iterations": 85})})
     solution = solve_cycle(tight)
     assert "restarting from the separately solved phases" in solution.message
     assert solution.ok and solution.verification is not None and solution.verification.passed

@@ -156,7 +156,9 @@ def test_return_trip_lowering_the_empty_bucket_solves_and_verifies(reference_doc
     assert result.verification is not None and result.verification.passed
     lift_speed = np.array(result.trajectory["lift_cylinder_speed_m_s"])
     assert np.all(lift_speed <= 1e-6) and lift_speed.min() < 0
-    assert np.all(np.array(result.trajectory["main_pump_torque_n_m"]) == 0.0)
+    # The pump's only load is the steering: no lifting work while the bucket comes down.
+    main_pump = np.array(result.trajectory["main_pump_torque_n_m"])
+    assert np.all(main_pump == np.array(result.trajectory["steering_pump_torque_n_m"]))
 
 
 def test_a_warm_start_that_fails_falls_back_to_a_cold_start(reference_scenario: TransportScenario) -> None:

@@ -163,6 +163,7 @@ def test_engine_and_final_drive_accelerations_match_eq_29_and_37_by_hand(
     lift_mass = machine.mass.bucket_mass_kg + payload
     r = lift.lift_linkage_ratio
     t_main_pump = lift_mass * r * (G + r * lift_accel) * lift_speed / (lift.lift_system_efficiency * w_e)
+    t_main_pump += _steering_pump_power_w(machine, 0.0) / w_e  # the steering at rest draws ~18 W
     d_w_e = (t_engine - t_pump - t_main_pump - e.brake_pump_torque_n_m) / e.lumped_inertia_kg_m2
     d_w_f = (k * t_turbine - _rolling_torque(machine, payload) - brake) / _final_drive_inertia(machine, payload)
 
@@ -369,6 +370,30 @@ def test_no_torque_at_speed_ratio_one(machine: MachineParams, model: ControlMode
 def test_a_lowering_stage_does_no_lifting_work(model: ControlModel) -> None:
     x = _state(engine_speed=150.0, final_drive_speed=20.0, lift=0.5, lift_speed=-0.1)
     lowering = _outputs(model, x, _controls(fuel=30.0), _params(payload=0.0, lift_pumping=0.0))
-    assert lowering["main_pump_torque_n_m"] == 0.0
+    assert lowering["main_pump_torque_n_m"] == lowering["steering_pump_torque_n_m"]
     lifting = _outputs(model, _state(lift_speed=0.1), _controls(fuel=30.0), _params(payload=0.0))
-    assert lifting["main_pump_torque_n_m"] > 0.0
+    assert lifting["main_pump_torque_n_m"] > lifting["steering_pump_torque_n_m"]
+
+
+def _steering_pump_power_w(machine: MachineParams, rate_rad_s: float) -> float:
+    """The steering's pump power by hand: line pressure from B_s and f_s plus the LS margin, times the flow."""
+    steer, pump = machine.steering, machine.main_pump
+    area = math.pi / 4 * (2 * steer.cylinder_bore_m**2 - steer.cylinder_rod_diameter_m**2)
+    speed = math.hypot(steer.articulation_lever_arm_m * rate_rad_s, 1e-3)  # |v| rounded over 1 mm/s
+    line_pa = (steer.cylinder_viscous_damping_n_s_m * speed + steer.cylinder_coulomb_friction_n) / area
+    flow = area * speed / steer.gerotor_volumetric_efficiency
+    return (line_pa + pump.load_sensing_margin_pa) * flow / (pump.volumetric_efficiency * pump.mechanical_efficiency)
+
+
+@pytest.mark.parametrize("rate_rad_s", [-0.436, 0.1, 0.3])
+def test_steering_loads_the_pump_with_its_damping_and_the_margin(
+    machine: MachineParams, model: ControlModel, rate_rad_s: float
+) -> None:
+    w_e = 150.0
+    out = _outputs(model, _state(engine_speed=w_e), _controls(steering_rate=rate_rad_s), _params(lift_pumping=0.0))
+    expected_w = _steering_pump_power_w(machine, rate_rad_s)
+    assert out["steering_pump_torque_n_m"] * w_e == pytest.approx(expected_w, rel=1e-9)
+    assert out["main_pump_torque_n_m"] == pytest.approx(out["steering_pump_torque_n_m"], rel=1e-12)
+    # 0.3 rad/s by hand: v = 0.078 m/s, 5.15 MPa on 64.4 cm^2, 0.52 L/s at 7.15 MPa over 0.874: 4.24 kW.
+    if rate_rad_s == 0.3:
+        assert expected_w == pytest.approx(4240.0, rel=2e-3)

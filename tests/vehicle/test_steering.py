@@ -23,6 +23,7 @@ import numpy as np
 import pytest
 
 from worksite_engine.errors import MachineModelError
+from worksite_engine.vehicle.control_models import steering_pump_power_w
 from worksite_engine.vehicle.params import available_machines, load_machine
 from worksite_engine.vehicle.steering import (
     FULL_STEERING_STATE_NAMES,
@@ -407,3 +408,36 @@ def test_relief_valve_limits_the_chamber_pressure(params: SteeringParams, reduce
     expected = relief + RELIEF_CORNER_PA / 2 + eta * q_cf / gain
     np.testing.assert_allclose(p_1[on_stop], expected, rtol=0.005)
     assert np.all(np.abs(p_1[on_stop] / relief - 1.0) < 0.03)  # near the setting
+
+
+# --- the control-oriented steering load ------------------------------------------------------------------------------
+
+
+@MODELS
+# (wheel speed, how long it turns): the frame rings on its oil columns (~4 Hz, damping ratio ~0.1) for about
+# a second; at 1.25 rev/s (0.36 rad/s) it reaches its stop after about 2 s.
+@pytest.mark.parametrize(("wheel_rev_s", "duration_s"), [(0.75, 3.0), (1.25, 1.8)])
+def test_control_model_steering_power_matches_a_steady_turn(
+    reduced: bool, wheel_rev_s: float, duration_s: float
+) -> None:
+    """The optimizer's steering pump power (control_models.steering_pump_power_w) against this circuit turning
+    steadily: the cylinders' pressure difference from the damping and friction, the supply flow from their speed.
+    The control model leaves out the return path's drop (line 2 above tank), which is checked to be small."""
+    machine = load_machine("reference-midsize")
+    run = simulate(machine.steering, [Segment(duration_s, 2.0 * math.pi * wheel_rev_s)], reduced=reduced)
+    steady = run.window(duration_s - 0.5, duration_s)
+    rate = float(np.mean(run.output("articulation_rate_rad_s")[steady]))
+    line_1, line_2 = (
+        float(np.mean(run.output(name)[steady])) for name in ("chamber_1_pressure_pa", "chamber_2_pressure_pa")
+    )
+    flow = float(np.mean(run.output("supply_flow_m3_s")[steady]))
+    assert rate == pytest.approx(0.29 * wheel_rev_s, rel=0.03)  # 0.22 and 0.36 rad/s of articulation
+    pump = machine.main_pump
+    circuit_w = (
+        (line_1 - line_2 + pump.load_sensing_margin_pa)
+        * flow
+        / (pump.volumetric_efficiency * pump.mechanical_efficiency)
+    )
+    assert float(steering_pump_power_w(machine, rate)) == pytest.approx(circuit_w, rel=0.01)
+    # What it leaves out: the return path holds line 2 some 5 bar above tank, against 38-61 bar across the pistons.
+    assert line_2 - TANK_PA < 0.15 * (line_1 - line_2)

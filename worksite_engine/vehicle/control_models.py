@@ -43,6 +43,22 @@ Resolved gaps of the report (see docs/model-decisions.md for the full list):
   eq. 29's constant brake-pump term).
 * u_s is a steering *rate* (rad/s), since eq. 44 integrates it once; the
   report's "rad/s^2" label is a slip.
+* Steering's pump load (not in eq. 29-48, which price no steering). The
+  steering unit draws on the main pump through the priority valve; the full
+  model's steering cylinders meet a damping B_s (seal friction and the tyres'
+  rate-dependent scrub) and a Coulomb friction f_s (eq. 19). In steady
+  articulation the pump delivers the cylinders' flow A_s |r u_s| / eta_wv at
+  their line pressure (B_s |r u_s| + f_s) / A_s plus its load-sensing margin
+  (:func:`steering_pump_power_w`). The power grows with the square of the rate:
+  at the 0.436 rad/s bound it is 8 kW (7.4 MPa across the pistons, 0.75 L/s).
+  The full model's steady turns at 0.22 and 0.36 rad/s give the same pressure
+  difference and flow to 1 % (tests/vehicle/test_steering.py). Left out: the
+  frames' inertia (0.6 kJ per swing), the steering valve's return path (it
+  holds the outlet line ~5 bar above tank, against 38-62 bar across the
+  pistons in those turns), and the pressure the steering forces
+  on a lift or tilt function running at the same time (the pump then delivers
+  their flow at the higher of the two pressures; lowering the empty bucket
+  while steering hard costs the full model up to 20 kW).
 """
 
 from __future__ import annotations
@@ -76,6 +92,8 @@ TRANSPORT_PARAMETER_NAMES: tuple[str, ...] = ("payload_kg", "gear_direction", "l
 # Typical magnitudes, used to scale the optimizer's decision variables to order one.
 TRANSPORT_STATE_SCALE: tuple[float, ...] = (100.0, 100.0, 10.0, 10.0, 1.0, 1.0, 1.0, 1.0)
 TRANSPORT_CONTROL_SCALE: tuple[float, ...] = (100.0, 1.0, 1.0, 1000.0)
+# Steering-cylinder speed over which |v| is rounded in the steering's pump power (0.004 rad/s of articulation).
+STEERING_SPEED_SMOOTHING_M_S = 1e-3
 TRANSPORT_OUTPUT_NAMES: tuple[str, ...] = (
     "speed_m_s",
     "fuel_rate_g_s",
@@ -85,7 +103,25 @@ TRANSPORT_OUTPUT_NAMES: tuple[str, ...] = (
     "main_pump_torque_n_m",
     "load_torque_n_m",
     "speed_ratio",
+    "steering_pump_torque_n_m",
 )
+
+
+def steering_pump_power_w(machine: MachineParams, steering_rate_rad_s: ca.SX) -> ca.SX:
+    """Main-pump power the steering circuit draws to articulate at ``steering_rate_rad_s`` (see the module docstring).
+
+    The steering cylinders' speed v = r * rate meets the full model's damping B_s and seal friction f_s
+    (eq. 19, :mod:`~worksite_engine.vehicle.steering`), so the line pressure is (B_s |v| + f_s) / A_s. The
+    load-sensing pump delivers the steering unit's flow A_s |v| / eta_wv at that pressure plus its margin.
+    """
+    steer, pump = machine.steering, machine.main_pump
+    area_m2 = steer.cylinder_effective_area_m2
+    # |v|, rounded over STEERING_SPEED_SMOOTHING_M_S so the cost stays smooth at a standstill of the steering.
+    speed_m_s = ca.sqrt((steer.articulation_lever_arm_m * steering_rate_rad_s) ** 2 + STEERING_SPEED_SMOOTHING_M_S**2)
+    line_pa = (steer.cylinder_viscous_damping_n_s_m * speed_m_s + steer.cylinder_coulomb_friction_n) / area_m2
+    flow_m3_s = area_m2 * speed_m_s / steer.gerotor_volumetric_efficiency
+    pump_efficiency = pump.volumetric_efficiency * pump.mechanical_efficiency
+    return (line_pa + pump.load_sensing_margin_pa) * flow_m3_s / pump_efficiency
 
 
 def min_lift_accel_m_s2(machine: MachineParams) -> float:
@@ -174,7 +210,8 @@ def drive_terms(
         * lift_speed
     )
     t_main_pump = lift_pumping * lift_power_w / (lift.lift_system_efficiency * w_e)  # eq. 36, see module docstring
-    t_main_pump = t_main_pump + work_pump_torque_n_m
+    t_steering_pump = steering_pump_power_w(machine, control["steering_rate_rad_s"]) / w_e
+    t_main_pump = t_main_pump + work_pump_torque_n_m + t_steering_pump
     d_w_e = (t_engine - t_pump - t_main_pump - engine.brake_pump_torque_n_m) / engine.lumped_inertia_kg_m2
 
     # Driveline, eq. 37-40 (and 110-111).
@@ -197,7 +234,15 @@ def drive_terms(
     )
     fuel = fuel_rate_g_s(engine, fuel_mg, w_e)
     outputs = ca.vertcat(
-        speed_m_s, fuel, t_engine, t_pump, t_turbine, t_main_pump, t_load * motion_sign, w_turbine / w_e
+        speed_m_s,
+        fuel,
+        t_engine,
+        t_pump,
+        t_turbine,
+        t_main_pump,
+        t_load * motion_sign,
+        w_turbine / w_e,
+        t_steering_pump,
     )
     return DriveTerms(d_w_e, d_w_f, kinematics, speed_m_s, fuel, outputs)
 
