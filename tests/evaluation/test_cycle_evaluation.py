@@ -53,7 +53,7 @@ def test_optimized_cycle_is_no_longer_than_the_baselines(evaluation) -> None:
 
 @pytest.mark.xfail(
     strict=True,
-    reason="issue 5's >= 30 % is not met yet: the full-order replay saves 25.8 % (README, Known limits)",
+    reason="issue 5's >= 30 % is not met yet: the full-order replay saves 27.5 % (README, Known limits)",
 )
 def test_optimized_cycle_saves_thirty_percent_on_the_full_order_model(evaluation) -> None:
     assert evaluation.saving_percent >= 30.0
