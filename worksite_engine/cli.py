@@ -130,11 +130,14 @@ def _evaluate(args: argparse.Namespace) -> int:
         f"optimized {evaluation.loaded.duration_s:.2f} s; after dumping "
         f"{evaluation.baseline_duration_s('empty'):.2f} s, optimized {evaluation.empty.duration_s:.2f} s"
     )
-    for label, replay in (
-        ("baseline", evaluation.baseline_testbed),
-        ("optimized transport with lifting", evaluation.loaded.testbed),
-        ("optimized transport after dumping", evaluation.empty.testbed),
+    for label, replay, failure in (
+        ("baseline", evaluation.baseline_testbed, ""),
+        ("optimized transport with lifting", evaluation.loaded.testbed, evaluation.loaded.testbed_failure),
+        ("optimized transport after dumping", evaluation.empty.testbed, evaluation.empty.testbed_failure),
     ):
+        if replay is None:
+            print(f"testbed, {label}: not replayed, the testbed could not follow it ({failure})")
+            continue
         last = replay.result.runs[-1]
         print(
             f"testbed, {label}: speed RMSE {last.speed_rmse_pct:.2f} %, torque RMSE {last.torque_rmse_pct:.2f} % "

@@ -9,7 +9,7 @@ import pytest
 
 from api_schemas.evaluation import load_evaluation_file
 from worksite_engine.cli import EXIT_BAD_INPUT, main
-from worksite_engine.evaluation.transport_evaluation import COLUMNS, NOT_OPTIMIZED, evaluate_scenario
+from worksite_engine.evaluation.transport_evaluation import COLUMNS, NOT_OPTIMIZED, TESTBED_DIVERGED, evaluate_scenario
 
 SCENARIO = Path(__file__).resolve().parents[2] / "scenarios" / "evaluation_reference.json"
 
@@ -69,3 +69,20 @@ def test_testbed_tracks_baseline_and_optimized_operating_points(evaluation) -> N
         assert runs[-1].speed_rmse_pct < 5.0 and runs[-1].torque_rmse_pct < 5.0
         assert runs[-1].torque_rmse_pct < runs[0].torque_rmse_pct
         assert 0.0 <= replay.outside_envelope_fraction < 1.0
+
+
+@pytest.mark.slow
+def test_a_phase_the_testbed_cannot_follow_keeps_its_simulated_rows(tmp_path: Path, capsys) -> None:
+    # At the report's time weight 100 the loaded plan lugs the testbed engine to ~70 rad/s and its
+    # tracking diverges; the evaluation still reports the simulation, and says why the testbed cells are empty.
+    document = json.loads(SCENARIO.read_text())
+    document["weights"] = {"time": 100.0, "fuel": 1.0}
+    path = tmp_path / "time_weight_100.json"
+    path.write_text(json.dumps(document))
+    evaluation = evaluate_scenario(load_evaluation_file(path))
+    assert evaluation.loaded.testbed is None and "diverged" in evaluation.loaded.testbed_failure
+    rows = dict(evaluation.rows())
+    assert rows["optimized testbed (g)"][0] == TESTBED_DIVERGED
+    assert rows["optimized testbed (g)"][2] == TESTBED_DIVERGED
+    assert isinstance(rows["optimized simulation (g)"][0], float)
+    assert isinstance(rows["benefit, simulation (%)"][2], float)

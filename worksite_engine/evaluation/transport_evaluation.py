@@ -15,7 +15,10 @@ optimized one, each simulated and each run on the testbed. Here:
   with the operator's loops correcting speed, steering and the bucket around
   them. The simplified model's own fuel figure is never used;
 * testbed rows: the simulated engine operating points replayed on the virtual
-  testbed (:mod:`worksite_engine.baseline.testbed_replay`).
+  testbed (:mod:`worksite_engine.baseline.testbed_replay`). Where the testbed
+  cannot follow an optimized phase (its tracking diverges, as for the loaded
+  plan at time weight 100), that phase's testbed cells say so and the reason is
+  kept; the simulated rows stand.
 
 Digging is not optimized yet; its optimized cells say so.
 """
@@ -37,6 +40,7 @@ from worksite_engine.baseline.scene import BaselineScene
 from worksite_engine.baseline.testbed_replay import TestbedReplay, replay_on_testbed
 from worksite_engine.errors import WorksiteError
 from worksite_engine.evaluation.plan_replay import plan_engine_speed, plan_pedals, state_at
+from worksite_engine.testbed.errors import TrackingDivergedError
 from worksite_engine.trajectory_files import table_csv
 from worksite_engine.vehicle.machine_assembly import machine_model
 from worksite_engine.vehicle.machine_simulation import simulate_machine
@@ -47,6 +51,8 @@ EMPTY_PHASES = (PHASE_NAMES[4], PHASE_NAMES[5])  # transport after dumping
 DIG_PHASE = PHASE_NAMES[0]
 COLUMNS = ("transport_with_lifting", "transport_after_dumping", "total_transport", "digging", "total")
 NOT_OPTIMIZED = "not yet optimized"
+# An optimized phase's testbed cell when the testbed could not follow it (the reason is in testbed_failure).
+TESTBED_DIVERGED = "testbed diverged"
 # Position bounds for the optimizer around the baseline's scene (the report's -4..10 m suits its own scene only).
 SITE_MARGIN_M = 15.0
 
@@ -59,11 +65,13 @@ class EvaluationError(WorksiteError):
 class PhaseReplay:
     solution: TransportSolution
     run: BaselineRun  # the optimized trajectory tracked on the full-order model
-    testbed: TestbedReplay
+    # The run replayed on the testbed; None when the testbed could not follow it (testbed_failure says why).
+    testbed: TestbedReplay | None
+    testbed_failure: str = ""
 
     @property
-    def testbed_fuel_g(self) -> float:
-        return self.testbed.fuel_g
+    def testbed_fuel_g(self) -> float | str:
+        return self.testbed.fuel_g if self.testbed is not None else TESTBED_DIVERGED
 
     @property
     def fuel_g(self) -> float:
@@ -93,7 +101,9 @@ class TransportEvaluation:
         def transport(by_phase: dict[str, float], phases: tuple[str, ...]) -> float:
             return sum(by_phase[name] for name in phases)
 
-        def row(loaded: float, empty: float, dig: float | str) -> list[float | str]:
+        def row(loaded: float | str, empty: float | str, dig: float | str) -> list[float | str]:
+            if not (isinstance(loaded, float) and isinstance(empty, float)):
+                return [loaded, empty, TESTBED_DIVERGED, dig, TESTBED_DIVERGED if isinstance(dig, float) else dig]
             total: float | str = loaded + empty + dig if isinstance(dig, float) else NOT_OPTIMIZED
             return [loaded, empty, loaded + empty, dig, total]
 
@@ -206,7 +216,12 @@ def _replay(
     )
     trace = simulate_machine(model, operator, initial_state=start_state)  # type: ignore[arg-type]
     run = BaselineRun.from_trace(profile, estimate, trace)
-    return PhaseReplay(solution=solution, run=run, testbed=replay_on_testbed(machine, run, runs=5))
+    try:
+        testbed = replay_on_testbed(machine, run, runs=5)
+    except TrackingDivergedError as exc:
+        # The simulated replay stands; only the testbed's rows go missing, with the reason.
+        return PhaseReplay(solution=solution, run=run, testbed=None, testbed_failure=str(exc))
+    return PhaseReplay(solution=solution, run=run, testbed=testbed)
 
 
 def evaluate_transport(
