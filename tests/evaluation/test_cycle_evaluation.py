@@ -51,10 +51,6 @@ def test_optimized_cycle_is_no_longer_than_the_baselines(evaluation) -> None:
     assert 60.0 <= evaluation.baseline_fuel_g() <= 130.0
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="issue 5's >= 30 % is not met yet: the full-order replay saves 27.5 % (README, Known limits)",
-)
 def test_optimized_cycle_saves_thirty_percent_on_the_full_order_model(evaluation) -> None:
     assert evaluation.saving_percent >= 30.0
 

@@ -15,6 +15,7 @@ from api_schemas.scenario import parse_scenario
 from worksite_engine import api
 from worksite_engine.errors import ScenarioError, WorksiteInputError
 from worksite_engine.optimal_control.loading_cycle import (
+    DIGGING_MAX_SPEED_M_S,
     DIGGING_MAX_TIME_S,
     STAGE_NAMES,
     check_cycle_scenario,
@@ -23,6 +24,7 @@ from worksite_engine.optimal_control.loading_cycle import (
 )
 from worksite_engine.optimal_control.solution import CycleSolution
 from worksite_engine.soil.materials import material_ids
+from worksite_engine.vehicle.bucket_pose import rack_back_limit, tip_reach_polynomial
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 
@@ -82,6 +84,30 @@ def test_reference_cycle_digs_the_payload_and_returns_to_the_truck(
         )
         < 1e-6
     )
+
+
+def test_reference_cycle_digs_as_the_linkage_can(reference: tuple[CycleScenario, CycleSolution]) -> None:
+    # Decision #76: the tip is where the linkage puts it (machine travel plus its reach at that height and
+    # pitch), the bucket within its rack-back stop, the machine at most DIGGING_MAX_SPEED_M_S in the pile.
+    _scenario, solution = reference
+    names = [s.name for s in solution.stages]
+    model = solution.stages[0].model
+    machine = model.machine
+    reach, stop = tip_reach_polynomial(machine), rack_back_limit(machine)
+    first = solution.raw.stages[names.index("bucket_loading_1")].states[0]
+    heading = float(first[model.index("heading_rad")])
+    for stage in ("bucket_loading_1", "bucket_loading_2"):
+        states = solution.raw.stages[names.index(stage)].states
+        column = {name: states[:, model.index(name)] for name in model.state_names}
+        travel = (column["x_m"] - first[model.index("x_m")]) * math.cos(heading) + (
+            column["y_m"] - first[model.index("y_m")]
+        ) * math.sin(heading)
+        linkage_x = travel + reach(column["tip_z_m"], column["bucket_angle_rad"]) - reach(0.0, 0.0)
+        np.testing.assert_allclose(column["tip_x_m"], linkage_x, atol=2e-3)
+        assert np.all(column["bucket_angle_rad"][:-1] <= stop(column["tip_z_m"][:-1]) + 1e-6)
+        speed = column["final_drive_speed_rad_s"] * machine.wheel_radius_per_final_drive_m
+        assert np.all(speed <= DIGGING_MAX_SPEED_M_S + 1e-6)
+    assert travel[-1] > 0.3  # it drives into the pile rather than digging standing
 
 
 def test_states_are_continuous_across_stages(reference: tuple[CycleScenario, CycleSolution]) -> None:
@@ -215,12 +241,12 @@ def test_the_separately_solved_phases_lead_to_the_same_optimum(reference) -> Non
 
 
 def test_a_failed_start_from_the_geometric_guess_restarts_from_the_solved_phases(reference) -> None:
-    # The reference cycle needs about 90 iterations from the geometric guess, while each phase and the
-    # combined solve from the phases need fewer than 85 (82 for the combined): a budget of 85 makes the
-    # first start fail and the restart succeed.
-    scenario, unconstrained = reference
-    tight = scenario.model_copy(update={"solver": scenario.solver.model_copy(update={"max_iterations": 85})})
+    # The reference cycle needs about 60 iterations from the geometric guess and 83 from the separately
+    # solved phases (decision #76's guess). A budget of 50 makes the first start fail; the solve then
+    # restarts from the phases, and when that fails too it says so, and reports failure rather than a plan.
+    # (That the phases reach the same optimum is test_the_separately_solved_phases_lead_to_the_same_optimum.)
+    scenario, _unconstrained = reference
+    tight = scenario.model_copy(update={"solver": scenario.solver.model_copy(update={"max_iterations": 50})})
     solution = solve_cycle(tight)
-    assert "restarting from the separately solved phases" in solution.message
-    assert solution.ok and solution.verification is not None and solution.verification.passed
-    assert solution.raw.cost == pytest.approx(unconstrained.raw.cost, rel=1e-4)
+    assert "restarted from the separately solved phases" in solution.message
+    assert solution.status == "failed" and not solution.ok

@@ -2,15 +2,20 @@
 
 from __future__ import annotations
 
+import casadi as ca
+import numpy as np
 import pytest
 
 from worksite_engine.vehicle.bucket_pose import (
+    REACH_FIT_MAX_HEIGHT_M,
+    REACH_FIT_PITCH_RAD,
     bucket_pitch_rad,
     cylinders_for_tip,
     level_tilt_cylinder_m,
     lift_for_tip_height,
     tip_ahead_m,
     tip_height_m,
+    tip_reach_polynomial,
 )
 from worksite_engine.vehicle.params import load_machine
 
@@ -51,3 +56,35 @@ def test_lift_for_tip_height_is_clipped_to_the_stroke() -> None:
     assert lift_for_tip_height(MACHINE, 50.0, level) == pytest.approx(MACHINE.linkage.lift_cylinder_stroke_m)
     lift = lift_for_tip_height(MACHINE, 1.0, level)
     assert tip_height_m(MACHINE, lift, level) == pytest.approx(1.0, abs=1e-6)
+
+
+@pytest.mark.parametrize("model_id", ["reference-midsize", "large-30t"])
+def test_reach_polynomial_matches_the_linkage_within_a_centimetre(model_id: str) -> None:
+    machine = load_machine(model_id)
+    fit = tip_reach_polynomial(machine)
+    assert fit.max_error_m < 0.01
+    # Poses between the fit's samples: the linkage's own tip against the polynomial at its height and pitch.
+    rng = np.random.default_rng(5)
+    link = machine.linkage
+    checked = 0
+    for lift, tilt in zip(
+        rng.uniform(0.0, link.lift_cylinder_stroke_m, 600),
+        rng.uniform(0.0, link.tilt_cylinder_stroke_m, 600),
+        strict=True,
+    ):
+        height, pitch = tip_height_m(machine, lift, tilt), bucket_pitch_rad(machine, lift, tilt)
+        if height > REACH_FIT_MAX_HEIGHT_M or not REACH_FIT_PITCH_RAD[0] <= pitch <= REACH_FIT_PITCH_RAD[1]:
+            continue
+        reach = tip_ahead_m(machine, lift, tilt) - machine.geometry.bucket_reach_m
+        assert fit(height, pitch) == pytest.approx(reach, abs=0.01)
+        checked += 1
+    assert checked > 50
+
+
+def test_reach_polynomial_evaluates_on_casadi_symbols() -> None:
+    fit = tip_reach_polynomial(MACHINE)
+    z, p = ca.SX.sym("z"), ca.SX.sym("p")
+    f = ca.Function("reach", [z, p], [fit(z, p)])
+    assert float(f(0.5, 0.3)) == pytest.approx(fit(0.5, 0.3), rel=1e-12)
+    # Grounded and level the tip is a few cm ahead of bucket_reach_m (the edge rests 4 cm low at lift 0).
+    assert 0.0 < fit(0.0, 0.0) < 0.06

@@ -18,8 +18,8 @@ The digging model's three tip freedoms (distance into the pile, height, pitch) m
 three in the digging plane (travel, lift, tilt): the tip's height and pitch give the two cylinder
 extensions (:func:`~worksite_engine.vehicle.bucket_pose.cylinders_for_tip`; a pitch beyond the
 rack-back stop is held at the stop), and the tip's distance into the pile less the linkage's reach
-at that pose gives where the machine must be. In the report's stationary stage the machine thus
-creeps forward in 1st gear: its drive, not the lift, pushes the tip into the pile.
+at that pose gives where the machine must be. The cycle model's digging stages follow the linkage
+too (decision #76), so that place is the plan's own travel, to within the reach fit's millimetres.
 
 Tilt in transport, which the cycle model does not carry: after dumping it returns linearly to level
 over both empty stages; after the dig it holds where the dig left it. The plan's braking is not

@@ -56,6 +56,7 @@ from worksite_engine.soil.errors import SoilInputError
 from worksite_engine.soil.materials import load_material
 from worksite_engine.soil.pile_profiles import PileProfile, pile_profile_from_spec
 from worksite_engine.soil.resistance import pile_resistance
+from worksite_engine.vehicle.bucket_pose import rack_back_limit, tip_reach_polynomial
 from worksite_engine.vehicle.control_models import ControlModel, min_lift_accel_m_s2
 from worksite_engine.vehicle.loading_cycle_model import PileSetting, loading_cycle_model
 from worksite_engine.vehicle.params import MachineParams, load_machine
@@ -74,6 +75,11 @@ DIGGING_STAGES = ("bucket_loading_1", "bucket_loading_2")
 FEE_RAKE_ANGLE_RAD = math.pi / 4
 # Lift-cylinder extension with the bucket at carry/dig height (the baseline's carry, 10 % of stroke).
 CARRY_LIFT_CYLINDER_M = 0.09
+# The machine meets the pile and drives into it at most this fast (#76): the FEE is quasi-static (it has
+# no inertial term), and without a limit the plan rammed the pile at 2.2 m/s for 100 kN on the edge.
+DIGGING_MAX_SPEED_M_S = 1.0
+# The guessed dig (_crowd_path) curls the bucket up to this pitch, or to the rack-back stop if that comes first.
+CURL_PITCH_RAD = 1.3
 # Fill area the bucket can hold, m^2 (eq. 144: A <= 2).
 MAX_FILL_AREA_M2 = 2.0
 # Report eq. 144-147 / 152-155, in this model's convention (docs/model-decisions.md #54).
@@ -230,7 +236,7 @@ def cycle_stages(model: ControlModel, scenario: CycleScenario, profile: PileProf
 
     def transport(name: str, direction: float, lifting: bool, pinned: tuple[str, ...], payload: bool) -> Stage:
         parameters = {"gear_direction": direction, "lift_pumping": 1.0 if lifting else 0.0}
-        parameters.update(digging=0.0, vehicle_moving=1.0)
+        parameters.update(digging=0.0, vehicle_moving=1.0, linkage_coupled=0.0)
         if not payload:
             parameters["payload_kg"] = 0.0
         return Stage(
@@ -284,6 +290,7 @@ def cycle_stages(model: ControlModel, scenario: CycleScenario, profile: PileProf
                 "lift_pumping": 0.0,
                 "digging": 1.0,
                 "vehicle_moving": 1.0 if moving else 0.0,
+                "linkage_coupled": 1.0,  # the tip follows the linkage (#76)
                 "payload_kg": 0.0,
                 # In neutral no gear is engaged and the ratio has no effect; moving, the gear is chosen per solve.
                 **({} if moving else {"gear_ratio": machine.driveline.turbine_to_final_drive_ratio}),
@@ -292,7 +299,7 @@ def cycle_stages(model: ControlModel, scenario: CycleScenario, profile: PileProf
             duration_bounds_s=digging_duration,
             state_bounds={
                 **common_states,
-                "final_drive_speed_rad_s": FORWARD_FINAL_DRIVE_RAD_S,
+                "final_drive_speed_rad_s": (0.0, DIGGING_MAX_SPEED_M_S / machine.wheel_radius_per_final_drive_m),
                 "bucket_speed_m_s": BUCKET_SPEED_M_S,
                 "bucket_rate_rad_s": BUCKET_RATE_RAD_S,
             },
@@ -478,6 +485,45 @@ def _digging_path(
     return path(high)
 
 
+def _crowd_path(
+    machine: MachineParams, profile: PileProfile, required_area_m2: float
+) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """A guessed dig for the linkage-coupled stages: (driving in, standing), each with the tip's x, z,
+    pitch and fill and the machine's travel. Driving in, the bucket lies flat on the ground until its
+    edge has cut ~10 % more than the payload's cross-section; standing, it curls up to the surface
+    within the rack-back stop. The tip is where the linkage puts it: travel + reach(z, p) - reach(0, 0).
+    (Riding the edge a fixed depth below the surface instead climbed steep piles past the reach fit's
+    2 m and left a 3.7 t silty-sand cycle unsolved in 500 iterations.)"""
+    reach, stop = tip_reach_polynomial(machine), rack_back_limit(machine)
+    start_reach = float(reach(0.0, 0.0))
+
+    def fill_m2(x: np.ndarray, z: np.ndarray, before_m2: float = 0.0) -> np.ndarray:
+        depth = np.maximum(np.asarray(profile.height_m(x), dtype=float) - z, 0.0)
+        return before_m2 + np.concatenate([[0.0], np.cumsum(0.5 * (depth[1:] + depth[:-1]) * np.diff(x))])
+
+    x = np.linspace(0.0, machine.geometry.bucket_reach_m, 801)
+    cut = fill_m2(x, np.zeros_like(x))
+    end = max(int(np.searchsorted(cut, 1.1 * required_area_m2)), 10)
+    flat = np.zeros(end + 1)
+    driving = {"x_m": x[: end + 1], "z_m": flat, "angle_rad": flat, "fill_m2": cut[: end + 1], "moved_m": x[: end + 1]}
+    moved = np.full(50, x[end])
+    end_z = 0.0
+    for _ in range(20):  # where the curled tip meets the surface
+        end_pitch = min(CURL_PITCH_RAD, 0.9 * float(stop(end_z)))
+        end_z = float(profile.height_m(moved[-1] + float(reach(end_z, end_pitch)) - start_reach))
+    z = np.linspace(0.0, end_z, 50)
+    pitch = np.maximum.accumulate(np.clip(np.minimum(np.linspace(0.0, CURL_PITCH_RAD, 50), 0.9 * stop(z)), 0.0, None))
+    x_curl = moved + reach(z, pitch) - start_reach
+    standing = {
+        "x_m": x_curl,
+        "z_m": z,
+        "angle_rad": pitch,
+        "fill_m2": fill_m2(x_curl, z, float(cut[end])),
+        "moved_m": moved,
+    }
+    return driving, standing
+
+
 def initial_guess(
     stages: list[Stage],
     start: dict[str, float],
@@ -494,33 +540,37 @@ def initial_guess(
         "lift_cylinder_m": CARRY_LIFT_CYLINDER_M,
     }
     out = transport_guess(stages[:2], start, approach)
-    tip_x, tip_z, area = _digging_path(profile, where.required_fill_area_m2, machine.geometry.bucket_reach_m)
-    drive_in_m = 0.3 * tip_x[-1]
     heading = float(approach["heading_rad"])
     meters_per_rad = machine.wheel_radius_per_final_drive_m
     index = {name: i for i, name in enumerate(model.state_names)}
-    durations = (1.5, 2.0)
-    splits = (0, 200, 400)
+    path = _crowd_path(machine, profile, where.required_fill_area_m2)
+    durations = (1.5, 3.0)  # driving in, standing: the converged digs drive in briefly and lift out longer
     for k, (stage, duration) in enumerate(zip(stages[2:4], durations, strict=True)):
         n = stage.intervals
-        picks = np.linspace(splits[k], splits[k + 1], n + 1).round().astype(int)
+        tau = np.linspace(0.0, 1.0, n + 1)
+        part = {name: np.interp(tau, np.linspace(0.0, 1.0, len(values)), values) for name, values in path[k].items()}
+        moved = part["moved_m"]
+        speed = np.gradient(moved, tau * duration) if k == 0 else np.zeros(n + 1)
+        speed[[0, -1]] = 0.0
         states = np.zeros((n + 1, model.state_count))
-        moved = drive_in_m * (np.linspace(0.0, 1.0, n + 1) if k == 0 else np.ones(n + 1))
-        speed = (drive_in_m / duration) * np.sin(np.pi * np.linspace(0.0, 1.0, n + 1)) * (k == 0)
+        rate = np.gradient(part["angle_rad"], tau * duration)
         columns = {
             "engine_speed_rad_s": np.full(n + 1, 150.0),
-            "final_drive_speed_rad_s": speed * (math.pi / 2) / meters_per_rad,
+            "final_drive_speed_rad_s": speed / meters_per_rad,
             "x_m": approach["x_m"] + moved * math.cos(heading),
             "y_m": approach["y_m"] + moved * math.sin(heading),
             "heading_rad": np.full(n + 1, heading),
             "lift_cylinder_m": np.full(n + 1, CARRY_LIFT_CYLINDER_M),
-            "tip_x_m": tip_x[picks],
-            "tip_z_m": tip_z[picks],
-            "bucket_angle_rad": 1.2 * (picks / 400.0) ** 2,
-            "bucket_speed_m_s": np.where(np.arange(n + 1) == n, 0.0, 0.3) if k == 1 else np.full(n + 1, 0.3),
-            "bucket_rate_rad_s": np.where(np.arange(n + 1) == n, 0.0, 0.3) if k == 1 else np.full(n + 1, 0.3),
-            "fill_area_m2": area[picks],
+            "tip_x_m": part["x_m"],
+            "tip_z_m": part["z_m"],
+            "bucket_angle_rad": part["angle_rad"],
+            "bucket_speed_m_s": np.full(n + 1, 0.1),
+            "bucket_rate_rad_s": rate,
+            "fill_area_m2": part["fill_m2"],
         }
+        if k == 1:
+            columns["bucket_speed_m_s"][-1] = 0.0
+            columns["bucket_rate_rad_s"][-1] = 0.0
         for name, values in columns.items():
             states[:, index[name]] = values
         controls = np.zeros((n, model.control_count))
@@ -651,7 +701,7 @@ def solve_digging(
     stage = Stage(
         name="digging",
         model=model,
-        model_parameters=bucket_loading.model_parameters,
+        model_parameters={**bucket_loading.model_parameters, "linkage_coupled": 0.0},
         intervals=intervals,
         duration_bounds_s=(0.2, DIGGING_MAX_TIME_S),
         state_bounds={

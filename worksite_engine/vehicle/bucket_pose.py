@@ -17,7 +17,9 @@ curled up (racked back); the linkage's own orientation is tip-down positive.
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 from functools import cache
+from typing import Any
 
 import numpy as np
 from scipy.optimize import brentq, least_squares
@@ -120,3 +122,86 @@ def lift_for_tip_height(
     if miss(stroke) <= 0.0:
         return stroke
     return float(brentq(miss, 0.0, stroke, xtol=xtol_m))
+
+
+# The linkage's tip reach as a polynomial in tip height and pitch (see tip_reach_polynomial).
+REACH_FIT_DEGREE = 3
+# Fitted over tip heights up to this and pitches within this range: the poses a dig uses.
+REACH_FIT_MAX_HEIGHT_M = 2.0
+REACH_FIT_PITCH_RAD = (-0.2, 1.7)
+
+
+@dataclass(frozen=True)
+class ReachPolynomial:
+    """How far the linkage puts the tip beyond ``bucket_reach_m`` (m) at a tip height and pitch.
+
+    With both cylinders fixed by the tip's height and pitch, the linkage also fixes how far ahead
+    of the machine the tip is.
+    """
+
+    exponents: tuple[tuple[int, int], ...]  # (power of height, power of pitch) per term
+    coefficients: tuple[float, ...]
+    rms_error_m: float
+    max_error_m: float
+
+    def __call__(self, height_m: Any, pitch_rad: Any) -> Any:
+        """Works on floats, numpy arrays and CasADi symbols alike."""
+        return sum(c * height_m**i * pitch_rad**j for (i, j), c in zip(self.exponents, self.coefficients, strict=True))
+
+
+@cache
+def tip_reach_polynomial(machine: MachineParams) -> ReachPolynomial:
+    """A least-squares fit, over the linkage's own poses (both strokes sampled), of the tip's reach
+    beyond ``bucket_reach_m`` against its height and pitch."""
+    link, reach = machine.linkage, machine.geometry.bucket_reach_m
+    samples = np.array(
+        [
+            (*tip_pose_m(machine, lift, tilt), bucket_pitch_rad(machine, lift, tilt))
+            for lift in np.linspace(0.0, link.lift_cylinder_stroke_m, 31)
+            for tilt in np.linspace(0.0, link.tilt_cylinder_stroke_m, 41)
+        ]
+    )
+    ahead, height, pitch = samples.T
+    used = (height <= REACH_FIT_MAX_HEIGHT_M) & (pitch >= REACH_FIT_PITCH_RAD[0]) & (pitch <= REACH_FIT_PITCH_RAD[1])
+    ahead, height, pitch = ahead[used], height[used], pitch[used]
+    exponents = tuple((i, j) for i in range(REACH_FIT_DEGREE + 1) for j in range(REACH_FIT_DEGREE + 1 - i))
+    design = np.stack([height**i * pitch**j for i, j in exponents], axis=1)
+    coefficients, *_ = np.linalg.lstsq(design, ahead - reach, rcond=None)
+    residual = design @ coefficients - (ahead - reach)
+    return ReachPolynomial(
+        exponents,
+        tuple(float(c) for c in coefficients),
+        float(np.sqrt(np.mean(residual**2))),
+        float(np.max(np.abs(residual))),
+    )
+
+
+@dataclass(frozen=True)
+class HeightPolynomial:
+    """A polynomial in tip height (m); coefficients in ascending powers. Works on floats, arrays and CasADi."""
+
+    coefficients: tuple[float, ...]
+
+    def __call__(self, height_m: Any) -> Any:
+        return sum(c * height_m**i for i, c in enumerate(self.coefficients))
+
+
+@cache
+def rack_back_limit(machine: MachineParams) -> HeightPolynomial:
+    """The most the bucket can be racked back (pitch, rad) with its tip at a height (m), as a cubic in height.
+
+    Racking back raises the tip, so near the ground the stop comes early (about 0.05 rad at the ground and
+    0.66 rad at 1 m for ``reference-midsize``). Fitted to the largest pitch of the linkage's poses in 5 cm
+    bands of tip height, up to REACH_FIT_MAX_HEIGHT_M.
+    """
+    link = machine.linkage
+    poses = np.array(
+        [
+            (tip_pose_m(machine, lift, tilt)[1], bucket_pitch_rad(machine, lift, tilt))
+            for lift in np.linspace(0.0, link.lift_cylinder_stroke_m, 91)
+            for tilt in np.linspace(0.0, link.tilt_cylinder_stroke_m, 121)
+        ]
+    )
+    heights = np.arange(0.0, REACH_FIT_MAX_HEIGHT_M + 1e-9, 0.05)
+    largest = [poses[np.abs(poses[:, 0] - h) < 0.025, 1].max() for h in heights]
+    return HeightPolynomial(tuple(float(c) for c in np.polyfit(heights, largest, 3)[::-1]))

@@ -11,6 +11,9 @@ plus the bucket tip's digging states. Parameters switch what each stage does:
 * ``vehicle_moving`` (0/1): with 0 (bucket loading 2, the stationary stage) the driveline is
   held by the brake and not integrated (the report's stationary model, eq. 65-70, has no
   driveline); the converter then runs at stall and absorbs engine torque (eq. 74);
+* ``linkage_coupled`` (0/1): with 1 (the cycle's digging stages) the tip's distance ahead of the
+  machine follows the linkage, as described below; with 0 (the digging phase alone, the report's
+  problem of eq. 79-91) the report's kinematics;
 * ``gear_direction``, ``lift_pumping``, ``gear_ratio``, ``payload_kg`` as in the transport model.
 
 Digging model (report eq. 65-69 and 112-117, in the pile's own frame: ``tip_x_m`` is the
@@ -31,6 +34,22 @@ distance from the pile's toe along the loader's heading into the pile, ``tip_z_m
   bucket plus the material it holds, (F^H cos p + (F^N + m g) sin p) * v_rel / eta;
 * pile resistance on the driveline, R_wh / k_f * F^H (eq. 110-111), while the vehicle moves.
 
+Linkage-coupled kinematics (``linkage_coupled`` 1, docs/model-decisions.md #76). The report's tip
+moves relative to the machine only forward and up, along its pitch (eq. 112-116), so a standing
+machine could push its tip 1.4 m into the pile on the hydraulics, while the linkage reaches at
+most 0.7 m further. A real linkage fixes the tip's place once its height and pitch fix both
+cylinders: its distance ahead of the machine is reach(z, p)
+(:func:`~worksite_engine.vehicle.bucket_pose.tip_reach_polynomial`, a cubic fit of the linkage's own
+poses). Coupled, the tip's x-speed relative to the machine is d reach / dt = dreach/dz * z' +
+dreach/dp * p' (it can be negative: curling the bucket up pulls the tip back), with z' = v_rel sin p
+as in eq. 116, plus the vehicle's speed; the pump's digging power is F^H times the tip's forward
+relative speed (its positive part, rounded over ``FORWARD_SPEED_SMOOTHING_M_S``) plus (F^N + m g) z',
+over the lift system's efficiency. The pitch is held within the linkage's rack-back stop at the tip's
+height (:func:`~worksite_engine.vehicle.bucket_pose.rack_back_limit`, a path constraint): racking
+back raises the tip, so near the ground the stop comes early. The fill area still grows by depth
+times the tip's x-speed, so a tip moving back under the surface nets fill out (conservative: the
+plan must cut more than it keeps).
+
 The lift-cylinder states are those of the transport model. While digging they are held (the
 tip's own states carry the motion); transport after loading lifts from the approach (carry)
 position to the dump height. That counts the lift work done while digging once, in the digging
@@ -47,6 +66,7 @@ import casadi as ca
 from worksite_engine.soil.pile_profiles import PileProfile
 from worksite_engine.soil.resistance import PileResistance
 from worksite_engine.units import STANDARD_GRAVITY_M_S2
+from worksite_engine.vehicle.bucket_pose import rack_back_limit, tip_reach_polynomial
 from worksite_engine.vehicle.control_models import (
     TRANSPORT_CONTROL_NAMES,
     TRANSPORT_CONTROL_SCALE,
@@ -75,9 +95,12 @@ CYCLE_PARAMETER_NAMES: tuple[str, ...] = (
     "gear_ratio",
     "digging",
     "vehicle_moving",
+    "linkage_coupled",
 )
 CYCLE_STATE_SCALE = TRANSPORT_STATE_SCALE + (1.0, 1.0, 1.0, 1.0, 1.0, 1.0)
 CYCLE_CONTROL_SCALE = TRANSPORT_CONTROL_SCALE + (1.0, 1.0)
+# Tip speed over which the positive part of the tip's forward relative speed is rounded (coupled kinematics).
+FORWARD_SPEED_SMOOTHING_M_S = 1e-3
 # Width of the smoothed corner of the cutting depth at the surface, m.
 DEPTH_SMOOTHING_M = 0.02
 CYCLE_OUTPUT_NAMES = TRANSPORT_OUTPUT_NAMES + (
@@ -104,7 +127,7 @@ def loading_cycle_model(machine: MachineParams, pile: PileSetting) -> ControlMod
     p = ca.SX.sym("p", len(CYCLE_PARAMETER_NAMES))
     state = dict(zip(CYCLE_STATE_NAMES, ca.vertsplit(x), strict=True))
     control = dict(zip(CYCLE_CONTROL_NAMES, ca.vertsplit(u), strict=True))
-    payload_kg, gear_direction, lift_pumping, gear_ratio, digging, vehicle_moving = ca.vertsplit(p)
+    payload_kg, gear_direction, lift_pumping, gear_ratio, digging, vehicle_moving, coupled = ca.vertsplit(p)
     geometry = machine.geometry
 
     tip_x, tip_z, angle = state["tip_x_m"], state["tip_z_m"], state["bucket_angle_rad"]
@@ -118,9 +141,17 @@ def loading_cycle_model(machine: MachineParams, pile: PileSetting) -> ControlMod
     force_h, force_n = digging * force_h, digging * force_n
     material_kg = pile.bulk_density_kg_m3 * state["fill_area_m2"] * geometry.bucket_width_m
     bucket_kg = machine.mass.bucket_mass_kg + material_kg
-    dig_power_w = (
+    report_power_w = (
         force_h * ca.cos(angle) + (force_n + bucket_kg * STANDARD_GRAVITY_M_S2) * ca.sin(angle)
     ) * relative_speed
+    # Coupled to the linkage (see the module docstring): the tip's height and pitch fix its reach.
+    rise_rate = relative_speed * ca.sin(angle)  # eq. 116
+    reach = tip_reach_polynomial(machine)(tip_z, angle)
+    linkage_x_rate = ca.jacobian(reach, tip_z) * rise_rate + ca.jacobian(reach, angle) * bucket_rate
+    forward_rate = 0.5 * (linkage_x_rate + ca.sqrt(linkage_x_rate**2 + FORWARD_SPEED_SMOOTHING_M_S**2))
+    linkage_power_w = force_h * forward_rate + (force_n + bucket_kg * STANDARD_GRAVITY_M_S2) * rise_rate
+    dig_power_w = (1.0 - coupled) * report_power_w + coupled * linkage_power_w
+    relative_x_rate = (1.0 - coupled) * relative_speed * ca.cos(angle) + coupled * linkage_x_rate
     dig_pump_torque = digging * dig_power_w / (machine.lift.lift_system_efficiency * state["engine_speed_rad_s"])
     resistance_torque = vehicle_moving * machine.wheel_radius_per_final_drive_m * force_h  # eq. 111
 
@@ -135,7 +166,7 @@ def loading_cycle_model(machine: MachineParams, pile: PileSetting) -> ControlMod
         work_pump_torque_n_m=dig_pump_torque,
         resistance_torque_n_m=resistance_torque,
     )
-    tip_x_rate = digging * (relative_speed * ca.cos(angle) + vehicle_moving * terms.speed_m_s)  # eq. 112
+    tip_x_rate = digging * (relative_x_rate + vehicle_moving * terms.speed_m_s)  # eq. 112
     x_dot = ca.vertcat(
         terms.d_engine_speed,
         vehicle_moving * terms.d_final_drive_speed,
@@ -158,6 +189,8 @@ def loading_cycle_model(machine: MachineParams, pile: PileSetting) -> ControlMod
     flow_limit = digging * (bucket_speed - tip_speed_per_engine_rad(machine) * state["engine_speed_rad_s"])
     # The tip moves forward relative to the machine (v_rel >= 0): the pump then does work, never takes it.
     pumping = -digging * relative_speed
+    # Coupled, the bucket racks back no further than the linkage's stop allows at the tip's height.
+    rack_back = digging * coupled * (angle - rack_back_limit(machine)(tip_z))
     arguments = ["x", "u", "p"]
     return ControlModel(
         machine=machine,
@@ -171,7 +204,7 @@ def loading_cycle_model(machine: MachineParams, pile: PileSetting) -> ControlMod
         fuel_rate_g_s=ca.Function("cycle_fuel_rate_g_s", [x, u, p], [terms.fuel_rate_g_s], arguments, ["fuel"]),
         outputs=ca.Function("cycle_outputs", [x, u, p], [outputs], arguments, ["outputs"]),
         path_constraints=ca.Function(
-            "cycle_path_limits", [x, u, p], [ca.vertcat(flow_limit, pumping)], arguments, ["h"]
+            "cycle_path_limits", [x, u, p], [ca.vertcat(flow_limit, pumping, rack_back)], arguments, ["h"]
         ),
     )
 
