@@ -42,6 +42,7 @@ def baseline_s(scenario: CycleScenario) -> float:
     x[0], x[1] = 150.0, 20.0
     machine = model.machine
     values = {"payload_kg": 0.0, "gear_direction": 1.0, "lift_pumping": 0.0, "digging": 1.0, "vehicle_moving": 1.0}
+    values["linkage_coupled"] = 1.0  # as the cycle's digging stages (decision #76)
     values["gear_ratio"] = machine.driveline.turbine_to_final_drive_ratio
     u, p = np.zeros(model.control_count), np.array([values[name] for name in model.parameter_names])
     u[0] = 50.0
