@@ -131,6 +131,18 @@ REACH_FIT_MAX_HEIGHT_M = 2.0
 REACH_FIT_PITCH_RAD = (-0.2, 1.7)
 
 
+def _sampled_poses(machine: MachineParams, lift_count: int, tilt_count: int) -> np.ndarray:
+    """(tip ahead of the reference point, tip height, pitch) over a grid of both cylinders' strokes."""
+    link = machine.linkage
+    return np.array(
+        [
+            (*tip_pose_m(machine, lift, tilt), bucket_pitch_rad(machine, lift, tilt))
+            for lift in np.linspace(0.0, link.lift_cylinder_stroke_m, lift_count)
+            for tilt in np.linspace(0.0, link.tilt_cylinder_stroke_m, tilt_count)
+        ]
+    ).T
+
+
 @dataclass(frozen=True)
 class ReachPolynomial:
     """How far the linkage puts the tip beyond ``bucket_reach_m`` (m) at a tip height and pitch.
@@ -152,16 +164,10 @@ class ReachPolynomial:
 @cache
 def tip_reach_polynomial(machine: MachineParams) -> ReachPolynomial:
     """A least-squares fit, over the linkage's own poses (both strokes sampled), of the tip's reach
-    beyond ``bucket_reach_m`` against its height and pitch."""
-    link, reach = machine.linkage, machine.geometry.bucket_reach_m
-    samples = np.array(
-        [
-            (*tip_pose_m(machine, lift, tilt), bucket_pitch_rad(machine, lift, tilt))
-            for lift in np.linspace(0.0, link.lift_cylinder_stroke_m, 31)
-            for tilt in np.linspace(0.0, link.tilt_cylinder_stroke_m, 41)
-        ]
-    )
-    ahead, height, pitch = samples.T
+    beyond ``bucket_reach_m`` against its height and pitch. Cubic: 1.5 mm RMS and 6.5 mm at worst for
+    ``reference-midsize`` (tests/vehicle/test_bucket_pose.py checks poses between the samples)."""
+    reach = machine.geometry.bucket_reach_m
+    ahead, height, pitch = _sampled_poses(machine, 31, 41)
     used = (height <= REACH_FIT_MAX_HEIGHT_M) & (pitch >= REACH_FIT_PITCH_RAD[0]) & (pitch <= REACH_FIT_PITCH_RAD[1])
     ahead, height, pitch = ahead[used], height[used], pitch[used]
     exponents = tuple((i, j) for i in range(REACH_FIT_DEGREE + 1) for j in range(REACH_FIT_DEGREE + 1 - i))
@@ -194,14 +200,7 @@ def rack_back_limit(machine: MachineParams) -> HeightPolynomial:
     0.66 rad at 1 m for ``reference-midsize``). Fitted to the largest pitch of the linkage's poses in 5 cm
     bands of tip height, up to REACH_FIT_MAX_HEIGHT_M.
     """
-    link = machine.linkage
-    poses = np.array(
-        [
-            (tip_pose_m(machine, lift, tilt)[1], bucket_pitch_rad(machine, lift, tilt))
-            for lift in np.linspace(0.0, link.lift_cylinder_stroke_m, 91)
-            for tilt in np.linspace(0.0, link.tilt_cylinder_stroke_m, 121)
-        ]
-    )
-    heights = np.arange(0.0, REACH_FIT_MAX_HEIGHT_M + 1e-9, 0.05)
-    largest = [poses[np.abs(poses[:, 0] - h) < 0.025, 1].max() for h in heights]
-    return HeightPolynomial(tuple(float(c) for c in np.polyfit(heights, largest, 3)[::-1]))
+    _ahead, height, pitch = _sampled_poses(machine, 91, 121)
+    bands = np.arange(0.0, REACH_FIT_MAX_HEIGHT_M + 1e-9, 0.05)
+    largest = [pitch[np.abs(height - band) < 0.025].max() for band in bands]
+    return HeightPolynomial(tuple(float(c) for c in np.polyfit(bands, largest, 3)[::-1]))

@@ -166,7 +166,7 @@ def loading_cycle_model(machine: MachineParams, pile: PileSetting) -> ControlMod
         work_pump_torque_n_m=dig_pump_torque,
         resistance_torque_n_m=resistance_torque,
     )
-    tip_x_rate = digging * (relative_x_rate + vehicle_moving * terms.speed_m_s)  # eq. 112
+    tip_x_rate = digging * (relative_x_rate + vehicle_moving * terms.speed_m_s)  # eq. 112, or the linkage (coupled)
     x_dot = ca.vertcat(
         terms.d_engine_speed,
         vehicle_moving * terms.d_final_drive_speed,
