@@ -76,7 +76,8 @@ FEE_RAKE_ANGLE_RAD = math.pi / 4
 # Lift-cylinder extension with the bucket at carry/dig height (the baseline's carry, 10 % of stroke).
 CARRY_LIFT_CYLINDER_M = 0.09
 # The machine meets the pile and drives into it at most this fast (#76): the FEE is quasi-static (it has
-# no inertial term), and without a limit the plan rammed the pile at 2.2 m/s for 100 kN on the edge.
+# no inertial term), and without a limit the plan rammed the pile at 2.2 m/s for 100 kN on the edge
+# (measured before the rack-back stop was added).
 DIGGING_MAX_SPEED_M_S = 1.0
 # The guessed dig (_crowd_path) curls the bucket up to this pitch, or to the rack-back stop if that comes first.
 CURL_PITCH_RAD = 1.3
