@@ -466,7 +466,8 @@ def boundary_conditions(
 def _digging_path(
     profile: PileProfile, required_area_m2: float, reach_m: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """A guessed tip path (x, z, fill area on 2 * 200 points) ending on the surface with ~10 % spare fill."""
+    """The digging phase alone's guessed tip path (x, z, fill area on 2 * 200 points), in the report's
+    kinematics, ending on the surface with ~10 % spare fill."""
     tau = np.linspace(0.0, 1.0, 401)
 
     def path(end_x: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
