@@ -463,6 +463,12 @@ def boundary_conditions(
     return start, ends
 
 
+def _cut_area_m2(profile: PileProfile, x_m: np.ndarray, z_m: np.ndarray) -> np.ndarray:
+    """Cumulative cross-section a tip path cuts below the pile's surface (trapezoids of max(h - z, 0) over x)."""
+    depth = np.maximum(np.asarray(profile.height_m(x_m), dtype=float) - z_m, 0.0)
+    return np.concatenate([[0.0], np.cumsum(0.5 * (depth[1:] + depth[:-1]) * np.diff(x_m))])
+
+
 def _digging_path(
     profile: PileProfile, required_area_m2: float, reach_m: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -473,9 +479,7 @@ def _digging_path(
     def path(end_x: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         x = end_x * tau
         z = float(profile.height_m(end_x)) * tau**3
-        depth = np.maximum(np.asarray(profile.height_m(x), dtype=float) - z, 0.0)
-        area = np.concatenate([[0.0], np.cumsum(0.5 * (depth[1:] + depth[:-1]) * np.diff(x))])
-        return x, z, area
+        return x, z, _cut_area_m2(profile, x, z)
 
     low, high = 0.05, reach_m
     for _ in range(40):
@@ -498,13 +502,8 @@ def _crowd_path(
     2 m and left a 3.7 t silty-sand cycle unsolved in 500 iterations.)"""
     reach, stop = tip_reach_polynomial(machine), rack_back_limit(machine)
     start_reach = float(reach(0.0, 0.0))
-
-    def fill_m2(x: np.ndarray, z: np.ndarray, before_m2: float = 0.0) -> np.ndarray:
-        depth = np.maximum(np.asarray(profile.height_m(x), dtype=float) - z, 0.0)
-        return before_m2 + np.concatenate([[0.0], np.cumsum(0.5 * (depth[1:] + depth[:-1]) * np.diff(x))])
-
     x = np.linspace(0.0, machine.geometry.bucket_reach_m, 801)
-    cut = fill_m2(x, np.zeros_like(x))
+    cut = _cut_area_m2(profile, x, np.zeros_like(x))
     end = max(int(np.searchsorted(cut, 1.1 * required_area_m2)), 10)
     flat = np.zeros(end + 1)
     driving = {"x_m": x[: end + 1], "z_m": flat, "angle_rad": flat, "fill_m2": cut[: end + 1], "moved_m": x[: end + 1]}
@@ -520,7 +519,7 @@ def _crowd_path(
         "x_m": x_curl,
         "z_m": z,
         "angle_rad": pitch,
-        "fill_m2": fill_m2(x_curl, z, float(cut[end])),
+        "fill_m2": float(cut[end]) + _cut_area_m2(profile, x_curl, z),
         "moved_m": moved,
     }
     return driving, standing
