@@ -1,7 +1,7 @@
 """Scenario files: what to optimize. JSON on disk, and the body of the API's scenario resource.
 
 Defaults are the report's (shared/reference/wheel-loader-energy-report.txt,
-sec. 2.2.1.5, eq. 55-64). A bound is a two-element list ``[low, high]``;
+sec. 2.2.1.5, eq. 55-64) unless a field says otherwise. A bound is a two-element list ``[low, high]``;
 ``null`` for either end means unbounded on that side.
 """
 
@@ -55,14 +55,17 @@ class TransportBounds(StrictModel):
 
     ``null`` for a machine-dependent bound (engine speed, fuel injection, brake
     torque) takes the machine model's own limit; for ``reference-midsize`` those
-    are the report's values.
+    are the report's values. ``null`` for a position bound is 15 m around the
+    start and end poses.
     """
 
     engine_speed_rad_s: Bound | None = None
     reverse_final_drive_speed_rad_s: Bound = (-120.0, 0.0)
     forward_final_drive_speed_rad_s: Bound = (0.0, 100.0)
-    x_m: Bound = (-4.0, 10.0)
-    y_m: Bound = (None, None)
+    # null: 15 m around the start and end poses, as a cycle's bounds are around its pile and dump
+    # (the report's scene had [-4, 10] and no y bound); [null, null] is unbounded.
+    x_m: Bound | None = None
+    y_m: Bound | None = None
     # null: the machine's articulation stops (the report's +-pi/4 is wider than a 40-degree frame can turn).
     steering_rad: Bound | None = None
     # (0, 5) when the scenario raises the bucket (eq. 57/61); a lowering scenario defaults to (-5, 0).

@@ -91,9 +91,18 @@ def test_unknown_machine_is_refused_with_the_known_ones(tmp_path: Path, referenc
 
 
 def test_end_pose_outside_the_site_bounds_is_refused(tmp_path: Path, reference_document: dict, capsys) -> None:
-    document = {**reference_document, "end": {**reference_document["end"], "x_m": 50.0}}
+    # The default bounds follow the poses; a site that gives its own is held to them.
+    document = {**reference_document, "end": {**reference_document["end"], "x_m": 50.0}, "bounds": {"x_m": [-4, 10]}}
     assert main(["optimize", "--scenario", str(write(tmp_path, document))]) == EXIT_BAD_INPUT
     assert "end.x_m" in capsys.readouterr().err
+
+
+def test_a_pose_too_far_to_reach_is_refused_naming_it(tmp_path: Path, reference_document: dict, capsys) -> None:
+    document = {**reference_document, "end": {**reference_document["end"], "y_m": 500.0}}
+    out = tmp_path / "out"
+    assert main(["optimize", "--scenario", str(write(tmp_path, document)), "--out", str(out)]) == EXIT_BAD_INPUT
+    assert "the end pose (0.0, 500.0) m heading 1.571 rad cannot be reached" in capsys.readouterr().err
+    assert not (out / "solution.json").exists()
 
 
 def test_overload_is_refused(tmp_path: Path, reference_document: dict, capsys) -> None:
@@ -103,7 +112,9 @@ def test_overload_is_refused(tmp_path: Path, reference_document: dict, capsys) -
 
 
 def test_unreachable_end_pose_exits_non_zero_with_a_reason(tmp_path: Path, reference_document: dict, capsys) -> None:
-    document = {**reference_document, "end": {**reference_document["end"], "y_m": 500.0}}
+    # Within the reachability check's reach (top speed throughout), but not once the loader accelerates.
+    document = {**reference_document, "end": {**reference_document["end"], "y_m": 200.0}}
+    document["solver"] = {"max_iterations": 60}
     out = tmp_path / "out"
     assert main(["optimize", "--scenario", str(write(tmp_path, document)), "--out", str(out)]) == EXIT_SOLVE_FAILED
     solution = json.loads((out / "solution.json").read_text())

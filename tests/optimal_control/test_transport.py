@@ -8,8 +8,15 @@ import math
 import numpy as np
 import pytest
 
-from api_schemas.scenario import TransportScenario, parse_scenario
+from api_schemas.scenario import TransportBounds, TransportScenario, parse_scenario
 from worksite_engine import api
+from worksite_engine.errors import ScenarioError
+from worksite_engine.optimal_control.transport import (
+    POSITION_MARGIN_M,
+    machine_transport_model,
+    scenario_stages,
+    transport_problem,
+)
 from worksite_engine.vehicle.params import load_machine
 
 REPORT_TIME_S, REPORT_FUEL_G = 10.39, 54.81
@@ -115,13 +122,82 @@ def test_warm_resolve_after_moving_the_end_point(reference_scenario: TransportSc
 
 
 def test_unreachable_end_pose_fails_cleanly_within_the_iteration_limit(reference_document: dict) -> None:
-    document = {**reference_document, "end": {**reference_document["end"], "y_m": 500.0}}
-    document["solver"] = {"max_iterations": 300}
+    # 212 m in two 30 s stages at 3.5-4.3 m/s: too far once the loader accelerates and stops, which the
+    # reachability check (top speed throughout) does not know, so the solver must fail on it cleanly.
+    document = {**reference_document, "end": {**reference_document["end"], "y_m": 200.0}}
+    document["solver"] = {"max_iterations": 60}
     result = api.optimize(parse_scenario(document))
     assert result.status == "failed"
     assert result.trajectory is None and result.cycle_time_s is None and result.fuel_g is None
-    assert result.iterations <= 300
+    assert result.iterations <= 60
     assert "reach" in result.message or "converge" in result.message or "feasible" in result.message
+
+
+def test_a_start_at_x_minus_6_is_accepted_by_default_and_solves(reference_document: dict) -> None:
+    # The report's box was [-4, 10]; the default is now 15 m around the poses.
+    document = {**reference_document, "start": {**reference_document["start"], "x_m": -6.0}}
+    scenario = api.validate_scenario(document)
+    result = api.optimize(scenario)
+    assert result.status == "optimal", result.message
+    assert result.verification is not None and result.verification.passed
+    assert result.trajectory is not None and result.trajectory["x_m"][0] == pytest.approx(-6.0, abs=1e-6)
+
+
+def test_an_explicit_bound_that_excludes_the_start_is_refused(reference_document: dict) -> None:
+    document = {
+        **reference_document,
+        "start": {**reference_document["start"], "x_m": -6.0},
+        "bounds": {"x_m": [-4.0, 10.0]},
+    }
+    with pytest.raises(ScenarioError, match=r"start\.x_m = -6 is outside .*\[-4, 10\].*bounds\.x_m"):
+        api.validate_scenario(document)
+    with pytest.raises(ScenarioError, match=r"start\.x_m"):
+        api.solve(parse_scenario(document))
+
+
+def test_default_position_bounds_are_15_m_around_the_start_and_end(reference_scenario: TransportScenario) -> None:
+    site = {"x_m": 296.0, "y_m": -288.0}
+    scenario = reference_scenario.model_copy(update={"start": reference_scenario.start.model_copy(update=site)})
+    model = machine_transport_model(scenario.machine)
+    for stage in scenario_stages(model, scenario):
+        assert stage.state_interval("x_m") == (0.0 - POSITION_MARGIN_M, 296.0 + POSITION_MARGIN_M)
+        assert stage.state_interval("y_m") == (-288.0 - POSITION_MARGIN_M, 0.0 + POSITION_MARGIN_M)
+    explicit = scenario.model_copy(update={"bounds": TransportBounds(x_m=(-1.0, None), y_m=(None, None))})
+    for stage in scenario_stages(model, explicit):
+        assert stage.state_interval("x_m") == (-1.0, math.inf)
+        assert stage.state_interval("y_m") == (-math.inf, math.inf)
+
+
+def test_a_scene_in_site_coordinates_reuses_the_built_problem_with_its_own_bounds(
+    reference_scenario: TransportScenario,
+) -> None:
+    """Bounds that follow the poses are passed per solve, not built into the memoized problem."""
+    report_box = reference_scenario.model_copy(update={"bounds": TransportBounds(x_m=(-4.0, 10.0))})
+    boxed = api.optimize(report_box)
+    assert boxed.status == "optimal", boxed.message
+    built = transport_problem.cache_info().currsize
+    free = api.optimize(reference_scenario)
+    # The scene moved 300 m into site coordinates, its default bounds moving with it.
+    shift = 300.0
+    moved = reference_scenario.model_copy(
+        update={
+            "start": reference_scenario.start.model_copy(
+                update={"x_m": reference_scenario.start.x_m + shift, "y_m": reference_scenario.start.y_m + shift}
+            ),
+            "end": reference_scenario.end.model_copy(
+                update={"x_m": reference_scenario.end.x_m + shift, "y_m": reference_scenario.end.y_m + shift}
+            ),
+        }
+    )
+    far = api.optimize(moved)
+    assert transport_problem.cache_info().currsize == built  # one built problem served all three
+    for result in (free, far):
+        assert result.status == "optimal", result.message
+        assert result.verification is not None and result.verification.passed
+    assert min(boxed.trajectory["x_m"]) >= -4.0 - 1e-6
+    assert min(free.trajectory["x_m"]) < -4.0 - 1e-3  # the report's box was in the way; the default is not
+    assert far.cycle_time_s == pytest.approx(free.cycle_time_s, rel=5e-3)
+    assert far.fuel_g == pytest.approx(free.fuel_g, rel=5e-3)
 
 
 def test_pareto_curve_is_monotone(reference_scenario: TransportScenario) -> None:

@@ -40,6 +40,7 @@ from worksite_engine.baseline.scene import BaselineScene
 from worksite_engine.baseline.testbed_replay import TestbedReplay, replay_on_testbed
 from worksite_engine.errors import WorksiteError
 from worksite_engine.evaluation.plan_replay import plan_engine_speed, plan_pedals, state_at
+from worksite_engine.optimal_control.transport import bounds_around
 from worksite_engine.testbed.errors import TrackingDivergedError
 from worksite_engine.trajectory_files import table_csv
 from worksite_engine.vehicle.machine_assembly import machine_model
@@ -53,8 +54,6 @@ COLUMNS = ("transport_with_lifting", "transport_after_dumping", "total_transport
 NOT_OPTIMIZED = "not yet optimized"
 # An optimized phase's testbed cell when the testbed could not follow it (the reason is in testbed_failure).
 TESTBED_DIVERGED = "testbed diverged"
-# Position bounds for the optimizer around the baseline's scene (the report's -4..10 m suits its own scene only).
-SITE_MARGIN_M = 15.0
 
 
 class EvaluationError(WorksiteError):
@@ -140,10 +139,10 @@ def _scenario(
     x0, y0, h0, l0 = _pose(profile, start_s)
     x1, y1, h1, l1 = _pose(profile, end_s)
     engine_speed = float(np.interp(start_s, run.trace.t_s, run.trace.states["engine_speed_rad_s"]))
+    # Position bounds around the whole baseline scene (its poses, the pile and the dump), not just this phase's poses.
     xs, ys = (x0, x1, 0.0, profile.dump_x_m), (y0, y1, 0.0, profile.dump_y_m)
-    bounds = TransportBounds(
-        x_m=(min(xs) - SITE_MARGIN_M, max(xs) + SITE_MARGIN_M), y_m=(min(ys) - SITE_MARGIN_M, max(ys) + SITE_MARGIN_M)
-    )
+    x_bounds, y_bounds = bounds_around(list(zip(xs, ys, strict=True)))
+    bounds = TransportBounds(x_m=x_bounds, y_m=y_bounds)
     low = machine.engine.min_operating_speed_rad_s
     return TransportScenario(
         kind="transport",

@@ -4,12 +4,20 @@ Stage ``reverse``: from the pile, in reverse gear, to a midpoint the optimizer
 chooses, ending stopped (final-drive speed 0). Stage ``forward``: in forward
 gear to the dump pose, ending stopped with the bucket at rest. Each stage has
 its own free duration.
+
+The position bounds default (``null``) to POSITION_MARGIN_M around the start
+and end poses, as the loading cycle's do around the pile and the dump, so a
+scenario can be written in site coordinates. A problem is built once per
+structure (machine, mesh, solver settings, lift direction) and every solve
+passes its scenario's bounds, so moving the poses, and with them the default
+bounds, re-solves the same built problem.
 """
 
 from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
 from functools import cache
 
 import numpy as np
@@ -24,8 +32,9 @@ from worksite_engine.optimal_control.problem import (
     SolverSettings,
     StageValues,
 )
+from worksite_engine.optimal_control.reachability import PlanarPose, check_reachable, stage_motion_limits
 from worksite_engine.optimal_control.solution import CycleSolution
-from worksite_engine.optimal_control.stage import Interval, Stage
+from worksite_engine.optimal_control.stage import UNBOUNDED, Interval, Stage
 from worksite_engine.optimal_control.verification import judged_solution
 from worksite_engine.vehicle.control_models import ControlModel, min_lift_accel_m_s2, transport_model
 from worksite_engine.vehicle.params import MachineParams, load_machine
@@ -37,12 +46,47 @@ GUESS_ENGINE_SPEED_RAD_S = 160.0
 GUESS_FUEL_MG_PER_CYCLE = 40.0
 # A loader carrying more than this multiple of its rated payload is refused as a tipping risk.
 MAX_PAYLOAD_OVER_RATED = 1.5
+# A null position bound reaches this far, in m, beyond the scenario's poses on every side.
+POSITION_MARGIN_M = 15.0
 
 
 def interval_from_bound(bound: Bound) -> Interval:
     """A scenario bound [low, high] with null ends as an interval (null: unbounded on that side)."""
     low, high = bound
     return (-math.inf if low is None else low, math.inf if high is None else high)
+
+
+def bounds_around(
+    points_m: Sequence[tuple[float, float]], margin_m: float = POSITION_MARGIN_M
+) -> tuple[Interval, Interval]:
+    """The x and y intervals, in m, that reach ``margin_m`` beyond every (x, y) point on each side.
+
+    With no points, both are unbounded.
+    """
+    if not points_m:
+        return UNBOUNDED, UNBOUNDED
+    xs, ys = [x for x, _ in points_m], [y for _, y in points_m]
+    return (min(xs) - margin_m, max(xs) + margin_m), (min(ys) - margin_m, max(ys) + margin_m)
+
+
+def position_bounds(
+    x_m: Bound | None,
+    y_m: Bound | None,
+    points_m: Sequence[tuple[float, float]],
+    margin_m: float = POSITION_MARGIN_M,
+) -> tuple[Interval, Interval]:
+    """A scenario's x and y bounds, in m: a given bound as it is (a null end unbounded), a null one
+    ``margin_m`` around ``points_m`` (:func:`bounds_around`), for transport and cycle scenarios alike."""
+    around_x, around_y = bounds_around(points_m, margin_m)
+    return (
+        around_x if x_m is None else interval_from_bound(x_m),
+        around_y if y_m is None else interval_from_bound(y_m),
+    )
+
+
+def pose_points_m(scenario: TransportScenario) -> tuple[tuple[float, float], ...]:
+    """The start and end positions (x, y), in m, that a null position bound is drawn around."""
+    return (scenario.start.x_m, scenario.start.y_m), (scenario.end.x_m, scenario.end.y_m)
 
 
 def machine_limits(machine: MachineParams) -> dict[str, Bound]:
@@ -55,7 +99,15 @@ def machine_limits(machine: MachineParams) -> dict[str, Bound]:
     }
 
 
-def transport_stages(model: ControlModel, bounds: TransportBounds, intervals: int, lift: str = "raise") -> list[Stage]:
+def transport_stages(
+    model: ControlModel,
+    bounds: TransportBounds,
+    intervals: int,
+    lift: str = "raise",
+    points_m: Sequence[tuple[float, float]] = (),
+) -> list[Stage]:
+    """The reverse and forward stages with ``bounds``; a null position bound is POSITION_MARGIN_M
+    around ``points_m`` (the scenario's poses: :func:`scenario_stages`), or unbounded without them."""
     machine = model.machine
     defaults = {**machine_limits(machine), "lift_cylinder_speed_m_s": (0.0, 5.0) if lift == "raise" else (-5.0, 0.0)}
     lift_pumping = 1.0 if lift == "raise" else 0.0
@@ -64,10 +116,11 @@ def transport_stages(model: ControlModel, bounds: TransportBounds, intervals: in
         value = getattr(bounds, name)
         return interval_from_bound(defaults[name] if value is None else value)
 
+    x_bounds, y_bounds = position_bounds(bounds.x_m, bounds.y_m, points_m)
     shared_states = {
         "engine_speed_rad_s": bound("engine_speed_rad_s"),
-        "x_m": interval_from_bound(bounds.x_m),
-        "y_m": interval_from_bound(bounds.y_m),
+        "x_m": x_bounds,
+        "y_m": y_bounds,
         "steering_rad": bound("steering_rad"),
         "lift_cylinder_m": (0.0, machine.lift.lift_cylinder_stroke_m),
         "lift_cylinder_speed_m_s": bound("lift_cylinder_speed_m_s"),
@@ -105,21 +158,60 @@ def transport_stages(model: ControlModel, bounds: TransportBounds, intervals: in
 
 
 @cache
+def machine_transport_model(machine_id: str) -> ControlModel:
+    """The transport model of a bundled machine, memoized per process (the built problems share it)."""
+    return transport_model(load_machine(machine_id))
+
+
+def scenario_stages(model: ControlModel, scenario: TransportScenario) -> list[Stage]:
+    """The scenario's two stages, with its bounds; null position bounds drawn around its poses."""
+    return transport_stages(
+        model, scenario.bounds, scenario.mesh.intervals_per_stage, scenario.lift, pose_points_m(scenario)
+    )
+
+
+@cache
 def transport_problem(
     machine_id: str,
-    bounds: TransportBounds,
     intervals: int,
     collocation_degree: int,
     settings: SolverSettings,
     lift: str = "raise",
 ) -> MultiStageProblem:
-    """A built transport NLP, memoized per process: re-solves with new poses reuse it.
+    """A built transport NLP, memoized per process: re-solves with new poses and bounds reuse it.
+
+    Bounds are no part of its structure: it is built with the default bounds and
+    unbounded positions, and every solve passes its scenario's stages as
+    ``bounds_from`` (:func:`solve_transport`).
 
     A built problem holds IPOPT solver objects, which are not safe to call from
     two threads at once; run concurrent solves in separate processes.
     """
-    model = transport_model(load_machine(machine_id))
-    return MultiStageProblem(transport_stages(model, bounds, intervals, lift), collocation_degree, settings)
+    model = machine_transport_model(machine_id)
+    return MultiStageProblem(transport_stages(model, TransportBounds(), intervals, lift), collocation_degree, settings)
+
+
+def solver_settings(scenario: TransportScenario) -> SolverSettings:
+    """The IPOPT settings the scenario asks for (part of the built problem's structure)."""
+    return SolverSettings(
+        max_iterations=scenario.solver.max_iterations,
+        tolerance=scenario.solver.tolerance,
+        max_wall_time_s=scenario.solver.max_wall_time_s,
+    )
+
+
+def build_transport_problem(scenario: TransportScenario) -> MultiStageProblem:
+    """The built (memoized) problem that solving ``scenario`` uses: its machine, mesh, solver and lift.
+
+    Any scenario of the same structure, whatever its poses and bounds, shares it.
+    """
+    return transport_problem(
+        scenario.machine,
+        scenario.mesh.intervals_per_stage,
+        scenario.mesh.collocation_degree,
+        solver_settings(scenario),
+        scenario.lift,
+    )
 
 
 def nearest_equivalent_heading_rad(heading_rad: float, reference_rad: float) -> float:
@@ -153,7 +245,13 @@ def boundary_conditions(scenario: TransportScenario) -> tuple[dict[str, float], 
 
 
 def check_scenario(scenario: TransportScenario, machine: MachineParams, stages: list[Stage]) -> None:
-    """Refuse, with a sentence, scenarios that are impossible before any solve."""
+    """Refuse, with a sentence, scenarios that are impossible before any solve.
+
+    ``stages`` carry the scenario's bounds (:func:`scenario_stages`). Besides the
+    fields, the end pose must be reachable by the V at all
+    (:mod:`~worksite_engine.optimal_control.reachability`), and the lift cylinder's
+    speed bounds must let it travel from the start's extension to the end's.
+    """
     rated = machine.mass.rated_payload_kg
     if scenario.payload_kg > MAX_PAYLOAD_OVER_RATED * rated:
         raise ScenarioError(
@@ -190,15 +288,40 @@ def check_scenario(scenario: TransportScenario, machine: MachineParams, stages: 
         )
     if not low <= scenario.start.steering_rad <= high:
         raise ScenarioError(f"start.steering_rad = {scenario.start.steering_rad:g} is outside [{low:g}, {high:g}] rad")
+    _check_lift_travel(scenario, stages)
+    start = PlanarPose(scenario.start.x_m, scenario.start.y_m, scenario.start.heading_rad)
+    end = PlanarPose(scenario.end.x_m, scenario.end.y_m, scenario.end.heading_rad)
+    limits = stage_motion_limits(stages, machine.geometry.wheelbase_m, machine.wheel_radius_per_final_drive_m)
+    check_reachable(start, end, limits)
+
+
+def _check_lift_travel(scenario: TransportScenario, stages: list[Stage]) -> None:
+    """The lift cylinder moves at a bounded speed for at most the stages' longest durations."""
+    low, high = stages[0].state_interval("lift_cylinder_speed_m_s")
+    longest_s = sum(stage.duration_bounds_s[1] for stage in stages)
+    travel_m = scenario.end.lift_cylinder_m - scenario.start.lift_cylinder_m
+    reach_low = low * longest_s if low < 0.0 else 0.0
+    reach_high = high * longest_s if high > 0.0 else 0.0
+    if reach_low <= travel_m <= reach_high:
+        return
+    if travel_m < 0.0 and reach_low == 0.0:
+        hint = '; they never lower the bucket: use "lift": "lower" or widen bounds.lift_cylinder_speed_m_s'
+    elif travel_m > 0.0 and reach_high == 0.0:
+        hint = '; they never raise the bucket: use "lift": "raise" or widen bounds.lift_cylinder_speed_m_s'
+    else:
+        hint = "; widen bounds.lift_cylinder_speed_m_s or bounds.stage_duration_s"
+    raise ScenarioError(
+        f"the end pose's lift_cylinder_m = {scenario.end.lift_cylinder_m:g} m cannot be reached from the start's "
+        f"{scenario.start.lift_cylinder_m:g} m: lift-cylinder speeds of [{low:g}, {high:g}] m/s over at most "
+        f"{longest_s:g} s move it by {reach_low:g} to {reach_high:g} m{hint}"
+    )
 
 
 def check_transport_scenario(scenario: TransportScenario) -> None:
     """:func:`check_scenario` without building the NLP (for refusing a scenario when it is stored)."""
-    machine = load_machine(scenario.machine)
-    stages = transport_stages(
-        transport_model(machine), scenario.bounds, scenario.mesh.intervals_per_stage, scenario.lift
+    check_scenario(
+        scenario, load_machine(scenario.machine), scenario_stages(machine_transport_model(scenario.machine), scenario)
     )
-    check_scenario(scenario, machine, stages)
 
 
 def _ray_intersection(p: np.ndarray, d: np.ndarray, q: np.ndarray, e: np.ndarray) -> tuple[float, float] | None:
@@ -282,23 +405,12 @@ def solve_transport(
     """
     started = time.perf_counter()
     machine = load_machine(scenario.machine)
-    settings = SolverSettings(
-        max_iterations=scenario.solver.max_iterations,
-        tolerance=scenario.solver.tolerance,
-        max_wall_time_s=scenario.solver.max_wall_time_s,
-    )
+    # The scenario's own bounds: the built problem's are placeholders (transport_problem).
+    stages = scenario_stages(machine_transport_model(scenario.machine), scenario)
+    check_scenario(scenario, machine, stages)  # before the NLP is built or solved
     cached = transport_problem.cache_info().currsize
-    problem = transport_problem(
-        scenario.machine,
-        scenario.bounds,
-        scenario.mesh.intervals_per_stage,
-        scenario.mesh.collocation_degree,
-        settings,
-        scenario.lift,
-    )
+    problem = build_transport_problem(scenario)
     construction_time_s = problem.construction_time_s if transport_problem.cache_info().currsize > cached else 0.0
-    stages = list(problem.stages)
-    check_scenario(scenario, machine, stages)
     start, end_values = boundary_conditions(scenario)
     parameters = {
         "payload_kg": scenario.payload_kg,
@@ -310,7 +422,14 @@ def solve_transport(
 
     def run(gears: StageGears, previous: RawSolve | None) -> CycleSolution:
         raw = problem.solve(
-            start, end_values, parameters, guess, warm_start=previous, on_iteration=listener, stage_parameters=gears
+            start,
+            end_values,
+            parameters,
+            guess,
+            warm_start=previous,
+            on_iteration=listener,
+            bounds_from=stages,
+            stage_parameters=gears,
         )
         return judged_solution(stages, raw, scenario.payload_kg, construction_time_s, started)
 
