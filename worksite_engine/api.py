@@ -23,17 +23,18 @@ from api_schemas.solution import (
     TransportSolution,
 )
 from worksite_engine.errors import ScenarioError, WorksiteInputError
+from worksite_engine.optimal_control.cycle_ladder import solve_cycle
 from worksite_engine.optimal_control.gears import gear_number, stage_gear_ratio
 from worksite_engine.optimal_control.loading_cycle import (
     DiggingResult,
+    build_cycle_problem,
     check_cycle_scenario,
-    solve_cycle,
     solve_digging,
 )
 from worksite_engine.optimal_control.problem import StageValues
 from worksite_engine.optimal_control.solution import CycleSolution
 from worksite_engine.optimal_control.stage import Stage
-from worksite_engine.optimal_control.transport import check_transport_scenario, solve_transport
+from worksite_engine.optimal_control.transport import build_transport_problem, check_transport_scenario, solve_transport
 from worksite_engine.site.material_formats import parse_material_map
 from worksite_engine.site.material_map import check_material_extent, summarize_material
 from worksite_engine.site.terrain_formats import parse_terrain
@@ -260,6 +261,14 @@ def _solver_for(scenario: Scenario) -> Callable[..., CycleSolution]:
     if isinstance(scenario, CycleScenario):
         return lambda s, warm, listener: solve_cycle(s, warm_start=warm, on_iteration=listener)
     return lambda s, warm, listener: solve_transport(s, warm_start=warm, on_iteration=listener)
+
+
+def build_problem(scenario: Scenario) -> None:
+    """Build, and keep in this process, the NLP that solving ``scenario`` will use (a warm worker's warm-up)."""
+    if isinstance(scenario, CycleScenario):
+        build_cycle_problem(scenario)
+    else:
+        build_transport_problem(scenario)
 
 
 def optimize(scenario: Scenario, progress: ProgressListener | None = None) -> TransportSolution:

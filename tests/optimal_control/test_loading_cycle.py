@@ -14,12 +14,12 @@ from api_schemas.cycle_scenario import CycleScenario
 from api_schemas.scenario import parse_scenario
 from worksite_engine import api
 from worksite_engine.errors import ScenarioError, WorksiteInputError
+from worksite_engine.optimal_control.cycle_ladder import solve_cycle
 from worksite_engine.optimal_control.loading_cycle import (
     DIGGING_MAX_SPEED_M_S,
     DIGGING_MAX_TIME_S,
     STAGE_NAMES,
     check_cycle_scenario,
-    solve_cycle,
     solve_digging,
 )
 from worksite_engine.optimal_control.solution import CycleSolution
@@ -44,7 +44,7 @@ def reference() -> tuple[CycleScenario, CycleSolution]:
 def _final(solution: CycleSolution, stage: str, state: str) -> float:
     index = [s.name for s in solution.stages].index(stage)
     model = solution.stages[index].model
-    return float(solution.raw.stages[index].states[-1, model.index(state)])
+    return float(solution.site_states(index)[-1, model.index(state)])
 
 
 def test_reference_cycle_is_optimal_and_verified(reference: tuple[CycleScenario, CycleSolution]) -> None:

@@ -43,6 +43,13 @@ from worksite_engine.optimal_control.problem import (
     SolverSettings,
     StageValues,
 )
+from worksite_engine.optimal_control.reachability import (
+    Leg,
+    MotionLimits,
+    PlanarPose,
+    check_reachable,
+    min_turning_radius_m,
+)
 from worksite_engine.optimal_control.solution import CycleSolution
 from worksite_engine.optimal_control.stage import Interval, Stage
 from worksite_engine.optimal_control.transport import initial_guess as transport_guess
@@ -50,6 +57,7 @@ from worksite_engine.optimal_control.transport import (
     interval_from_bound,
     machine_limits,
     nearest_equivalent_heading_rad,
+    position_bounds,
 )
 from worksite_engine.optimal_control.verification import judged_solution
 from worksite_engine.soil.errors import SoilInputError
@@ -96,7 +104,6 @@ FORWARD_FINAL_DRIVE_RAD_S: Interval = (0.0, 100.0)
 LIFT_ACCEL_M_S2: Interval = (-5.0, 5.0)
 # The control-increment penalty of the problem (see problem.py), for a cost of order one.
 CYCLE_CONTROL_SMOOTHING = 1e-4
-SITE_MARGIN_M = 15.0
 # The digging phase alone (eq. 86-91): report start engine speed, time limit, fill area.
 DIGGING_START_ENGINE_SPEED_RAD_S = 95.0
 DIGGING_MAX_TIME_S = 3.0
@@ -186,7 +193,26 @@ def check_cycle_scenario(scenario: CycleScenario) -> tuple[MachineParams, PileSe
             )
     if math.hypot(scenario.dump.x_m - where.approach_x_m, scenario.dump.y_m - where.approach_y_m) < 2.0:
         raise ScenarioError("the dump pose is on top of the pile's approach; move the truck away from the pile")
+    _check_transport_reach(scenario, machine, where, (x_bounds, y_bounds))
     return machine, setting, where
+
+
+def _check_transport_reach(
+    scenario: CycleScenario, machine: MachineParams, where: CycleLayout, box: tuple[Interval, Interval]
+) -> None:
+    """Both Vs of the cycle (dump to the pile's approach, approach to the dump) pass the reachability check."""
+    longest_s = interval_from_bound(scenario.bounds.transport_stage_duration_s)[1]
+    top_speed_m_s = FORWARD_FINAL_DRIVE_RAD_S[1] * machine.wheel_radius_per_final_drive_m
+    reverse_speed_m_s = -REVERSE_FINAL_DRIVE_RAD_S[0] * machine.wheel_radius_per_final_drive_m
+    limits = MotionLimits(
+        min_turning_radius_m(machine.geometry.wheelbase_m, machine.steering.max_articulation_angle_rad),
+        (Leg("reverse", longest_s, reverse_speed_m_s), Leg("forward", longest_s, top_speed_m_s)),
+        *box,
+    )
+    dump = PlanarPose(scenario.dump.x_m, scenario.dump.y_m, scenario.dump.heading_rad)
+    approach = PlanarPose(where.approach_x_m, where.approach_y_m, where.pile_heading_rad)
+    check_reachable(dump, approach, limits, label="pile's approach pose")
+    check_reachable(approach, dump, limits, label="dump pose")
 
 
 def _fill_area_within_m2(profile: PileProfile, depth_m: float) -> float:
@@ -196,15 +222,9 @@ def _fill_area_within_m2(profile: PileProfile, depth_m: float) -> float:
 
 
 def site_bounds(scenario: CycleScenario) -> tuple[Interval, Interval]:
-    xs = (scenario.pile.x_m, scenario.dump.x_m)
-    ys = (scenario.pile.y_m, scenario.dump.y_m)
-    default_x = (min(xs) - SITE_MARGIN_M, max(xs) + SITE_MARGIN_M)
-    default_y = (min(ys) - SITE_MARGIN_M, max(ys) + SITE_MARGIN_M)
-
-    def pick(bound: tuple[float | None, float | None] | None, default: Interval) -> Interval:
-        return default if bound is None else interval_from_bound(bound)
-
-    return pick(scenario.bounds.x_m, default_x), pick(scenario.bounds.y_m, default_y)
+    """The position bounds: as given, or (null) POSITION_MARGIN_M around the pile and the dump."""
+    points = ((scenario.pile.x_m, scenario.pile.y_m), (scenario.dump.x_m, scenario.dump.y_m))
+    return position_bounds(scenario.bounds.x_m, scenario.bounds.y_m, points)
 
 
 def cycle_stages(model: ControlModel, scenario: CycleScenario, profile: PileProfile) -> list[Stage]:
@@ -369,6 +389,11 @@ def _cycle_problem(key: str) -> tuple[MultiStageProblem, ControlModel]:
         cycle_stages(model, scenario, setting.profile), scenario.mesh.collocation_degree, settings
     )
     return problem, model
+
+
+def build_cycle_problem(scenario: CycleScenario) -> MultiStageProblem:
+    """The built NLP that solving ``scenario`` will use, built now if this process has not built it yet."""
+    return _cycle_problem(_problem_key(scenario))[0]
 
 
 # The cycle's phases as stage ranges: transport after dumping, bucket loading, transport with lifting.
@@ -597,12 +622,14 @@ def cycle_parameters(scenario: CycleScenario) -> dict[str, float]:
     }
 
 
-def solve_cycle(
+def solve_cycle_in_frame(
     scenario: CycleScenario,
     warm_start: CycleSolution | None = None,
     on_iteration: IterationListener | None = None,
 ) -> CycleSolution:
-    """Build (or reuse) the six-stage problem for ``scenario``, solve it, judge it and verify it."""
+    """Build (or reuse) the six-stage problem for ``scenario``, solve it, judge it and verify it: the
+    direct starts of the solve ladder (:func:`~worksite_engine.optimal_control.cycle_ladder.solve_cycle`,
+    which callers use), in whatever frame ``scenario`` is written."""
     started = time.perf_counter()
     _machine, setting, where = check_cycle_scenario(scenario)
     key = _problem_key(scenario)

@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from api_schemas.solution import Verification
+from worksite_engine.optimal_control.pile_frame import SITE_FRAME, PileFrame
 from worksite_engine.optimal_control.problem import RawSolve
 from worksite_engine.optimal_control.stage import Stage
 
@@ -24,7 +25,8 @@ class CycleSolution:
 
     ``status`` is ``optimal`` only when IPOPT converged; otherwise ``failed``
     with the reason in ``message``, and :meth:`trajectory` refuses to give
-    the unconverged iterate.
+    the unconverged iterate. ``raw`` is in the frame the problem was solved in
+    (a cycle's pile frame); :meth:`trajectory` turns it into site coordinates.
     """
 
     status: str
@@ -35,6 +37,7 @@ class CycleSolution:
     solve_time_s: float
     verification: Verification | None = None
     gear_trials: list[GearTrial] = field(default_factory=list)  # a gear search's solves, in order
+    frame: PileFrame = SITE_FRAME  # where ``raw`` lives, against the site's coordinates
 
     @property
     def ok(self) -> bool:
@@ -57,6 +60,14 @@ class CycleSolution:
     @property
     def fuel_g(self) -> float:
         return sum(v.fuel_g for v in self.raw.stages)
+
+    def site_states(self, stage_index: int) -> np.ndarray:
+        """One stage's node states (N+1, nx), with position and heading in site coordinates."""
+        model = self.stages[stage_index].model
+        states = np.array(self.raw.stages[stage_index].states, dtype=float)
+        ix, iy, ih = model.index("x_m"), model.index("y_m"), model.index("heading_rad")
+        states[:, ix], states[:, iy], states[:, ih] = self.frame.to_site(states[:, ix], states[:, iy], states[:, ih])
+        return states
 
     def trajectory(self, payload_kg: float) -> dict[str, np.ndarray]:
         """Signals on the time grid, one row per node.
@@ -84,6 +95,9 @@ class CycleSolution:
         outputs = np.array(model.outputs.map(len(x))(x.T, u.T, p.T)).T
         columns: dict[str, np.ndarray] = {"t_s": np.concatenate(times), "stage": np.array(names)}
         columns.update({name: x[:, i] for i, name in enumerate(model.state_names)})
+        columns["x_m"], columns["y_m"], columns["heading_rad"] = self.frame.to_site(
+            columns["x_m"], columns["y_m"], columns["heading_rad"]
+        )
         columns.update({name: u[:, i] for i, name in enumerate(model.control_names)})
         columns.update({name: outputs[:, i] for i, name in enumerate(model.output_names)})
         return columns

@@ -1,0 +1,148 @@
+"""Every cycle solves: the solve ladder behind :func:`solve_cycle`.
+
+A site's cost table needs a verified optimal cycle for every dig face and dump point, so one hard
+geometry must not leave a hole. The ladder, in the pile's frame (:mod:`.pile_frame`), tries in turn:
+
+1. the caller's warm start, if any; the geometric guess; the separately solved phases (the
+   report's sec. 2.2.3 method). All three are :func:`.loading_cycle.solve_cycle_in_frame`;
+2. continuation from a solved neighbour: the given ``neighbour``, else the same cycle with the
+   truck where the report's scene puts it (14.6 m from the toe, beside the loader's way out),
+   which solves for every machine, material and pile tried. The dump pose and the payload are then
+   moved towards the target in steps, each solve warm-started from the last; a step that fails is
+   halved, a few times at most.
+
+It gives up only with every rung's reason. Impossible cycles never reach it: they are refused
+first, with a sentence, by :func:`.loading_cycle.check_cycle_scenario`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+from api_schemas.cycle_scenario import CycleScenario
+from worksite_engine.optimal_control.gears import CumulativeIterations
+from worksite_engine.optimal_control.loading_cycle import check_cycle_scenario, solve_cycle_in_frame
+from worksite_engine.optimal_control.pile_frame import PileFrame
+from worksite_engine.optimal_control.problem import IterationListener
+from worksite_engine.optimal_control.solution import CycleSolution
+
+# The report's scene (sec. 4.2.2) in the pile's frame: the truck 14 m back and 4 m to the side of the
+# toe, facing across the loader's way out. Mirrored to the target's side of the pile's axis.
+HOME_DUMP_BACK_M, HOME_DUMP_SIDE_M = 14.0, 4.0
+# Continuation: the first try moves the dump in this many equal steps; a failed step is halved, and
+# the whole continuation stops after this many solves.
+CONTINUATION_STEPS = 3
+MAX_CONTINUATION_SOLVES = 10
+
+
+def _wrapped_rad(angle_rad: float) -> float:
+    return math.atan2(math.sin(angle_rad), math.cos(angle_rad))
+
+
+def _between(start: CycleScenario, end: CycleScenario, share: float) -> CycleScenario:
+    """The cycle a ``share`` of the way from ``start`` to ``end`` (dump pose and payload; headings the short way)."""
+    a, b = start.dump, end.dump
+    turn = _wrapped_rad(b.heading_rad - a.heading_rad)
+    dump = b.model_copy(
+        update={
+            "x_m": a.x_m + share * (b.x_m - a.x_m),
+            "y_m": a.y_m + share * (b.y_m - a.y_m),
+            "heading_rad": a.heading_rad + share * turn,
+        }
+    )
+    payload = start.payload_kg + share * (end.payload_kg - start.payload_kg)
+    return end.model_copy(update={"dump": dump, "payload_kg": payload, "gear_selection": "fixed"})
+
+
+def home_scenario(target: CycleScenario) -> CycleScenario:
+    """``target`` (in the pile's frame) with the truck where the report's scene has it, on the target's side."""
+    heading = target.pile.heading_rad
+    side = 1.0 if _side_of_axis(target) >= 0.0 else -1.0
+    back_x, back_y = -math.cos(heading), -math.sin(heading)
+    left_x, left_y = -math.sin(heading), math.cos(heading)
+    dump = target.dump.model_copy(
+        update={
+            "x_m": target.pile.x_m + HOME_DUMP_BACK_M * back_x + side * HOME_DUMP_SIDE_M * left_x,
+            "y_m": target.pile.y_m + HOME_DUMP_BACK_M * back_y + side * HOME_DUMP_SIDE_M * left_y,
+            "heading_rad": heading - side * math.pi / 2,  # facing back across the way out
+        }
+    )
+    return target.model_copy(update={"dump": dump, "gear_selection": "fixed"})
+
+
+def _side_of_axis(scenario: CycleScenario) -> float:
+    """Positive when the dump lies left of the pile's axis (seen facing the pile), negative right."""
+    heading = scenario.pile.heading_rad
+    dx, dy = scenario.dump.x_m - scenario.pile.x_m, scenario.dump.y_m - scenario.pile.y_m
+    return math.cos(heading) * dy - math.sin(heading) * dx
+
+
+def _continue(
+    seed_scenario: CycleScenario,
+    seed: CycleSolution,
+    target: CycleScenario,
+    listener: IterationListener | None,
+) -> tuple[CycleSolution, str]:
+    """Walk from a solved ``seed`` to ``target`` (both in the pile's frame): the last solve, and what happened."""
+    reached, previous, step = 0.0, seed, 1.0 / CONTINUATION_STEPS
+    solves = 0
+    while solves < MAX_CONTINUATION_SOLVES:
+        share = min(1.0, reached + step)
+        scenario = target if share >= 1.0 else _between(seed_scenario, target, share)
+        trial = solve_cycle_in_frame(scenario, warm_start=previous, on_iteration=listener)
+        solves += 1
+        if trial.stopped:
+            return trial, f"continuation stopped at {100 * reached:.0f} % of the way: {trial.message}"
+        if trial.verified:
+            reached, previous = share, trial
+            if share >= 1.0:
+                return trial, f"continuation from a solved neighbour in {solves} solves"
+            continue
+        step /= 2.0
+    return trial, f"continuation reached {100 * reached:.0f} % of the way in {solves} solves: {trial.message}"
+
+
+def solve_cycle(
+    scenario: CycleScenario,
+    warm_start: CycleSolution | None = None,
+    on_iteration: IterationListener | None = None,
+    neighbour: tuple[CycleScenario, CycleSolution] | None = None,
+) -> CycleSolution:
+    """Solve, judge and verify ``scenario`` (site coordinates), climbing the ladder (module docstring).
+
+    ``warm_start`` is any earlier solution of the same machine, pile and material, whatever its
+    geometry (solutions live in the pile's frame); ``neighbour`` is a solved scenario and its
+    solution to continue from if the direct starts fail.
+    """
+    started = time.perf_counter()
+    check_cycle_scenario(scenario)  # refusals speak in the site's own coordinates
+    frame = PileFrame.of(scenario)
+    target = frame.scenario_in_frame(scenario)
+    listener = CumulativeIterations(on_iteration) if on_iteration is not None else None
+    direct = solve_cycle_in_frame(target, warm_start=warm_start, on_iteration=listener)
+    if direct.verified or direct.stopped:
+        return _placed(direct, frame, started)
+    reasons = [f"direct starts: {direct.message}"]
+    if neighbour is not None and neighbour[1].verified:
+        seed_scenario, seed = PileFrame.of(neighbour[0]).scenario_in_frame(neighbour[0]), neighbour[1]
+    else:
+        seed_scenario = home_scenario(target)
+        seed = solve_cycle_in_frame(seed_scenario, on_iteration=listener)
+        if not seed.verified:
+            reasons.append(f"the neighbour with the truck at the report's place did not solve: {seed.message}")
+            direct.message = "; ".join(reasons)
+            return _placed(direct, frame, started)
+    final, how = _continue(seed_scenario, seed, target, listener)
+    if final.verified:
+        final.message = f"{final.message} by {how} (the direct starts failed: {direct.message})"
+    else:
+        reasons.append(how)
+        final.message = "; ".join(reasons)
+    return _placed(final, frame, started)
+
+
+def _placed(solution: CycleSolution, frame: PileFrame, started_s: float) -> CycleSolution:
+    solution.frame = frame
+    solution.solve_time_s = time.perf_counter() - started_s
+    return solution
