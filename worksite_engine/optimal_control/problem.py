@@ -38,6 +38,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from worksite_engine.optimal_control.compiled_solvers import cache_mode, cached_library, compile_library, nlp_key
 from worksite_engine.optimal_control.stage import Stage
 
 PROBLEM_PARAMETER_NAMES: tuple[str, ...] = ("payload_kg", "weight_time", "weight_fuel")
@@ -309,7 +310,18 @@ class MultiStageProblem:
         }
         self._solvers: dict[tuple[str, bool], ca.Function] = {}
         self._iteration_callback: _IterationCallback | None = None
+        # A library compiled by an earlier process replaces the expansion and derivative generation.
+        mode = cache_mode()
+        self._key = nlp_key(self._nlp) if mode != "off" else ""
+        self._library = cached_library(self._key) if self._key else None
         self._solver("cold", listened=False)  # the plain cold solver is always needed: build it now
+        if self._library is None and mode == "compile":
+            self._library = compile_library(self._key, self._solvers[("cold", False)])
+
+    @property
+    def compiled(self) -> bool:
+        """Whether IPOPT evaluates this problem through a compiled library from the solver cache."""
+        return self._library is not None
 
     def _solver(self, start: str, listened: bool) -> ca.Function:
         """The NLP solver, built on first use. ``start``: "cold"; "warm", IPOPT trusts the given primal
@@ -339,6 +351,12 @@ class MultiStageProblem:
                         self._scale.size, self._constraint_count, self._parameter_count
                     )
                 options["iteration_callback"] = self._iteration_callback
+            if self._library is not None:
+                options.pop("expand")
+                options["calc_lam_p"] = False  # the library holds no parameter gradient
+                name = f"multistage_{start}{'_listened' if listened else ''}"
+                self._solvers[key] = ca.nlpsol(name, "ipopt", str(self._library), options)
+                return self._solvers[key]
             if self._solvers:
                 # The NLP's derivatives are the same whatever IPOPT is told: reuse the first solver's
                 # instead of generating them again (about three quarters of a solver's construction).
