@@ -1,8 +1,9 @@
-"""Jobs in local worker processes: one process per running job, at most ``workers`` at a time.
+"""Jobs in local worker processes: ``workers`` warm processes, each running one job at a time.
 
-A dispatcher thread claims queued jobs, starts their processes, and watches them: a process
-that dies without finishing its job fails the job with the exit code; a cancellation the
-worker does not honour within a grace period is enforced by terminating the process.
+A dispatcher thread claims queued jobs, hands each to an idle warm worker
+(:mod:`backend.jobs.warm_worker`), and watches them: a worker that dies without finishing its
+job fails the job with the exit code; a cancellation the worker does not honour within a grace
+period is enforced by terminating the worker. Either way a fresh worker takes its slot.
 Processes are spawned, not forked, so they share no threads or connections with the server.
 """
 
@@ -12,12 +13,11 @@ import logging
 import multiprocessing
 import threading
 import time
-from multiprocessing.process import BaseProcess
 
 from sqlalchemy.orm import Session, sessionmaker
 
 from backend.jobs import job_store
-from backend.jobs.worker import run_job
+from backend.jobs.warm_worker import WarmWorker
 
 log = logging.getLogger("worksite.jobs")
 # A running job asked to stop gets this long to stop at its next IPOPT iteration before it is killed.
@@ -53,14 +53,22 @@ class DatabaseQueue:
 
 class LocalProcessPool:
     def __init__(
-        self, database_url: str, sessions: sessionmaker[Session], workers: int, poll_interval_s: float = 0.2
+        self,
+        database_url: str,
+        sessions: sessionmaker[Session],
+        workers: int,
+        poll_interval_s: float = 0.2,
+        warm_up: bool = True,
     ) -> None:
         self._url = database_url
         self._sessions = sessions
         self._workers = workers
         self._poll_s = poll_interval_s
+        self._warm_up = warm_up
         self._context = multiprocessing.get_context("spawn")
-        self._running: dict[int, BaseProcess] = {}
+        self._idle: list[WarmWorker] = []
+        self._running: dict[int, WarmWorker] = {}
+        self._spawned = 0
         self._cancel_deadline: dict[int, float] = {}
         self._wake = threading.Event()
         self._stopping = threading.Event()
@@ -69,6 +77,7 @@ class LocalProcessPool:
 
     # -- JobRunner ----------------------------------------------------------
     def start(self) -> None:
+        self._idle = [self._spawn() for _ in range(self._workers)]
         self._thread = threading.Thread(target=self._dispatch, name="worksite-job-dispatcher", daemon=True)
         self._thread.start()
 
@@ -78,11 +87,10 @@ class LocalProcessPool:
         if self._thread is not None:
             self._thread.join(timeout=10.0)
         with self._lock:
-            for process in self._running.values():
-                process.terminate()
-            for process in self._running.values():
-                process.join(timeout=5.0)
+            for worker in [*self._running.values(), *self._idle]:
+                worker.stop()
             self._running.clear()
+            self._idle.clear()
 
     def notify(self) -> None:
         self._wake.set()
@@ -92,6 +100,10 @@ class LocalProcessPool:
         self._wake.set()
 
     # -- dispatcher ---------------------------------------------------------
+    def _spawn(self) -> WarmWorker:
+        self._spawned += 1
+        return WarmWorker(self._context, self._url, self._spawned, self._warm_up)
+
     def _dispatch(self) -> None:
         while not self._stopping.is_set():
             try:
@@ -104,34 +116,53 @@ class LocalProcessPool:
             self._wake.clear()
 
     def _launch(self) -> None:
-        while len(self._running) < self._workers and not self._stopping.is_set():
+        while not self._stopping.is_set():
+            with self._lock:
+                for worker in self._idle:
+                    worker.poll()
+                ready = [worker for worker in self._idle if worker.ready and worker.is_alive()]
+            if not ready:
+                return
             with self._sessions() as session:
                 job_id = job_store.claim_next(session)
             if job_id is None:
                 return
-            process = self._context.Process(target=run_job, args=(self._url, job_id), name=f"worksite-job-{job_id}")
-            process.start()
+            worker = ready[0]
             with self._lock:
-                self._running[job_id] = process
-            log.info("job %s started in process %s", job_id, process.pid)
+                self._idle.remove(worker)
+                self._running[job_id] = worker
+            worker.run(job_id)
+            log.info("job %s started in worker process %s", job_id, worker.process.pid)
 
     def _reap(self) -> None:
         with self._lock:
-            finished = [(job_id, p) for job_id, p in self._running.items() if not p.is_alive()]
-            for job_id, _ in finished:
+            done = [(job_id, w) for job_id, w in self._running.items() if w.poll() == job_id]
+            dead = [(job_id, w) for job_id, w in self._running.items() if (job_id, w) not in done and not w.is_alive()]
+            for job_id, worker in done:
                 del self._running[job_id]
                 self._cancel_deadline.pop(job_id, None)
-        for job_id, process in finished:
-            process.join()
+                self._idle.append(worker)
+            for job_id, _ in dead:
+                del self._running[job_id]
+                self._cancel_deadline.pop(job_id, None)
+            lost = [w for w in self._idle if not w.is_alive()]
+            for worker in lost:  # died between jobs (killed from outside): replace it
+                self._idle.remove(worker)
+                worker.terminate()
+                self._idle.append(self._spawn())
+        for job_id, worker in dead:
+            worker.terminate()
+            with self._lock:
+                self._idle.append(self._spawn())
             with self._sessions() as session:
                 # A no-op when the worker finished its job; otherwise the job fails with the reason.
                 if job_store.finish(
                     session,
                     job_id,
                     "failed",
-                    f"the worker process stopped without finishing the job (exit code {process.exitcode})",
+                    f"the worker process stopped without finishing the job (exit code {worker.process.exitcode})",
                 ):
-                    log.warning("job %s: worker exited with code %s", job_id, process.exitcode)
+                    log.warning("job %s: worker exited with code %s", job_id, worker.process.exitcode)
 
     def _enforce_cancellations(self) -> None:
         """Cancellations are asked for in the database (by whichever process took the request); give the
@@ -145,12 +176,15 @@ class LocalProcessPool:
                     self._cancel_deadline[job_id] = now + CANCEL_GRACE_S
         with self._lock:
             overdue = [job_id for job_id, deadline in self._cancel_deadline.items() if deadline < now]
+            stopped = []
             for job_id in overdue:
                 del self._cancel_deadline[job_id]
-                process = self._running.pop(job_id, None)
-                if process is not None:
-                    process.terminate()
-                    process.join(timeout=5.0)
+                worker = self._running.pop(job_id, None)
+                if worker is not None:
+                    stopped.append(worker)
+                    self._idle.append(self._spawn())
+        for worker in stopped:
+            worker.terminate()
         for job_id in overdue:
             with self._sessions() as session:
                 job_store.finish(session, job_id, "cancelled", "cancelled while running (the worker was stopped)")
