@@ -240,13 +240,24 @@ def test_the_separately_solved_phases_lead_to_the_same_optimum(reference) -> Non
     assert phases.raw.cost == pytest.approx(geometric.raw.cost, rel=1e-4)
 
 
-def test_a_failed_start_from_the_geometric_guess_restarts_from_the_solved_phases(reference) -> None:
-    # The reference cycle needs about 60 iterations from the geometric guess and 83 from the separately
-    # solved phases (decision #76's guess). A budget of 50 makes the first start fail; the solve then
-    # restarts from the phases, and when that fails too it says so, and reports failure rather than a plan.
-    # (That the phases reach the same optimum is test_the_separately_solved_phases_lead_to_the_same_optimum.)
+def test_a_start_cut_short_is_finished_by_a_monotone_restart_from_its_iterate(reference) -> None:
+    # The reference cycle takes about 60 iterations from the geometric guess: 30 stop it short, and the
+    # ladder's next rung restarts from that iterate, warm, with the monotone barrier update.
     scenario, _unconstrained = reference
-    tight = scenario.model_copy(update={"solver": scenario.solver.model_copy(update={"max_iterations": 50})})
+    tight = scenario.model_copy(update={"solver": scenario.solver.model_copy(update={"max_iterations": 30})})
     solution = solve_cycle(tight)
-    assert "restarted from the separately solved phases" in solution.message
+    assert solution.verified, solution.message
+    assert "monotone restart from its last iterate" in solution.message
+
+
+def test_when_every_rung_fails_the_solve_says_so_and_hands_out_no_plan(reference) -> None:
+    # 15 iterations are too few for every start: the geometric guess, its monotone restart, the separately
+    # solved phases and the neighbour to continue from. The failure names each rung, and has no trajectory.
+    scenario, _unconstrained = reference
+    tight = scenario.model_copy(update={"solver": scenario.solver.model_copy(update={"max_iterations": 15})})
+    solution = solve_cycle(tight)
     assert solution.status == "failed" and not solution.ok
+    assert "restarted from the separately solved phases" in solution.message
+    assert "the neighbour with the truck at the report's place did not solve" in solution.message
+    with pytest.raises(ValueError, match="no trajectory"):
+        solution.trajectory(scenario.payload_kg)

@@ -104,6 +104,17 @@ FORWARD_FINAL_DRIVE_RAD_S: Interval = (0.0, 100.0)
 LIFT_ACCEL_M_S2: Interval = (-5.0, 5.0)
 # The control-increment penalty of the problem (see problem.py), for a cost of order one.
 CYCLE_CONTROL_SMOOTHING = 1e-4
+# Decision #78: each reversing stage ends at least this far behind the dump pose along the dump heading.
+# At the dump the reference point stands 3 m short of the truck's centre line (the baseline's standoff),
+# its bucket over the truck's side; unconstrained, the optimum backed straight into the dump pose from the
+# pile through the truck, and left it driving forward into it. 2 m puts the bucket's edge (about 1.8 m ahead
+# of the reference point) behind the truck's side before the loader turns (judgement; report sec. 2.2.3
+# draws the V without distances).
+DUMP_CLEARANCE_M = 2.0
+# The guessed Vs' legs are at least this long, so the guess already backs clear of the truck.
+GUESS_MIN_LEG_M = DUMP_CLEARANCE_M + 1.0
+# The reversing stages' extra solve parameters: the dump pose, in the solve's frame.
+DUMP_PARAMETERS = ("dump_x_m", "dump_y_m", "dump_heading_rad")
 # The digging phase alone (eq. 86-91): report start engine speed, time limit, fill area.
 DIGGING_START_ENGINE_SPEED_RAD_S = 95.0
 DIGGING_MAX_TIME_S = 3.0
@@ -255,6 +266,13 @@ def cycle_stages(model: ControlModel, scenario: CycleScenario, profile: PileProf
         **digging_states,
     }
 
+    # Backing away from the truck (decision #78): the reversing stage beside the dump ends this far behind the
+    # dump pose along its heading, so the loader leaves and meets the truck driving straight at it.
+    # Its solve parameters are the gear ratio and then the dump pose (x, y, heading).
+    p_end, q = ca.SX.sym("x_end", model.state_count), ca.SX.sym("solve", 1 + len(DUMP_PARAMETERS))
+    behind = (p_end[model.index("x_m")] - q[1]) * ca.cos(q[3]) + (p_end[model.index("y_m")] - q[2]) * ca.sin(q[3])
+    clear_of_truck = ca.Function("clear_of_truck", [p_end, q], [behind + DUMP_CLEARANCE_M])
+
     def transport(name: str, direction: float, lifting: bool, pinned: tuple[str, ...], payload: bool) -> Stage:
         parameters = {"gear_direction": direction, "lift_pumping": 1.0 if lifting else 0.0}
         parameters.update(digging=0.0, vehicle_moving=1.0, linkage_coupled=0.0)
@@ -283,7 +301,8 @@ def cycle_stages(model: ControlModel, scenario: CycleScenario, profile: PileProf
                 "bucket_angular_accel_rad_s2": frozen,
             },
             end_pinned_states=pinned,
-            solve_parameters=("gear_ratio",),
+            solve_parameters=("gear_ratio", *DUMP_PARAMETERS) if direction < 0 else ("gear_ratio",),
+            end_inequality=clear_of_truck if direction < 0 else None,
         )
 
     tip_x, tip_z = ca.SX.sym("tip_x"), ca.SX.sym("tip_z")
@@ -383,7 +402,10 @@ def _cycle_problem(key: str) -> tuple[MultiStageProblem, ControlModel]:
         tolerance=scenario.solver.tolerance,
         max_wall_time_s=scenario.solver.max_wall_time_s,
         control_smoothing=CYCLE_CONTROL_SMOOTHING,
-        mu_strategy="adaptive",
+        # Monotone (decision #79): with the truck clearance (#78) the adaptive update circled a degenerate
+        # optimum for 500 iterations on the report's own scene; over 9 geometries monotone took 39 s in all
+        # and never failed, adaptive 121 s with two failed starts.
+        mu_strategy="monotone",
     )
     problem = MultiStageProblem(
         cycle_stages(model, scenario, setting.profile), scenario.mesh.collocation_degree, settings
@@ -565,7 +587,7 @@ def initial_guess(
         **{k: float(v) for k, v in ends[1].items() if not isinstance(v, tuple)},
         "lift_cylinder_m": CARRY_LIFT_CYLINDER_M,
     }
-    out = transport_guess(stages[:2], start, approach)
+    out = transport_guess(stages[:2], start, approach, min_leg_m=GUESS_MIN_LEG_M)
     heading = float(approach["heading_rad"])
     meters_per_rad = machine.wheel_radius_per_final_drive_m
     index = {name: i for i, name in enumerate(model.state_names)}
@@ -606,7 +628,7 @@ def initial_guess(
     leave = {name: float(dug[i]) for name, i in index.items()}
     leave.update(final_drive_speed_rad_s=0.0, engine_speed_rad_s=120.0)
     dump = {**leave, **{k: float(v) for k, v in ends[5].items() if not isinstance(v, tuple)}}
-    back = transport_guess(stages[4:], leave, dump)
+    back = transport_guess(stages[4:], leave, dump, min_leg_m=GUESS_MIN_LEG_M)
     for values in back:
         for name in ("tip_x_m", "tip_z_m", "bucket_angle_rad", "fill_area_m2"):
             values.states[:, index[name]] = leave[name]
@@ -642,8 +664,17 @@ def solve_cycle_in_frame(
     listener = CumulativeIterations(on_iteration) if on_iteration is not None else None
 
     parameters = cycle_parameters(scenario)
+    dump = dict(zip(DUMP_PARAMETERS, (scenario.dump.x_m, scenario.dump.y_m, scenario.dump.heading_rad), strict=True))
 
-    def run(gears: StageGears, initial: list[StageValues], previous: RawSolve | None) -> CycleSolution:
+    def with_dump(gears: StageGears) -> StageGears:
+        """The gears with the dump pose added for the stages that keep clear of the truck."""
+        return [
+            {**g, **dump} if DUMP_PARAMETERS[0] in s.solve_parameters else g for s, g in zip(stages, gears, strict=True)
+        ]
+
+    def run(
+        gears: StageGears, initial: list[StageValues], previous: RawSolve | None, rescue: bool = False
+    ) -> CycleSolution:
         raw = problem.solve(
             start,
             ends,
@@ -652,7 +683,8 @@ def solve_cycle_in_frame(
             warm_start=previous,
             on_iteration=listener,
             bounds_from=stages,
-            stage_parameters=gears,
+            stage_parameters=with_dump(gears),
+            rescue=rescue,
         )
         return judged_solution(stages, raw, scenario.payload_kg, construction_time_s, started, restart_each_stage=True)
 
@@ -667,7 +699,12 @@ def solve_cycle_in_frame(
         first = run(gears, guess, None) if scenario.initial_guess == "geometric" else None
         if first is not None and (first.verified or first.stopped):
             return first
-        phases = solved_phases(key, stages, start, ends, guess, parameters, gears, listener)
+        if first is not None and not first.ok:  # it may be circling a degenerate optimum: restart monotone
+            rescued = run(gears, guess, first.raw, rescue=True)
+            if rescued.verified or rescued.stopped:
+                rescued.message = f"{rescued.message} on a monotone restart from its last iterate ({first.message})"
+                return rescued
+        phases = solved_phases(key, stages, start, ends, guess, parameters, with_dump(gears), listener)
         second = run(gears, phases, problem.primal_start(start, ends, phases, stages))
         if first is not None and second.ok:
             second.message = (

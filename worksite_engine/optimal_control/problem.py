@@ -58,12 +58,10 @@ PLAIN_STATUS_MESSAGES = {
     "Solved_To_Acceptable_Level": "the optimizer stopped at a point that is only acceptable, not optimal",
     "Infeasible_Problem_Detected": "no trajectory satisfies the constraints: the end pose cannot be reached "
     "within the bounds (position, speed, stage duration) given",
-    "Maximum_Iterations_Exceeded": "the optimizer did not converge within its iteration limit; the end pose "
-    "is probably unreachable within the bounds given",
+    "Maximum_Iterations_Exceeded": "the optimizer did not converge within its iteration limit",
     "Maximum_CpuTime_Exceeded": "the optimizer did not converge within its time limit",
     "Maximum_WallTime_Exceeded": "the optimizer did not converge within its time limit",
-    "Restoration_Failed": "the optimizer could not find a feasible trajectory (restoration failed); the end "
-    "pose is probably unreachable within the bounds given",
+    "Restoration_Failed": "the optimizer could not find a feasible trajectory (restoration failed)",
     "Search_Direction_Becomes_Too_Small": "the optimizer stalled before converging",
     "Diverging_Iterates": "the optimizer diverged; the scenario is probably unbounded or ill-posed",
     "Invalid_Number_Detected": "the model produced an invalid number (NaN or infinity) during the solve",
@@ -281,6 +279,9 @@ class MultiStageProblem:
             previous_last_node = states[:, n]
             if stage.end_constraint is not None:
                 constraints.append(ca.vec(stage.end_constraint(states[:, n])))
+            if stage.end_inequality is not None:
+                solve_values = ca.vertcat(*symbols.values())
+                inequalities.append(ca.vec(stage.end_inequality(states[:, n], solve_values)))
             self._layouts.append(_StageLayout(state_index, inner_index, control_index, int(duration_index[0, 0])))
             stage_fuel.append(ca.sum2(fuel))
             durations.append(duration)
@@ -326,7 +327,8 @@ class MultiStageProblem:
     def _solver(self, start: str, listened: bool) -> ca.Function:
         """The NLP solver, built on first use. ``start``: "cold"; "warm", IPOPT trusts the given primal
         and dual point of a previous solution and has WARM_MAX_ITERATIONS; "primal", the same trust in
-        a primal point alone (:meth:`primal_start`), with the full iteration budget. ``listened``
+        a primal point alone (:meth:`primal_start`), with the full iteration budget; "rescue", a warm start
+        from an unconverged iterate with the monotone barrier update (:meth:`solve`'s ``rescue``). ``listened``
         attaches the per-iteration callback (progress reports, cancellation)."""
         key = (start, listened)
         if key not in self._solvers:
@@ -343,8 +345,10 @@ class MultiStageProblem:
                         "ipopt.mu_init": 1e-4,
                     }
                 )
-            if start == "warm":
+            if start in ("warm", "rescue"):
                 options["ipopt.max_iter"] = min(self.settings.max_iterations, WARM_MAX_ITERATIONS)
+            if start == "rescue":
+                options["ipopt.mu_strategy"] = "monotone"
             if listened:
                 if self._iteration_callback is None:
                     self._iteration_callback = _IterationCallback(
@@ -440,12 +444,17 @@ class MultiStageProblem:
         on_iteration: IterationListener | None = None,
         bounds_from: Sequence[Stage] | None = None,
         stage_parameters: Sequence[Mapping[str, float]] | None = None,
+        rescue: bool = False,
     ) -> RawSolve:
         """Solve for one scenario. ``warm_start`` reuses a previous solution's primal and duals;
         ``on_iteration`` hears each IPOPT iteration and may stop the solve by returning True.
         ``bounds_from`` replaces the built stages' bounds (same models, meshes and pins: only the
         bounds differ, e.g. a site's limits), so a built problem serves scenarios that differ in them.
-        ``stage_parameters`` gives each stage's solve parameters (none needed for stages without any)."""
+        ``stage_parameters`` gives each stage's solve parameters (none needed for stages without any).
+        ``rescue`` restarts from ``warm_start``, an iterate that did not converge, with IPOPT's monotone
+        barrier update: near a degenerate optimum the adaptive update can cycle between two points for
+        hundreds of iterations (the dual infeasibility stuck at 1e-3), where the monotone one converges in
+        about a dozen (issue 14's diagnosis)."""
         lower, upper = self._bounds(start_state, end_values, bounds_from)
         given = stage_parameters or [{} for _ in self.stages]
         solved = [stage.solved_values(values) for stage, values in zip(self.stages, given, strict=True)]
@@ -459,6 +468,8 @@ class MultiStageProblem:
         below[self._equality_count :] = -np.inf
         arguments = {"lbx": lower, "ubx": upper, "lbg": below, "ubg": zeros, "p": p}
         start = "cold" if warm_start is None else "primal" if warm_start.return_status == PRIMAL_START else "warm"
+        if rescue and warm_start is not None:
+            start = "rescue"
         solver = self._solver(start, listened=on_iteration is not None)
         if warm_start is not None:
             arguments.update(x0=warm_start.primal, lam_x0=warm_start.lam_x, lam_g0=warm_start.lam_g)

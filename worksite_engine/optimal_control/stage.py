@@ -32,7 +32,10 @@ class Stage:
     per solve, so that a gear search re-solves one built problem).
     ``end_pinned_states`` are given values (or intervals) at solve time;
     ``end_constraint``, if any, maps the stage's last state to residuals held
-    at zero (the bucket tip ending on the pile's surface, eq. 125).
+    at zero (the bucket tip ending on the pile's surface, eq. 125);
+    ``end_inequality``, if any, maps (last state, this stage's solve parameters
+    in ``solve_parameters`` order) to values held at or below zero (the loader
+    backing clear of the truck before it turns, decision #78).
     """
 
     name: str
@@ -45,6 +48,7 @@ class Stage:
     end_pinned_states: tuple[str, ...]
     end_constraint: ca.Function | None = None
     solve_parameters: tuple[str, ...] = ()
+    end_inequality: ca.Function | None = None
 
     def __post_init__(self) -> None:
         both = set(self.solve_parameters) & set(self.model_parameters)
@@ -59,8 +63,12 @@ class Stage:
         return {name: float(given[name]) for name in self.solve_parameters}
 
     def parameter_vector(self, payload_kg: float, solved: Mapping[str, float]) -> np.ndarray:
-        """The model's parameter vector p for this stage, given the payload and this solve's stage parameters."""
-        values = {"payload_kg": payload_kg, **self.model_parameters, **self.solved_values(solved)}
+        """The model's parameter vector p for this stage, given the payload and this solve's stage parameters
+        (those the model does not take, such as an end inequality's, may be left out)."""
+        values = {"payload_kg": payload_kg, **self.model_parameters, **{k: float(v) for k, v in solved.items()}}
+        missing = [name for name in self.model.parameter_names if name not in values]
+        if missing:
+            raise ValueError(f"stage {self.name} needs solve parameters {missing}")
         return np.array([values[name] for name in self.model.parameter_names], dtype=float)
 
     def state_interval(self, name: str) -> Interval:
