@@ -1,6 +1,6 @@
 """Speed of the V-shape transport solve: cold (construction included) and warm re-solve.
 
-Run: python benchmarks/transport_solve.py [--runs 7]
+Run: python -m benchmarks.transport_solve [--runs 7] [--compile]
 
 Prints medians over the runs and ratios against baselines measured in the same
 run, so a noisy, shared machine shows up in the baseline too:
@@ -12,12 +12,16 @@ run, so a noisy, shared machine shows up in the baseline too:
 * baseline: 10,000 numeric evaluations of the model's dynamics function, a
   fixed amount of work that tracks the machine's current speed.
 
-Targets (issue 2): cold <= 1.0 s, warm <= 0.3 s.
+``--compile`` first compiles the reference problem into the solver cache
+(worksite_engine/optimal_control/compiled_solvers.py), which a cold build then loads.
+
+Targets (issue 14): cold <= 0.3 s, warm <= 0.05 s.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import time
 from pathlib import Path
@@ -31,7 +35,7 @@ from worksite_engine.vehicle.control_models import transport_model
 from worksite_engine.vehicle.params import load_machine
 
 SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "transport_reference.json"
-COLD_TARGET_S, WARM_TARGET_S = 1.0, 0.3
+COLD_TARGET_S, WARM_TARGET_S = 0.3, 0.05
 
 
 def baseline_s() -> float:
@@ -47,12 +51,25 @@ def baseline_s() -> float:
     return time.perf_counter() - started
 
 
+def api_problem_compiled(scenario: object) -> bool:
+    from worksite_engine.optimal_control.transport import build_transport_problem
+
+    return build_transport_problem(scenario).compiled  # type: ignore[arg-type]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=7)
+    parser.add_argument("--compile", action="store_true", help="fill the solver cache for the reference first")
     args = parser.parse_args()
     scenario = load_scenario_file(SCENARIO)
+    if args.compile:
+        os.environ["WORKSITE_SOLVER_CACHE"] = "compile"
+        api.build_problem(scenario)
+        os.environ["WORKSITE_SOLVER_CACHE"] = "use"
+        transport_problem.cache_clear()
     api.solve(scenario)  # import and first-call costs (IPOPT library load) stay out of the figures
+    print(f"compiled library from the solver cache: {'yes' if api_problem_compiled(scenario) else 'no'}")
 
     cold, cold_parts, warm, warm_iterations, baselines = [], [], [], [], []
     for _ in range(args.runs):

@@ -216,7 +216,7 @@ def build_parser(more_commands: CommandAdder | None = None) -> argparse.Argument
     )
     pareto.set_defaults(run=_pareto)
     simulate = commands.add_parser("simulate", help="simulate the full- or reduced-order model on a command file")
-    simulate.add_argument("--inputs", type=Path, required=True, help="command file (CSV, see README)")
+    simulate.add_argument("--inputs", type=Path, required=True, help="command file (CSV, see docs/formats.md)")
     simulate.add_argument("--out", type=Path, default=Path("out"))
     simulate.add_argument("--machine", default="reference-midsize")
     simulate.add_argument("--model", choices=("full", "reduced"), default="full")
