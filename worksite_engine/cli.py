@@ -155,9 +155,15 @@ def _evaluate_cycle(args: argparse.Namespace) -> int:
 
     evaluation = evaluate_cycle_scenario(load_evaluation_file(args.scenario))
     print("whole cycle on the full-order model, both meeting the pile (dump phase excluded)")
-    print(f"{'g of fuel':<24}{'baseline':>10}{'optimized':>11}{'benefit':>10}")
+    print("baseline and optimized: replayed on the full-order model; plan: the optimizer's control model")
+    print(f"{'g of fuel':<24}{'baseline':>10}{'optimized':>11}{'benefit':>10}{'plan':>9}{'replay/plan':>13}")
+    plan = evaluation.plan_by_phase_g()
     for label, base, optimized in evaluation.rows():
-        print(f"{label:<24}{base:>10.2f}{optimized:>11.2f}{100 * (1 - optimized / base):>9.1f}%")
+        over = 100 * (optimized / plan[label] - 1)
+        print(
+            f"{label:<24}{base:>10.2f}{optimized:>11.2f}{100 * (1 - optimized / base):>9.1f}%"
+            f"{plan[label]:>9.2f}{over:>+12.1f}%"
+        )
     print(
         f"cycle time: baseline {evaluation.baseline_time_s():.2f} s, optimized {evaluation.optimized_time_s:.2f} s "
         f"(plan {evaluation.solution.fuel_g:.2f} g); payload dug: baseline {evaluation.baseline_payload_kg:.0f} kg, "

@@ -46,6 +46,13 @@ def test_optimized_figures_are_the_replay_not_the_plan(evaluation) -> None:
     assert [label for label, _, _ in evaluation.rows()] == [*COMPARED_PHASES, "total"]
 
 
+def test_the_plan_stands_beside_the_replay_phase_by_phase(evaluation) -> None:
+    plan = evaluation.plan_by_phase_g()
+    assert list(plan) == [*COMPARED_PHASES, "total"]
+    assert plan["total"] == pytest.approx(evaluation.solution.fuel_g, rel=1e-9)
+    assert all(value > 0.0 for value in plan.values())
+
+
 def test_optimized_cycle_is_no_longer_than_the_baselines(evaluation) -> None:
     assert evaluation.optimized_time_s <= evaluation.baseline_time_s()
     assert 60.0 <= evaluation.baseline_fuel_g() <= 130.0
@@ -60,7 +67,7 @@ def test_cli_writes_the_cycle_table(tmp_path: Path, capsys) -> None:
     out = capsys.readouterr().out
     assert "whole cycle on the full-order model" in out and "payload dug" in out
     lines = (tmp_path / "cycle_evaluation.csv").read_text().splitlines()
-    assert lines[0] == "row,baseline,optimized,benefit_percent"
+    assert lines[0] == "row,baseline,optimized,benefit_percent,plan,replay_over_plan_percent"
     assert [line.split(",")[0] for line in lines[1:]] == [*COMPARED_PHASES, "total", "time_s", "payload_dug_kg"]
 
 

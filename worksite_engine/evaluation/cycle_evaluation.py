@@ -74,6 +74,14 @@ STAGE_PHASES = dict(
     )
 )
 COMPARED_PHASES = tuple(name for name in PHASE_NAMES if name != PHASE_NAMES[3])
+# The plan's stages that make up each compared phase (the cycle starts at the dump: see STAGE_NAMES).
+PHASE_STAGES = {
+    "bucket_loading": ("bucket_loading_1", "bucket_loading_2"),
+    "drive_back_loaded": ("transport_reverse_2",),
+    "drive_forward_lifting": ("transport_forward_2",),
+    "drive_back_empty": ("transport_reverse_1",),
+    "drive_forward_to_pile": ("transport_forward_1",),
+}
 # The replay lowers the plan's carry height to the ground over this last part of the approach.
 SET_DOWN_S = 1.0
 
@@ -118,6 +126,12 @@ class CycleEvaluation:
     @property
     def saving_percent(self) -> float:
         return 100.0 * (1.0 - self.optimized_fuel_g / self.baseline_fuel_g())
+
+    def plan_by_phase_g(self) -> dict[str, float]:
+        """What the optimizer's own control model predicts for each compared phase, and in total (g)."""
+        stage_fuel = {stage.name: stage.fuel_g for stage in self.solution.stages}
+        plan = {phase: sum(stage_fuel[name] for name in stages) for phase, stages in PHASE_STAGES.items()}
+        return {**plan, "total": sum(plan.values())}
 
     def rows(self) -> list[tuple[str, float, float]]:
         """Per compared phase and in total: (label, baseline g, optimized g)."""
@@ -317,10 +331,19 @@ def evaluate_cycle_scenario(scenario: EvaluationScenario) -> CycleEvaluation:
 
 
 def cycle_evaluation_csv(evaluation: CycleEvaluation) -> str:
-    rows = [[label, base, optimized, 100.0 * (1.0 - optimized / base)] for label, base, optimized in evaluation.rows()]
-    rows.append(["time_s", evaluation.baseline_time_s(), evaluation.optimized_time_s, math.nan])
-    rows.append(["payload_dug_kg", evaluation.baseline_payload_kg, evaluation.optimized_payload_kg, math.nan])
-    return table_csv(["row", "baseline", "optimized", "benefit_percent"], rows, number_format=".3f")
+    """Per phase: the baseline's and the optimized replay's fuel (full-order model), the benefit, and the
+    plan's own figure (control model) with how far the replay lies above it."""
+    plan = evaluation.plan_by_phase_g()
+    rows = [
+        [label, base, optimized, 100.0 * (1.0 - optimized / base), plan[label], 100.0 * (optimized / plan[label] - 1)]
+        for label, base, optimized in evaluation.rows()
+    ]
+    planned_s = evaluation.solution.cycle_time_s or math.nan
+    rows.append(["time_s", evaluation.baseline_time_s(), evaluation.optimized_time_s, math.nan, planned_s, math.nan])
+    dug = [evaluation.baseline_payload_kg, evaluation.optimized_payload_kg]
+    rows.append(["payload_dug_kg", *dug, math.nan, math.nan, math.nan])
+    header = ["row", "baseline", "optimized", "benefit_percent", "plan", "replay_over_plan_percent"]
+    return table_csv(header, rows, number_format=".3f")
 
 
 def _dug_payload_kg(machine: MachineParams, pile: PilePlacement, run: BaselineRun, until_s: float) -> float:
