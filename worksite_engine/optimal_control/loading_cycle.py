@@ -63,7 +63,7 @@ from worksite_engine.optimal_control.verification import judged_solution
 from worksite_engine.soil.errors import SoilInputError
 from worksite_engine.soil.materials import load_material
 from worksite_engine.soil.pile_profiles import PileProfile, pile_profile_from_spec
-from worksite_engine.soil.resistance import pile_resistance
+from worksite_engine.soil.resistance import PileResistance, pile_resistance
 from worksite_engine.vehicle.bucket_pose import rack_back_limit, tip_reach_polynomial
 from worksite_engine.vehicle.control_models import ControlModel, min_lift_accel_m_s2
 from worksite_engine.vehicle.loading_cycle_model import PileSetting, loading_cycle_model
@@ -142,16 +142,21 @@ def _pile_profile(scenario: CycleScenario) -> PileProfile:
 
 def pile_setting(scenario: CycleScenario, machine: MachineParams) -> PileSetting:
     try:
-        material = load_material(scenario.material, scenario.moisture)
-        resistance = pile_resistance(
-            scenario.resistance,
-            material=material,
-            width_m=machine.geometry.bucket_width_m,
-            rake_angle_rad=FEE_RAKE_ANGLE_RAD,
-        )
+        resistance, bulk_density = _resistance(scenario.material, scenario.moisture, scenario.resistance, machine)
     except SoilInputError as exc:
         raise ScenarioError(str(exc)) from exc
-    return PileSetting(_pile_profile(scenario), resistance, material.bulk_density_kg_m3)
+    return PileSetting(_pile_profile(scenario), resistance, bulk_density)
+
+
+@cache
+def _resistance(material_id: str, moisture: str, model: str, machine: MachineParams) -> tuple[PileResistance, float]:
+    """The pile's resistance and the material's bulk density, kg/m^3, memoized: the FEE fit costs about
+    20 ms, which a warm re-solve of the same pile should not pay again."""
+    material = load_material(material_id, moisture)
+    resistance = pile_resistance(
+        model, material=material, width_m=machine.geometry.bucket_width_m, rake_angle_rad=FEE_RAKE_ANGLE_RAD
+    )
+    return resistance, material.bulk_density_kg_m3
 
 
 def layout(scenario: CycleScenario, machine: MachineParams, setting: PileSetting) -> CycleLayout:
@@ -660,7 +665,14 @@ def solve_cycle_in_frame(
     construction_time_s = problem.construction_time_s if _cycle_problem.cache_info().currsize > built else 0.0
     stages = cycle_stages(model, scenario, setting.profile)
     start, ends = boundary_conditions(scenario, where)
-    guess = initial_guess(stages, start, ends, where, setting.profile)
+    guesses: list[list[StageValues]] = []
+
+    def guess() -> list[StageValues]:
+        """The geometric guess, made on first use (a warm re-solve that succeeds needs none)."""
+        if not guesses:
+            guesses.append(initial_guess(stages, start, ends, where, setting.profile))
+        return guesses[0]
+
     listener = CumulativeIterations(on_iteration) if on_iteration is not None else None
 
     parameters = cycle_parameters(scenario)
@@ -693,18 +705,18 @@ def solve_cycle_in_frame(
         from the separately solved phases if that fails (or from those phases at once, with
         ``initial_guess: "solved_phases"``)."""
         if warm is not None and warm.ok:
-            warmed = run(gears, guess, warm.raw)
+            warmed = run(gears, [], warm.raw)
             if warmed.verified or warmed.stopped:
                 return warmed
-        first = run(gears, guess, None) if scenario.initial_guess == "geometric" else None
+        first = run(gears, guess(), None) if scenario.initial_guess == "geometric" else None
         if first is not None and (first.verified or first.stopped):
             return first
         if first is not None and not first.ok:  # it may be circling a degenerate optimum: restart monotone
-            rescued = run(gears, guess, first.raw, rescue=True)
+            rescued = run(gears, [], first.raw, rescue=True)
             if rescued.verified or rescued.stopped:
                 rescued.message = f"{rescued.message} on a monotone restart from its last iterate ({first.message})"
                 return rescued
-        phases = solved_phases(key, stages, start, ends, guess, parameters, with_dump(gears), listener)
+        phases = solved_phases(key, stages, start, ends, guess(), parameters, with_dump(gears), listener)
         second = run(gears, phases, problem.primal_start(start, ends, phases, stages))
         if first is not None and second.ok:
             second.message = (

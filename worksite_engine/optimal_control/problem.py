@@ -45,6 +45,8 @@ PROBLEM_PARAMETER_NAMES: tuple[str, ...] = ("payload_kg", "weight_time", "weight
 # A warm start that needs more iterations than this has lost its advantage over a cold start (about 90 for
 # the six-stage cycle; warm re-solves take 15-55): it is stopped, and callers start cold instead.
 WARM_MAX_ITERATIONS = 150
+# IPOPT's bound pushes and first barrier parameter for a warm start from a converged solution.
+WARM_PUSH, WARM_MU_INIT = 1e-8, 1e-8
 # The return status of :meth:`MultiStageProblem.primal_start`'s point, which is not a solution.
 PRIMAL_START = "primal start"
 # nlpsol options that take a derivative function, and the name each solver gives it ("nlp_" + name).
@@ -334,15 +336,19 @@ class MultiStageProblem:
         if key not in self._solvers:
             options = dict(self._solver_options)
             if start != "cold":
+                # A warm start from a solution (its duals too) trusts it closely: on the cycle's re-solves
+                # (pile moved 0.3 m, +10 % payload) a barrier of 1e-8 took 5-7 iterations where 1e-4 took
+                # 25-39, to the same cost. A primal point alone, or a failed iterate, is trusted less.
+                push, barrier = (WARM_PUSH, WARM_MU_INIT) if start == "warm" else (1e-6, 1e-4)
                 options.update(
                     {
                         "ipopt.warm_start_init_point": "yes",
-                        "ipopt.warm_start_bound_push": 1e-6,
-                        "ipopt.warm_start_mult_bound_push": 1e-6,
-                        "ipopt.warm_start_bound_frac": 1e-6,
-                        "ipopt.warm_start_slack_bound_push": 1e-6,
-                        "ipopt.warm_start_slack_bound_frac": 1e-6,
-                        "ipopt.mu_init": 1e-4,
+                        "ipopt.warm_start_bound_push": push,
+                        "ipopt.warm_start_mult_bound_push": push,
+                        "ipopt.warm_start_bound_frac": push,
+                        "ipopt.warm_start_slack_bound_push": push,
+                        "ipopt.warm_start_slack_bound_frac": push,
+                        "ipopt.mu_init": barrier,
                     }
                 )
             if start in ("warm", "rescue"):

@@ -64,28 +64,26 @@ def two_arc_v(
     None only if no split of the turn closes the gap (poses on top of each other)."""
     x0, y0, h0 = start
     x1, y1, h1 = end
-    gap = np.array([x1 - x0, y1 - y0])
     total = h1 - h0
-    best: tuple[float, TwoArcV] | None = None
-    fallback: tuple[float, TwoArcV] | None = None
-    for d1 in np.linspace(-math.pi + 1e-3, math.pi - 1e-3, HEADING_GRID_POINTS):
-        d2 = total - d1
-        if abs(d2) >= math.pi:
-            continue
-        back = float(_sinc(d1 / 2)) * np.array([math.cos(h0 + d1 / 2), math.sin(h0 + d1 / 2)])
-        ahead = float(_sinc(d2 / 2)) * np.array([math.cos(h0 + d1 + d2 / 2), math.sin(h0 + d1 + d2 / 2)])
-        system = np.column_stack([-back, ahead])
-        if abs(np.linalg.det(system)) < 1e-9:
-            continue
-        l1, l2 = (float(v) for v in np.linalg.solve(system, gap))
-        if l1 <= 0.0 or l2 <= 0.0:
-            continue
-        curvature = max(abs(d1) / l1, abs(d2) / l2)
-        feasible = curvature * min_turning_radius_m <= CURVATURE_SHARE and min(l1, l2) >= min_leg_m
-        candidate = TwoArcV(l1, float(d1), l2, float(d2), feasible)
-        if feasible and (best is None or l1 + l2 < best[0]):
-            best = (l1 + l2, candidate)
-        elif not feasible and min(l1, l2) >= min_leg_m and (fallback is None or curvature < fallback[0]):
-            fallback = (curvature, candidate)
-    chosen = best or fallback
-    return chosen[1] if chosen is not None else None
+    # Every split of the turn at once: d1 reversing, d2 driving forward, each within (-pi, pi).
+    d1 = np.linspace(-math.pi + 1e-3, math.pi - 1e-3, HEADING_GRID_POINTS)
+    d2 = total - d1
+    back_x, back_y = _sinc(d1 / 2) * np.cos(h0 + d1 / 2), _sinc(d1 / 2) * np.sin(h0 + d1 / 2)
+    ahead_x, ahead_y = _sinc(d2 / 2) * np.cos(h0 + d1 + d2 / 2), _sinc(d2 / 2) * np.sin(h0 + d1 + d2 / 2)
+    # Solve [-back, ahead] [l1, l2]^T = end - start by Cramer's rule, split by split.
+    det = -back_x * ahead_y + back_y * ahead_x
+    usable = (np.abs(d2) < math.pi) & (np.abs(det) > 1e-9)
+    safe = np.where(usable, det, 1.0)
+    gap_x, gap_y = x1 - x0, y1 - y0
+    l1 = (gap_x * ahead_y - gap_y * ahead_x) / safe
+    l2 = (-back_x * gap_y + back_y * gap_x) / safe
+    usable &= (l1 >= min_leg_m) & (l2 >= min_leg_m)
+    if not usable.any():
+        return None
+    curvature = np.maximum(np.abs(d1) / np.where(usable, l1, 1.0), np.abs(d2) / np.where(usable, l2, 1.0))
+    feasible = usable & (curvature * min_turning_radius_m <= CURVATURE_SHARE)
+    if feasible.any():
+        k = int(np.argmin(np.where(feasible, l1 + l2, np.inf)))
+    else:
+        k = int(np.argmin(np.where(usable, curvature, np.inf)))
+    return TwoArcV(float(l1[k]), float(d1[k]), float(l2[k]), float(d2[k]), bool(feasible[k]))
