@@ -198,7 +198,9 @@ def _random_cycle(rng: random.Random) -> CycleScenario:
         "dump": {
             "x_m": pile_x + distance * math.cos(bearing),
             "y_m": pile_y + distance * math.sin(bearing),
-            "heading_rad": bearing + rng.uniform(-1.5, 1.5),
+            # The truck's side faces the loader, 70-110 deg off the bearing (issue 14's site domain). A truck
+            # in line beyond the loader (within ~35 deg of the bearing) needs a 180 deg turn (known limits).
+            "heading_rad": bearing + rng.choice((-1.0, 1.0)) * rng.uniform(math.radians(70), math.radians(110)),
         },
     }
     scenario = parse_scenario(document)

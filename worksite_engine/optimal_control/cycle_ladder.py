@@ -83,24 +83,27 @@ def _continue(
     seed: CycleSolution,
     target: CycleScenario,
     listener: IterationListener | None,
-) -> tuple[CycleSolution, str]:
-    """Walk from a solved ``seed`` to ``target`` (both in the pile's frame): the last solve, and what happened."""
+) -> tuple[CycleSolution | None, str]:
+    """Walk from a solved ``seed`` to ``target`` (both in the pile's frame): the target's verified solution,
+    or None if the walk did not reach it, and what happened. A solution of a point short of the target is
+    never handed back as the target's."""
     reached, previous, step = 0.0, seed, 1.0 / CONTINUATION_STEPS
-    solves = 0
+    solves, message = 0, ""
     while solves < MAX_CONTINUATION_SOLVES:
         share = min(1.0, reached + step)
         scenario = target if share >= 1.0 else _between(seed_scenario, target, share)
-        trial = solve_cycle_in_frame(scenario, warm_start=previous, on_iteration=listener)
+        trial = solve_cycle_in_frame(scenario, warm_start=previous, on_iteration=listener, fall_back=False)
         solves += 1
         if trial.stopped:
-            return trial, f"continuation stopped at {100 * reached:.0f} % of the way: {trial.message}"
+            return None, f"continuation stopped at {100 * reached:.0f} % of the way: {trial.message}"
         if trial.verified:
-            reached, previous = share, trial
             if share >= 1.0:
                 return trial, f"continuation from a solved neighbour in {solves} solves"
+            reached, previous = share, trial
             continue
+        message = trial.message
         step /= 2.0
-    return trial, f"continuation reached {100 * reached:.0f} % of the way in {solves} solves: {trial.message}"
+    return None, f"continuation reached {100 * reached:.0f} % of the way in {solves} solves: {message}"
 
 
 def solve_cycle(
@@ -134,12 +137,12 @@ def solve_cycle(
             direct.message = "; ".join(reasons)
             return _placed(direct, frame, started)
     final, how = _continue(seed_scenario, seed, target, listener)
-    if final.verified:
+    if final is not None:
         final.message = f"{final.message} by {how} (the direct starts failed: {direct.message})"
-    else:
-        reasons.append(how)
-        final.message = "; ".join(reasons)
-    return _placed(final, frame, started)
+        return _placed(final, frame, started)
+    reasons.append(how)
+    direct.message = "; ".join(reasons)
+    return _placed(direct, frame, started)
 
 
 def _placed(solution: CycleSolution, frame: PileFrame, started_s: float) -> CycleSolution:

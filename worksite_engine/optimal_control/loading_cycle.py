@@ -653,10 +653,13 @@ def solve_cycle_in_frame(
     scenario: CycleScenario,
     warm_start: CycleSolution | None = None,
     on_iteration: IterationListener | None = None,
+    fall_back: bool = True,
 ) -> CycleSolution:
     """Build (or reuse) the six-stage problem for ``scenario``, solve it, judge it and verify it: the
     direct starts of the solve ladder (:func:`~worksite_engine.optimal_control.cycle_ladder.solve_cycle`,
-    which callers use), in whatever frame ``scenario`` is written."""
+    which callers use), in whatever frame ``scenario`` is written. With ``fall_back`` False a failed warm
+    start is only restarted monotone from its own iterate, never cold (a continuation step, which the
+    ladder halves instead)."""
     started = time.perf_counter()
     _machine, setting, where = check_cycle_scenario(scenario)
     key = _problem_key(scenario)
@@ -708,6 +711,11 @@ def solve_cycle_in_frame(
             warmed = run(gears, [], warm.raw)
             if warmed.verified or warmed.stopped:
                 return warmed
+            if not fall_back:  # a continuation step: restart monotone from where it got to, no more
+                rescued = run(gears, [], warmed.raw, rescue=True)
+                if not rescued.verified:
+                    rescued.message = f"{warmed.message}; a monotone restart: {rescued.message}"
+                return rescued
         first = run(gears, guess(), None) if scenario.initial_guess == "geometric" else None
         if first is not None and (first.verified or first.stopped):
             return first
