@@ -3,13 +3,14 @@
 A site's cost table needs a verified optimal cycle for every dig face and dump point, so one hard
 geometry must not leave a hole. The ladder, in the pile's frame (:mod:`.pile_frame`), tries in turn:
 
-1. the caller's warm start, if any; the geometric guess; the separately solved phases (the
-   report's sec. 2.2.3 method). All three are :func:`.loading_cycle.solve_cycle_in_frame`;
+1. the direct starts of :func:`.loading_cycle.solve_cycle_in_frame`: the caller's warm start, if
+   any; the geometric guess; a monotone restart from its last iterate; the separately solved
+   phases (the report's sec. 2.2.3 method);
 2. continuation from a solved neighbour: the given ``neighbour``, else the same cycle with the
-   truck where the report's scene puts it (14.6 m from the toe, beside the loader's way out),
-   which solves for every machine, material and pile tried. The dump pose and the payload are then
-   moved towards the target in steps, each solve warm-started from the last; a step that fails is
-   halved, a few times at most.
+   truck where the report's scene puts it (14 m back from the toe and 4 m aside, on the target's
+   side). The dump pose and the payload are then moved towards the target in steps, each warm-started
+   from the last and restarted monotone if it fails, never cold; a step that fails is halved, up to
+   ``MAX_CONTINUATION_SOLVES`` solves in all. Only the target's own verified solution is handed back.
 
 It gives up only with every rung's reason. Impossible cycles never reach it: they are refused
 first, with a sentence, by :func:`.loading_cycle.check_cycle_scenario`.
