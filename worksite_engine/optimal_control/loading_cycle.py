@@ -703,26 +703,32 @@ def solve_cycle_in_frame(
         )
         return judged_solution(stages, raw, scenario.payload_kg, construction_time_s, started, restart_each_stage=True)
 
+    def restarted(gears: StageGears, failed: CycleSolution) -> CycleSolution:
+        """A warm restart from ``failed``'s last iterate with the monotone barrier update (decision #79)."""
+        rescued = run(gears, [], failed.raw, rescue=True)
+        if rescued.verified:
+            rescued.message = f"{rescued.message} on a monotone restart from its last iterate ({failed.message})"
+        else:
+            rescued.message = f"{failed.message}; a monotone restart: {rescued.message}"
+        return rescued
+
     def solve_with(gears: StageGears, warm: CycleSolution | None) -> CycleSolution:
-        """From ``warm`` if given, starting cold if that fails; cold, from the geometric guess, restarting
-        from the separately solved phases if that fails (or from those phases at once, with
+        """From ``warm`` if given, restarting monotone from where it got to if that fails, and no more when
+        ``fall_back`` is False; else cold from the geometric guess, restarting monotone from its iterate,
+        then from the separately solved phases (or from those phases at once, with
         ``initial_guess: "solved_phases"``)."""
         if warm is not None and warm.ok:
             warmed = run(gears, [], warm.raw)
             if warmed.verified or warmed.stopped:
                 return warmed
-            if not fall_back:  # a continuation step: restart monotone from where it got to, no more
-                rescued = run(gears, [], warmed.raw, rescue=True)
-                if not rescued.verified:
-                    rescued.message = f"{warmed.message}; a monotone restart: {rescued.message}"
-                return rescued
+            if not fall_back:  # a continuation step, which the ladder halves if this fails too
+                return restarted(gears, warmed)
         first = run(gears, guess(), None) if scenario.initial_guess == "geometric" else None
         if first is not None and (first.verified or first.stopped):
             return first
-        if first is not None and not first.ok:  # it may be circling a degenerate optimum: restart monotone
-            rescued = run(gears, [], first.raw, rescue=True)
+        if first is not None and not first.ok:  # it may be circling a degenerate optimum
+            rescued = restarted(gears, first)
             if rescued.verified or rescued.stopped:
-                rescued.message = f"{rescued.message} on a monotone restart from its last iterate ({first.message})"
                 return rescued
         phases = solved_phases(key, stages, start, ends, guess(), parameters, with_dump(gears), listener)
         second = run(gears, phases, problem.primal_start(start, ends, phases, stages))
