@@ -28,9 +28,9 @@ from pathlib import Path
 
 import numpy as np
 
-from api_schemas.scenario import load_scenario_file
+from api_schemas.scenario import TransportScenario, load_scenario_file
 from worksite_engine import api
-from worksite_engine.optimal_control.transport import transport_problem
+from worksite_engine.optimal_control.transport import build_transport_problem, transport_problem
 from worksite_engine.vehicle.control_models import transport_model
 from worksite_engine.vehicle.params import load_machine
 
@@ -51,25 +51,20 @@ def baseline_s() -> float:
     return time.perf_counter() - started
 
 
-def api_problem_compiled(scenario: object) -> bool:
-    from worksite_engine.optimal_control.transport import build_transport_problem
-
-    return build_transport_problem(scenario).compiled  # type: ignore[arg-type]
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=7)
     parser.add_argument("--compile", action="store_true", help="fill the solver cache for the reference first")
     args = parser.parse_args()
     scenario = load_scenario_file(SCENARIO)
+    assert isinstance(scenario, TransportScenario)
     if args.compile:
         os.environ["WORKSITE_SOLVER_CACHE"] = "compile"
         api.build_problem(scenario)
         os.environ["WORKSITE_SOLVER_CACHE"] = "use"
         transport_problem.cache_clear()
     api.solve(scenario)  # import and first-call costs (IPOPT library load) stay out of the figures
-    print(f"compiled library from the solver cache: {'yes' if api_problem_compiled(scenario) else 'no'}")
+    print(f"compiled library from the solver cache: {'yes' if build_transport_problem(scenario).compiled else 'no'}")
 
     cold, cold_parts, warm, warm_iterations, baselines = [], [], [], [], []
     for _ in range(args.runs):
