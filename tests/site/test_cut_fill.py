@@ -127,3 +127,26 @@ def test_a_cell_size_too_fine_is_refused_naming_the_field() -> None:
     with pytest.raises(DesignSurfaceError) as caught:
         compute_cut_fill(surface, surface, cell_size_m=0.01)
     assert caught.value.field == "cell_size_m"
+
+
+def test_the_balance_splits_the_cut_by_soil_class_with_the_library_factors() -> None:
+    from worksite_engine.site.earthwork_volumes import earthwork_balance
+    from worksite_engine.site.material_map import MaterialMap
+    from worksite_engine.soil.materials import load_material
+
+    # 1 m of cut over 100 x 100 m; the west half is sand, the east half lean clay (wet).
+    cut_fill = compute_cut_fill(
+        grid_surface(lambda x, y: 1 + 0 * x, 100, 1.0), grid_surface(lambda x, y: 0 * x, 100, 1.0)
+    )
+    soils = MaterialMap("geojson", regions_m={"sand": box(0, 0, 50, 100), "lean_clay": box(50, 0, 100, 100)})
+    balance = earthwork_balance(cut_fill, soils, {"lean_clay": "wet"})
+    sand, clay = balance.by_class
+    assert (sand.material_id, clay.material_id, clay.moisture) == ("sand", "lean_clay", "wet")
+    assert sand.cut_bank_m3 == pytest.approx(5000.0) and clay.cut_bank_m3 == pytest.approx(5000.0)
+    wet_clay = load_material("lean_clay", "wet")
+    assert clay.cut_tonnes == pytest.approx(5000.0 * wet_clay.bank_density_kg_m3 / 1000.0)
+    assert clay.cut_loose_m3 == pytest.approx(5000.0 * wet_clay.bank_density_kg_m3 / wet_clay.bulk_density_kg_m3)
+    assert clay.cut_loose_m3 > clay.cut_bank_m3  # soil swells when dug
+    assert balance.surplus_compacted_m3 == pytest.approx(sand.compacted_m3 + clay.compacted_m3)
+    unmapped = earthwork_balance(cut_fill, None)
+    assert unmapped.by_class[0].material_id == "unmapped" and unmapped.surplus_compacted_m3 is None

@@ -48,6 +48,8 @@ class MaterialParams:
     friction_angle_rad: float = number_in(0.0, math.radians(60.0))
     soil_tool_friction_angle_rad: float = number_in(0.0, math.radians(60.0))
     adhesion_pa: float = number_in(0.0, 500_000.0)
+    # Compacted volume in a fill per bank volume cut (1 - shrinkage); rock, which bulks, would exceed 1.
+    compaction_factor: float = number_in(0.5, 1.5)
 
     def __post_init__(self) -> None:
         if self.dry_bank_density_kg_m3 < self.dry_loose_density_kg_m3:
@@ -90,6 +92,8 @@ class SoilMaterial:
         Soil-steel friction angle delta (rad), at most phi.
     adhesion_pa : float
         Soil-steel adhesion c_a (Pa), at most c.
+    compaction_factor : float
+        Compacted volume in a fill per bank volume cut (-).
     """
 
     material_id: str
@@ -106,6 +110,7 @@ class SoilMaterial:
     friction_angle_rad: float
     soil_tool_friction_angle_rad: float
     adhesion_pa: float
+    compaction_factor: float
 
     @property
     def unit_weight_n_m3(self) -> float:
@@ -166,6 +171,7 @@ class MaterialLibrary:
             # Same offset as phi, and never above phi: steel cannot grip better than the soil shears.
             soil_tool_friction_angle_rad=min(max(params.soil_tool_friction_angle_rad + offset, 0.0), friction),
             adhesion_pa=params.adhesion_pa * factor,
+            compaction_factor=params.compaction_factor,
         )
 
 
