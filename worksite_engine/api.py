@@ -35,6 +35,7 @@ from worksite_engine.optimal_control.problem import StageValues
 from worksite_engine.optimal_control.solution import CycleSolution
 from worksite_engine.optimal_control.stage import Stage
 from worksite_engine.optimal_control.transport import build_transport_problem, check_transport_scenario, solve_transport
+from worksite_engine.scheduling.cycle_costs import CycleCost
 from worksite_engine.site.material_formats import parse_material_map
 from worksite_engine.site.material_map import check_material_extent, summarize_material
 from worksite_engine.site.terrain_formats import parse_terrain
@@ -261,6 +262,37 @@ def _solver_for(scenario: Scenario) -> Callable[..., CycleSolution]:
     if isinstance(scenario, CycleScenario):
         return lambda s, warm, listener: solve_cycle(s, warm_start=warm, on_iteration=listener)
     return lambda s, warm, listener: solve_transport(s, warm_start=warm, on_iteration=listener)
+
+
+def solve_cost_group(group: list[tuple[str, dict[str, Any]]]) -> list[dict[str, Any]]:
+    """Solve candidate cycles of one NLP structure in order, each warm-started from the last verified one.
+
+    Runs in a worker process for :func:`worksite_engine.scheduling.cycle_costs.solve_cycle_costs`; a
+    candidate the optimizer refuses or fails is reported with its reason, and priced by nothing.
+    """
+    warm: CycleSolution | None = None
+    out = []
+    for key, document in group:
+        scenario = CycleScenario.model_validate(document)
+        try:
+            solution = solve(scenario, warm_start=warm)
+        except WorksiteInputError as exc:
+            out.append(CycleCost(key, "failed", str(exc), None, None, 0.0, None).as_dict())
+            continue
+        wire = to_schema(scenario, solution)
+        ok = wire.status == "optimal"
+        warm = solution if ok else warm
+        cost = CycleCost(
+            key=key,
+            status=wire.status,
+            message=wire.message,
+            cycle_time_s=wire.cycle_time_s,
+            fuel_g=wire.fuel_g,
+            solve_time_s=wire.solve_time_s,
+            solution=wire.model_dump(mode="json") if ok else None,
+        )
+        out.append(cost.as_dict())
+    return out
 
 
 def build_problem(scenario: Scenario) -> None:

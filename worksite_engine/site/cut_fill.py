@@ -44,11 +44,16 @@ class DesignSurfaceError(SiteFileError):
 
 @dataclass(frozen=True, eq=False)
 class CutFillGrid:
-    """Current minus design elevation (m) per cell: > 0 cut, < 0 fill, NaN where either surface is missing."""
+    """Current minus design elevation (m) per cell: > 0 cut, < 0 fill, NaN where either surface is missing.
+
+    ``current_m`` and ``design_m`` are the two surfaces sampled on the same cells (NaN where not covered).
+    """
 
     grid: CellGrid
     depth_m: FloatArray
     tolerance_m: float
+    current_m: FloatArray
+    design_m: FloatArray
 
     @property
     def compared(self) -> np.ndarray:
@@ -140,7 +145,7 @@ def compute_cut_fill(
             f"the design surface covers {int(np.isfinite(depth).sum())} of the terrain's {terrain_cells} cells in "
             f"their common extent ({_describe(common)}): check that both are in the site's coordinate system"
         )
-    return CutFillGrid(grid=grid, depth_m=depth, tolerance_m=tolerance_m)
+    return CutFillGrid(grid=grid, depth_m=depth, tolerance_m=tolerance_m, current_m=current_m, design_m=design_m)
 
 
 def volumes(cut_fill: CutFillGrid) -> CutFillVolumes:

@@ -161,3 +161,20 @@ def _rasterize(
     inside = usable & (wa >= -_EDGE_TOLERANCE) & (wb >= -_EDGE_TOLERANCE) & (wc >= -_EDGE_TOLERANCE)
     z = wa * a[:, 2] + wb * b[:, 2] + wc * c[:, 2]
     out[row[inside], col[inside]] = z[inside]
+
+
+def interpolate_cells(grid: CellGrid, values: FloatArray, x_m: FloatArray, y_m: FloatArray) -> FloatArray:
+    """``values`` (one per cell of ``grid``, row 0 north) at points (x_m, y_m), bilinear between cell centres.
+
+    Points outside the centres' hull, or next to a NaN cell, give NaN.
+    """
+    col = (np.asarray(x_m, dtype=float) - grid.x0_m) / grid.cell_size_m - 0.5
+    row = (grid.y0_m + grid.row_count * grid.cell_size_m - np.asarray(y_m, dtype=float)) / grid.cell_size_m - 0.5
+    inside = (col >= 0) & (col <= grid.column_count - 1) & (row >= 0) & (row <= grid.row_count - 1)
+    c0 = np.clip(np.floor(col).astype(int), 0, max(grid.column_count - 2, 0))
+    r0 = np.clip(np.floor(row).astype(int), 0, max(grid.row_count - 2, 0))
+    c1, r1 = np.minimum(c0 + 1, grid.column_count - 1), np.minimum(r0 + 1, grid.row_count - 1)
+    tc, tr = np.clip(col - c0, 0, 1), np.clip(row - r0, 0, 1)
+    top = values[r0, c0] * (1 - tc) + values[r0, c1] * tc
+    bottom = values[r1, c0] * (1 - tc) + values[r1, c1] * tc
+    return np.asarray(np.where(inside, top * (1 - tr) + bottom * tr, np.nan), dtype=np.float64)

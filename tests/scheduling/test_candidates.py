@@ -1,0 +1,82 @@
+"""Dig faces on a generated site, their cycle scenarios, and cycle costs from real solves kept by key."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from worksite_engine.api import solve_cost_group
+from worksite_engine.scheduling.candidate_scenarios import CandidateSpec, cycle_scenario
+from worksite_engine.scheduling.cycle_costs import MemoryCycleCostStore, cycle_key, solve_cycle_costs
+from worksite_engine.scheduling.dig_faces import place_face, propose_face
+from worksite_engine.scheduling.instance import DumpPoint, PlanInputError, Pose
+from worksite_engine.site.cut_fill import compute_cut_fill, connected_regions, volumes
+from worksite_engine.site.synthetic_site import Mound, SyntheticSite
+
+
+@pytest.fixture(scope="module")
+def site():
+    return SyntheticSite(80.0, 60.0, (Mound(40.0, 30.0, 6.0, 3.0),))
+
+
+@pytest.fixture(scope="module")
+def cut_fill(site):
+    return compute_cut_fill(site.terrain(), site.design())
+
+
+def test_the_mound_is_one_cut_region_holding_its_frustum(site, cut_fill) -> None:
+    (region,) = connected_regions(cut_fill)
+    assert region.kind == "cut"
+    assert region.volume_m3 == pytest.approx(site.mounds[0].volume_m3, rel=0.01)
+    assert volumes(cut_fill).fill_m3 == pytest.approx(0.0, abs=1e-9)
+
+
+def test_a_face_on_the_west_side_faces_east_up_the_slope_and_retreats_with_the_volume(cut_fill) -> None:
+    (region,) = connected_regions(cut_fill)
+    mound_west_toe_x = 40.0 - (6.0 + 3.0 * 1.5)
+    face = place_face(cut_fill, region, "W", mound_west_toe_x, 30.0, None)
+    assert face.toe.heading_rad == pytest.approx(0.0, abs=0.05)  # uphill is east
+    # The section rises at the heap's 1 : 1.5 slope to its 3 m crest.
+    assert face.section_heights_m[4] == pytest.approx(2.0 / 1.5, abs=0.1)
+    assert max(face.section_heights_m) == pytest.approx(3.0, abs=0.05)
+    removed = 0.5 * face.width_m * face.height_m
+    assert face.toe_after(removed).x_m == pytest.approx(face.toe.x_m + 0.5)
+    assert face.advance_for(1e9) == face.max_advance_m
+
+
+def test_a_face_on_flat_ground_is_refused_with_what_to_do(cut_fill) -> None:
+    (region,) = connected_regions(cut_fill)
+    with pytest.raises(PlanInputError, match="place the face where the cut is deeper"):
+        place_face(cut_fill, region, "flat", 5.0, 5.0, math.pi)
+
+
+def test_candidate_costs_come_from_verified_solves_and_are_not_solved_twice(cut_fill) -> None:
+    (region,) = connected_regions(cut_fill)
+    dump = DumpPoint("T1", Pose(0.0, 0.0, 0.0), "truck", truck_count=2, haul_rate_t_per_h=200.0)
+    face = propose_face(cut_fill, region, "F1", [dump])
+    heading = face.toe.heading_rad
+    # The loader dumps 12 m back from the toe and 4 m aside, facing across its way out.
+    truck = Pose(
+        face.toe.x_m - 12 * math.cos(heading) + 4 * math.sin(heading),
+        face.toe.y_m - 12 * math.sin(heading) - 4 * math.cos(heading),
+        heading - math.pi / 2,
+    )
+    dump = DumpPoint("T1", truck, "truck", truck_count=2, haul_rate_t_per_h=200.0)
+    specs = [CandidateSpec(face, dump, "reference-midsize", "gravel", "moist", removed) for removed in (0.0, 80.0)]
+    scenarios = [cycle_scenario(spec) for spec in specs]
+    assert scenarios[0].pile.profile == "polyline" and scenarios[0].payload_kg == 5000.0
+    store = MemoryCycleCostStore()
+    seen: list[tuple[int, int]] = []
+    costs = solve_cycle_costs(
+        scenarios, store, solve_cost_group, progress=lambda done, total: seen.append((done, total))
+    )
+    assert seen[-1] == (2, 2)
+    first, advanced = (costs[cycle_key(s)] for s in scenarios)
+    assert first.ok and advanced.ok, (first.message, advanced.message)
+    assert first.solution is not None and first.solution["verification"]["passed"]
+    assert first.cycle_time_s == pytest.approx(first.solution["cycle_time_s"])
+    # The face retreated, the truck did not: the advanced cycle drives further.
+    assert advanced.cycle_time_s > first.cycle_time_s
+    again = solve_cycle_costs(scenarios, store, lambda group: pytest.fail("solved again"))
+    assert again == costs

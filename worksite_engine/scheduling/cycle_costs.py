@@ -1,0 +1,132 @@
+"""Candidate cycle costs from real optimizer solves, each solved once and kept under a hash of its inputs.
+
+Every figure the allocation prices comes from a verified six-stage cycle solve (never a guess): a
+candidate whose solve fails is left out of the plan with the solver's reason. Solves are grouped by
+face and machine model, because those fix the NLP's structure (pile profile, material, machine):
+inside a group each solve is warm-started from the last one, and groups run in parallel on the
+caller's executor (worker processes). A store (in memory here; the service keeps one in its database)
+answers repeated inputs without solving.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections.abc import Callable, Iterable, Mapping
+from concurrent.futures import Executor
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+from api_schemas.cycle_scenario import CycleScenario
+
+# Bump when a model, a solver setting or the cost's meaning changes: stored costs of older models
+# then miss, and are solved again, instead of being priced as if they were today's.
+COST_MODEL_VERSION = "cycle-costs-1"
+FUEL_MODEL = (
+    "optimizer plan on the control-oriented cycle model (report eq. 29-51, 92-117); "
+    "see the plan's fuel_note for its gap to the full-order replay"
+)
+
+
+@dataclass(frozen=True)
+class CycleCost:
+    """One solved cycle: its figures if it verified, the reason if not, and the solution document."""
+
+    key: str
+    status: str  # "optimal" or "failed"
+    message: str
+    cycle_time_s: float | None
+    fuel_g: float | None
+    solve_time_s: float
+    solution: dict[str, Any] | None  # the TransportSolution document (trajectory included) when optimal
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "optimal"
+
+    def as_dict(self) -> dict[str, Any]:
+        return dict(self.__dict__)
+
+    @classmethod
+    def from_dict(cls, document: Mapping[str, Any]) -> CycleCost:
+        return cls(**{name: document[name] for name in cls.__dataclass_fields__})
+
+
+class CycleCostStore(Protocol):
+    """Where solved cycle costs are kept between plans."""
+
+    def get(self, key: str) -> CycleCost | None: ...
+
+    def put(self, cost: CycleCost) -> None: ...
+
+
+class MemoryCycleCostStore:
+    """A store for one process (the CLI's and the tests')."""
+
+    def __init__(self) -> None:
+        self._costs: dict[str, CycleCost] = {}
+
+    def get(self, key: str) -> CycleCost | None:
+        return self._costs.get(key)
+
+    def put(self, cost: CycleCost) -> None:
+        self._costs[cost.key] = cost
+
+    def __len__(self) -> int:
+        return len(self._costs)
+
+
+def cycle_key(scenario: CycleScenario) -> str:
+    """SHA-256 of what decides a cycle's solution: the scenario less its name, and the cost model's version."""
+    document = scenario.model_dump(mode="json", exclude={"name", "description"})
+    canonical = json.dumps({"version": COST_MODEL_VERSION, "scenario": document}, sort_keys=True)
+    return hashlib.sha256(canonical.encode()).hexdigest()
+
+
+def structure_group(scenario: CycleScenario) -> str:
+    """Scenarios of one group share an NLP structure (machine, material, pile profile), so warm starts carry."""
+    pile = scenario.pile.profile_spec()
+    return json.dumps([scenario.machine, scenario.material, scenario.moisture, pile], sort_keys=True)
+
+
+ProgressCallback = Callable[[int, int], None]  # (solved or found, total)
+# Solves one structure group in order, warm-starting each from the last, in a worker process: takes
+# [(key, scenario document)], returns CycleCost.as_dict() documents. The engine's front door
+# (worksite_engine.api.solve_cost_group) provides it, as it owns judging and serializing a solve.
+GroupSolver = Callable[[list[tuple[str, dict[str, Any]]]], list[dict[str, Any]]]
+
+
+def solve_cycle_costs(
+    scenarios: Iterable[CycleScenario],
+    store: CycleCostStore,
+    solve_group: GroupSolver,
+    executor: Executor | None = None,
+    progress: ProgressCallback | None = None,
+) -> dict[str, CycleCost]:
+    """Every scenario's cost, by key: from the store where known, else solved (in parallel on ``executor``)."""
+    by_key = {cycle_key(s): s for s in scenarios}
+    costs: dict[str, CycleCost] = {}
+    missing: dict[str, list[tuple[str, dict[str, Any]]]] = {}
+    for key, scenario in by_key.items():
+        known = store.get(key)
+        if known is not None:
+            costs[key] = known
+        else:
+            missing.setdefault(structure_group(scenario), []).append((key, scenario.model_dump(mode="json")))
+    total = len(by_key)
+    if progress:
+        progress(len(costs), total)
+    groups = list(missing.values())
+    results: Iterable[list[dict[str, Any]]]
+    if executor is None:
+        results = map(solve_group, groups)
+    else:
+        results = executor.map(solve_group, groups)
+    for solved in results:
+        for document in solved:
+            cost = CycleCost.from_dict(document)
+            store.put(cost)
+            costs[cost.key] = cost
+        if progress:
+            progress(len(costs), total)
+    return costs

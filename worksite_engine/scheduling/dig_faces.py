@@ -1,0 +1,149 @@
+"""Dig faces on the cut regions: where a loader digs, which way it faces, the pile it meets, and how the face retreats.
+
+A face is a toe pose on the edge of a cut region. Its heading is the terrain's uphill direction
+there (the slope a loader drives its bucket into), and its pile cross-section is the terrain along
+that heading above the toe, a ``polyline`` profile for the cycle optimizer. The site manager may
+place faces; otherwise one is proposed per cut region, at the region's edge nearest the dump
+points its goals name.
+
+Face advance (docs/model-decisions.md): a face retreats parallel to itself. Digging V bank m^3 from a
+face of width W and mean height H moves the toe back V / (W H) along the heading, and the pile's
+cross-section keeps its shape. So every cycle of a face, at any advance, shares one pile profile,
+and only the toe (the pile frame's origin) moves.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from worksite_engine.scheduling.instance import DumpPoint, PlanInputError, Pose
+from worksite_engine.site.cut_fill import CutFillGrid, EarthworkRegion
+from worksite_engine.site.surface_sampling import interpolate_cells
+
+# The cross-section the cycle's pile profile is cut from: 8 m into the face in 0.5 m steps. A loader's
+# bucket penetrates 1-2 m and the linkage reaches about 2 m higher than the toe; 8 m covers the crest
+# the digging stages can see with room to spare.
+SECTION_LENGTH_M = 8.0
+SECTION_STEP_M = 0.5
+# Smoothing of the terrain before its slope direction is read, in cells: survey noise on a 1 m grid
+# turns a raw gradient by tens of degrees from cell to cell.
+SLOPE_SMOOTHING_CELLS = 2.0
+# A face lower than this cannot fill a bucket in one pass (a 3 m^3 bucket of a mid-size loader needs
+# about 1 m of face; report sec. 2.2.2.5 asks for a 1 m^2 cut cross-section).
+MIN_FACE_HEIGHT_M = 0.8
+
+
+@dataclass(frozen=True)
+class FaceGeometry:
+    """A placed face: its toe, its pile cross-section (pile frame), its width and height for the advance."""
+
+    face_id: str
+    region_id: str
+    toe: Pose
+    section_distances_m: tuple[float, ...]
+    section_heights_m: tuple[float, ...]
+    width_m: float
+    height_m: float
+    max_advance_m: float  # how far the toe can retreat before it leaves the cut region
+
+    def toe_after(self, removed_bank_m3: float) -> Pose:
+        """The toe once ``removed_bank_m3`` has been dug from this face (parallel retreat)."""
+        advance_m = self.advance_for(removed_bank_m3)
+        return Pose(
+            self.toe.x_m + advance_m * math.cos(self.toe.heading_rad),
+            self.toe.y_m + advance_m * math.sin(self.toe.heading_rad),
+            self.toe.heading_rad,
+        )
+
+    def advance_for(self, removed_bank_m3: float) -> float:
+        return min(max(removed_bank_m3, 0.0) / (self.width_m * self.height_m), self.max_advance_m)
+
+
+def place_face(
+    cut_fill: CutFillGrid, region: EarthworkRegion, face_id: str, x_m: float, y_m: float, heading_rad: float | None
+) -> FaceGeometry:
+    """A face with its toe at (x_m, y_m); the heading is the uphill direction there unless given."""
+    if heading_rad is None:
+        heading_rad = uphill_heading_rad(cut_fill, region, x_m, y_m)
+    distances = np.arange(0.0, SECTION_LENGTH_M + 1e-9, SECTION_STEP_M)
+    xs = x_m + distances * math.cos(heading_rad)
+    ys = y_m + distances * math.sin(heading_rad)
+    ground = interpolate_cells(cut_fill.grid, cut_fill.current_m, xs, ys)
+    if not np.isfinite(ground[0]):
+        raise PlanInputError(f"face {face_id}'s toe ({x_m:.1f}, {y_m:.1f}) m is off the surveyed terrain")
+    ground = _held_past_gaps(ground)
+    heights = np.maximum(ground - ground[0], 0.0)
+    height_m = float(heights.max())
+    if height_m < MIN_FACE_HEIGHT_M:
+        raise PlanInputError(
+            f"face {face_id} at ({x_m:.1f}, {y_m:.1f}) m rises only {height_m:.2f} m within {SECTION_LENGTH_M:g} m "
+            f"along heading {math.degrees(heading_rad):.0f} deg; a loader needs at least {MIN_FACE_HEIGHT_M} m of "
+            "face: place the face where the cut is deeper, or turn it towards the slope"
+        )
+    width_m, length_m = _region_span_m(cut_fill, region, heading_rad)
+    mean_cut_m = region.volume_m3 / max(region.area_m2, 1e-9)
+    return FaceGeometry(
+        face_id=face_id,
+        region_id=region.region_id,
+        toe=Pose(x_m, y_m, heading_rad),
+        section_distances_m=tuple(float(d) for d in distances),
+        section_heights_m=tuple(round(float(h), 3) for h in heights),
+        width_m=max(width_m, 1.0),
+        height_m=max(mean_cut_m, 0.1),
+        max_advance_m=max(length_m - SECTION_STEP_M, 0.0),
+    )
+
+
+def propose_face(cut_fill: CutFillGrid, region: EarthworkRegion, face_id: str, dumps: list[DumpPoint]) -> FaceGeometry:
+    """One face for a cut region: on its edge, at the edge cell nearest the mean of ``dumps`` (the region's
+    centroid if none), facing uphill."""
+    grid = cut_fill.grid
+    edge = region.cells & ~ndimage.binary_erosion(region.cells)
+    rows, cols = np.nonzero(edge)
+    xs = grid.x0_m + (cols + 0.5) * grid.cell_size_m
+    ys = grid.y0_m + (grid.row_count - 0.5 - rows) * grid.cell_size_m
+    if dumps:
+        target = (float(np.mean([d.pose.x_m for d in dumps])), float(np.mean([d.pose.y_m for d in dumps])))
+    else:
+        target = region.centroid_m
+    nearest = int(np.argmin((xs - target[0]) ** 2 + (ys - target[1]) ** 2))
+    return place_face(cut_fill, region, face_id, float(xs[nearest]), float(ys[nearest]), None)
+
+
+def uphill_heading_rad(cut_fill: CutFillGrid, region: EarthworkRegion, x_m: float, y_m: float) -> float:
+    """Direction of steepest ascent of the smoothed terrain at (x_m, y_m); towards the region's centroid if flat."""
+    ground = np.where(np.isfinite(cut_fill.current_m), cut_fill.current_m, np.nanmean(cut_fill.current_m))
+    smooth = ndimage.gaussian_filter(ground, SLOPE_SMOOTHING_CELLS)
+    d_row, d_col = np.gradient(smooth, cut_fill.grid.cell_size_m)
+    # Rows run north to south, so the northward slope is minus the row gradient.
+    east = float(interpolate_cells(cut_fill.grid, d_col, np.array([x_m]), np.array([y_m]))[0])
+    north = float(-interpolate_cells(cut_fill.grid, d_row, np.array([x_m]), np.array([y_m]))[0])
+    if math.isfinite(east) and math.isfinite(north) and math.hypot(east, north) > 0.02:  # steeper than 2 %
+        return math.atan2(north, east)
+    cx, cy = region.centroid_m
+    return math.atan2(cy - y_m, cx - x_m)
+
+
+def _region_span_m(cut_fill: CutFillGrid, region: EarthworkRegion, heading_rad: float) -> tuple[float, float]:
+    """The region's width across ``heading_rad`` and its length along it, m."""
+    grid = cut_fill.grid
+    rows, cols = np.nonzero(region.cells)
+    xs = grid.x0_m + (cols + 0.5) * grid.cell_size_m
+    ys = grid.y0_m + (grid.row_count - 0.5 - rows) * grid.cell_size_m
+    along = xs * math.cos(heading_rad) + ys * math.sin(heading_rad)
+    across = -xs * math.sin(heading_rad) + ys * math.cos(heading_rad)
+    size = grid.cell_size_m
+    return float(np.ptp(across) + size), float(np.ptp(along) + size)
+
+
+def _held_past_gaps(ground: np.ndarray) -> np.ndarray:
+    """Beyond the survey's edge the last surveyed height is held (the profile's own rule beyond its points)."""
+    out = ground.copy()
+    for k in range(1, len(out)):
+        if not np.isfinite(out[k]):
+            out[k] = out[k - 1]
+    return out
