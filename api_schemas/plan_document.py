@@ -1,0 +1,172 @@
+"""A finished shift plan, as the API serves it and ``worksite plan`` writes it.
+
+Money is in the request's currency; fuel in litres at diesel's 0.835 kg/L; CO2 at 2.68 kg per litre.
+Every cycle's time and fuel come from a verified optimizer solve; ``fuel_model`` says which model.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from pydantic import BaseModel
+
+
+class PoseOut(BaseModel):
+    x_m: float
+    y_m: float
+    heading_rad: float
+
+
+class PlanTotals(BaseModel):
+    tonnes: float
+    bank_m3: float
+    cycle_count: int
+    cost: float
+    cycle_cost: float
+    move_cost: float
+    fuel_l: float
+    co2_kg: float
+    machine_hours: float
+
+
+class GoalOutcome(BaseModel):
+    goal_id: str
+    region_id: str
+    tonnes_asked: float
+    tonnes_planned: float
+    tonnes_simulated: float | None = None
+
+
+class BindingConstraintOut(BaseModel):
+    kind: str
+    name: str
+    sentence: str
+
+
+class InfeasibilityOut(BaseModel):
+    kind: str
+    sentence: str
+    shortfall: float
+    unit: str
+
+
+class FaceOut(BaseModel):
+    face_id: str
+    region_id: str
+    toe: PoseOut
+    material: str
+    moisture: str
+    bank_volume_m3: float
+    width_m: float
+    height_m: float
+    section_distances_m: list[float]
+    section_heights_m: list[float]
+    planned_bank_m3: float
+
+
+class DumpOut(BaseModel):
+    dump_id: str
+    kind: str
+    pose: PoseOut
+    truck_count: int | None
+    haul_rate_t_per_h: float | None
+    capacity_bank_m3: float | None
+
+
+class CandidateOut(BaseModel):
+    """A candidate cycle's solved figures along its face's advance, or why it was left out."""
+
+    candidate_id: str
+    face_id: str
+    dump_id: str
+    machine_model: str
+    payload_kg: float
+    status: Literal["priced", "left_out"]
+    reason: str | None = None
+    removed_bank_m3: list[float]
+    cycle_time_s: list[float]
+    fuel_g: list[float]
+    cost_keys: list[str]  # the stored solves, one per advance point (GET /plans/{id}/trajectories/{key})
+
+
+class CycleOut(BaseModel):
+    """One planned cycle of one vehicle: where, what, when, and its figures at the face's advance then."""
+
+    vehicle_id: str
+    order: int
+    candidate_id: str
+    face_id: str
+    dump_id: str
+    start_s: float
+    end_s: float
+    dig_pose: PoseOut
+    dump_pose: PoseOut
+    tonnes: float
+    cycle_time_s: float
+    fuel_g: float
+    cost: float
+    trajectory_key: str  # the solved cycle nearest this one's advance
+
+
+class VehicleEventOut(BaseModel):
+    kind: str
+    start_s: float
+    end_s: float
+    candidate_id: str | None = None
+    from_id: str | None = None
+    to_id: str | None = None
+
+
+class VehicleOut(BaseModel):
+    vehicle_id: str
+    machine_model: str
+    cycle_count: int
+    tonnes: float
+    cycle_hours: float
+    move_hours: float
+    wait_hours: float
+    fuel_l: float
+    cost: float
+    machine_cost: float
+    operator_cost: float
+    fuel_cost: float
+    events: list[VehicleEventOut]
+
+
+class PolicyOutcome(BaseModel):
+    policy: str
+    tonnes: float
+    tonnes_by_goal: dict[str, float]
+    cost: float
+    fuel_l: float
+    co2_kg: float
+    idle_hours_short: float
+    idle_hours_medium: float
+    idle_hours_long: float
+    truck_wait_hours: float
+    goals_met: bool
+
+
+class PlanDocument(BaseModel):
+    status: Literal["planned", "infeasible"]
+    message: str
+    name: str
+    currency: str
+    shift_length_h: float
+    fuel_model: str
+    fuel_note: str
+    travel_model: str
+    totals: PlanTotals | None
+    goals: list[GoalOutcome]
+    binding_constraints: list[BindingConstraintOut]
+    infeasibility: InfeasibilityOut | None
+    allocation: dict[str, Any]
+    earthworks: dict[str, Any]
+    faces: list[FaceOut]
+    dumps: list[DumpOut]
+    candidates: list[CandidateOut]
+    interpolation_check: dict[str, Any]
+    vehicles: list[VehicleOut]
+    cycles: list[CycleOut]
+    simulation: list[PolicyOutcome]
+    timings_s: dict[str, float]

@@ -1,0 +1,220 @@
+"""From a site and a plan request to priced candidate cycles: regions, faces, dump points, solves.
+
+The steps, each a function so the service can report progress between them:
+
+1. :func:`prepare_site`: cut/fill, cut regions, the faces (placed or proposed) with their soil class,
+   and the dump points;
+2. :func:`candidate_specs`: every (face, dump point, machine model) pairing a goal can use, at each
+   face-advance point;
+3. (the caller solves their scenarios, :mod:`.cycle_costs`);
+4. :class:`AdvanceTable`: a candidate's time and fuel along its face's advance, interpolated linearly
+   between the solved points, and checked against direct solves half-way between them.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from api_schemas.plan_request import PlanRequest
+from worksite_engine.scheduling.candidate_scenarios import CandidateSpec
+from worksite_engine.scheduling.cycle_costs import CycleCost
+from worksite_engine.scheduling.dig_faces import FaceGeometry, place_face, propose_face
+from worksite_engine.scheduling.instance import DigFace, DumpPoint, PlanInputError, Pose
+from worksite_engine.site.cut_fill import CutFillGrid, EarthworkRegion, compute_cut_fill, connected_regions
+from worksite_engine.site.earthwork_volumes import soil_class_codes_on
+from worksite_engine.site.material_map import MaterialMap
+from worksite_engine.site.soil_classes import SOIL_CLASS_IDS
+from worksite_engine.site.surface_sampling import CellGrid
+from worksite_engine.site.terrain_surface import TerrainSurface
+from worksite_engine.soil.materials import load_material
+from worksite_engine.vehicle.params import load_machine
+
+# Cut regions smaller than this are grading touch-ups, not loader work: 20 m^2 is about two loader
+# footprints (a mid-size loader is 8 m x 2.9 m).
+MIN_REGION_AREA_M2 = 20.0
+
+
+@dataclass(frozen=True)
+class PreparedSite:
+    """The site as the scheduler sees it: its cut/fill, regions, faces (with soil) and dump points."""
+
+    cut_fill: CutFillGrid
+    regions: tuple[EarthworkRegion, ...]
+    faces: tuple[FaceGeometry, ...]
+    dig_faces: tuple[DigFace, ...]  # the same faces with material and the volume each may take
+    dumps: tuple[DumpPoint, ...]
+    materials: MaterialMap | None
+
+
+def prepare_site(
+    request: PlanRequest, terrain: TerrainSurface, design: TerrainSurface, materials: MaterialMap | None
+) -> PreparedSite:
+    """Cut/fill, regions, faces and dump points; refuses a request its site cannot carry, with a sentence."""
+    for entry in request.fleet:
+        load_machine(entry.machine_model)  # an unknown model is refused here, naming the known ones
+    options = request.options
+    cut_fill = compute_cut_fill(terrain, design, cell_size_m=options.cell_size_m, tolerance_m=options.tolerance_m)
+    regions = tuple(r for r in connected_regions(cut_fill, min_area_m2=MIN_REGION_AREA_M2) if r.kind == "cut")
+    dumps = tuple(
+        DumpPoint(
+            dump_id=d.dump_id,
+            pose=Pose(d.x_m, d.y_m, d.heading_rad),
+            kind=d.kind,
+            capacity_bank_m3=d.capacity_bank_m3,
+            truck_count=d.truck_count,
+            haul_rate_t_per_h=d.haul_rate_t_per_h,
+        )
+        for d in request.dumps
+    )
+    by_id = {r.region_id: r for r in regions}
+    for goal in request.goals:
+        if goal.region_id not in by_id:
+            known = ", ".join(f"{r.region_id} ({r.volume_m3:,.0f} m3)" for r in regions) or "none"
+            raise PlanInputError(
+                f"goal {goal.goal_id} takes from cut region {goal.region_id}, which the cut/fill does not have; "
+                f"its cut regions are {known}"
+            )
+    faces = _faces(request, cut_fill, regions, dumps)
+    codes = soil_class_codes_on(cut_fill.grid, materials)
+    dig_faces = tuple(
+        _dig_face(
+            request,
+            face,
+            by_id[face.region_id],
+            codes,
+            cut_fill.grid,
+            sum(f.region_id == face.region_id for f in faces),
+        )
+        for face in faces
+    )
+    return PreparedSite(cut_fill, regions, faces, dig_faces, dumps, materials)
+
+
+def _faces(
+    request: PlanRequest, cut_fill: CutFillGrid, regions: tuple[EarthworkRegion, ...], dumps: tuple[DumpPoint, ...]
+) -> tuple[FaceGeometry, ...]:
+    by_id = {r.region_id: r for r in regions}
+    if not request.faces:
+        wanted = [g.region_id for g in request.goals]
+        out = []
+        for region_id in dict.fromkeys(wanted):
+            region_dumps = [
+                d for d in dumps if any(d.dump_id in g.dump_ids for g in request.goals if g.region_id == region_id)
+            ]
+            out.append(propose_face(cut_fill, by_id[region_id], f"{region_id}-face", region_dumps))
+        return tuple(out)
+    out = []
+    for placement in request.faces:
+        region = (
+            by_id.get(placement.region_id) if placement.region_id else _nearest(regions, placement.x_m, placement.y_m)
+        )
+        if region is None:
+            raise PlanInputError(
+                f"face {placement.face_id} names cut region {placement.region_id}, which does not exist"
+            )
+        out.append(place_face(cut_fill, region, placement.face_id, placement.x_m, placement.y_m, placement.heading_rad))
+    return tuple(out)
+
+
+def _nearest(regions: tuple[EarthworkRegion, ...], x_m: float, y_m: float) -> EarthworkRegion | None:
+    if not regions:
+        return None
+    return min(regions, key=lambda r: math.hypot(r.centroid_m[0] - x_m, r.centroid_m[1] - y_m))
+
+
+def _dig_face(
+    request: PlanRequest, face: FaceGeometry, region: EarthworkRegion, codes: np.ndarray, grid: CellGrid, sharing: int
+) -> DigFace:
+    material_id = _soil_at(codes, grid, face.toe) or request.options.default_material
+    moisture = request.weather.moisture_by_class.get(material_id, request.weather.moisture)
+    soil = load_material(material_id, moisture)
+    return DigFace(
+        face_id=face.face_id,
+        region_id=face.region_id,
+        toe=face.toe,
+        material_id=material_id,
+        moisture=moisture,
+        bank_volume_m3=region.volume_m3 / sharing,  # the faces of one region share its volume equally
+        bank_density_kg_m3=soil.bank_density_kg_m3,
+    )
+
+
+def _soil_at(codes: np.ndarray, grid: CellGrid, pose: Pose) -> str | None:
+    col = int((pose.x_m - grid.x0_m) // grid.cell_size_m)
+    row = grid.row_count - 1 - int((pose.y_m - grid.y0_m) // grid.cell_size_m)
+    if 0 <= row < grid.row_count and 0 <= col < grid.column_count and codes[row, col] >= 0:
+        return SOIL_CLASS_IDS[int(codes[row, col])]
+    return None
+
+
+def candidate_specs(request: PlanRequest, prepared: PreparedSite) -> list[CandidateSpec]:
+    """Each (face, dump point, machine model) a goal can use, at ``advance_points`` points of the face's advance."""
+    models = list(dict.fromkeys(entry.machine_model for entry in request.fleet))
+    specs = []
+    for face, dig in zip(prepared.faces, prepared.dig_faces, strict=True):
+        dump_ids = {d for g in request.goals if g.region_id == face.region_id for d in g.dump_ids}
+        for dump in prepared.dumps:
+            if dump.dump_id not in dump_ids:
+                continue
+            for model in models:
+                for removed in advance_volumes_m3(dig.bank_volume_m3, request.options.advance_points):
+                    specs.append(CandidateSpec(face, dump, model, dig.material_id, dig.moisture, removed))
+    return specs
+
+
+def advance_volumes_m3(bank_volume_m3: float, points: int) -> list[float]:
+    """Removed volumes at which a face's cycles are solved: evenly from untouched to dug out."""
+    return [float(v) for v in np.linspace(0.0, bank_volume_m3, points)]
+
+
+@dataclass(frozen=True)
+class AdvanceTable:
+    """A candidate's cycle time and fuel at solved points of its face's advance; linear in between."""
+
+    removed_bank_m3: tuple[float, ...]
+    cycle_time_s: tuple[float, ...]
+    fuel_g: tuple[float, ...]
+
+    def at(self, removed_bank_m3: float) -> tuple[float, float]:
+        return (
+            float(np.interp(removed_bank_m3, self.removed_bank_m3, self.cycle_time_s)),
+            float(np.interp(removed_bank_m3, self.removed_bank_m3, self.fuel_g)),
+        )
+
+    def mean_over(self, removed_from_m3: float, removed_to_m3: float) -> tuple[float, float]:
+        """Mean time and fuel per cycle while the face goes from one advance to another (trapezoids)."""
+        if removed_to_m3 <= removed_from_m3 + 1e-9:
+            return self.at(removed_from_m3)
+        grid = np.linspace(removed_from_m3, removed_to_m3, 33)
+        times = np.interp(grid, self.removed_bank_m3, self.cycle_time_s)
+        fuels = np.interp(grid, self.removed_bank_m3, self.fuel_g)
+        return float(np.mean(times)), float(np.mean(fuels))
+
+
+def advance_tables(
+    specs: list[CandidateSpec], costs_by_spec: Mapping[int, CycleCost]
+) -> tuple[dict[str, AdvanceTable], dict[str, str]]:
+    """Per candidate id, its table over the points that verified; and, per candidate left out, why.
+
+    A candidate is left out when its untouched face (the first point) failed: it cannot start.
+    """
+    grouped: dict[str, list[tuple[float, CycleCost]]] = {}
+    for index, spec in enumerate(specs):
+        grouped.setdefault(spec.candidate_id, []).append((spec.removed_bank_m3, costs_by_spec[index]))
+    tables, left_out = {}, {}
+    for candidate_id, points in grouped.items():
+        points.sort(key=lambda p: p[0])
+        good = [(v, c) for v, c in points if c.ok and c.cycle_time_s is not None and c.fuel_g is not None]
+        if not good or good[0][0] > 0.0:
+            left_out[candidate_id] = points[0][1].message
+            continue
+        tables[candidate_id] = AdvanceTable(
+            tuple(v for v, _ in good),
+            tuple(float(c.cycle_time_s or 0.0) for _, c in good),
+            tuple(float(c.fuel_g or 0.0) for _, c in good),
+        )
+    return tables, left_out
