@@ -12,9 +12,11 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 from collections.abc import Callable, Iterable, Mapping
 from concurrent.futures import Executor
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Protocol
 
 from api_schemas.cycle_scenario import CycleScenario
@@ -130,3 +132,28 @@ def solve_cycle_costs(
         if progress:
             progress(len(costs), total)
     return costs
+
+
+class DirectoryCycleCostStore:
+    """A store on disk for the CLI: one JSON file per key, written whole or not at all."""
+
+    def __init__(self, directory: Path) -> None:
+        self.directory = directory
+        directory.mkdir(parents=True, exist_ok=True)
+
+    def _path(self, key: str) -> Path:
+        return self.directory / f"{key}.json"
+
+    def get(self, key: str) -> CycleCost | None:
+        path = self._path(key)
+        if not path.is_file():
+            return None
+        try:
+            return CycleCost.from_dict(json.loads(path.read_text(encoding="utf-8")))
+        except (ValueError, KeyError, TypeError):
+            return None  # a damaged entry is solved again, not trusted
+
+    def put(self, cost: CycleCost) -> None:
+        staged = self._path(cost.key).with_suffix(".part")
+        staged.write_text(json.dumps(cost.as_dict()), encoding="utf-8")
+        os.replace(staged, self._path(cost.key))

@@ -1,0 +1,123 @@
+"""A plan's downloads: the cycle table (CSV), each vehicle's trajectory (CSV and JSON), the paths (GeoJSON).
+
+A vehicle's trajectory strings its cycles' optimized trajectories together, each shifted to the
+cycle's planned start; ``cycle`` numbers them in the vehicle's order and ``face_advance_m3`` says which
+solved advance point the samples come from (the cycle nearest in advance, see ``trajectory_key``).
+GeoJSON coordinates are site metres, with the site's CRS named where it has one.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+from api_schemas.plan_document import PlanDocument
+from worksite_engine.trajectory_files import columns_csv, table_csv
+
+CYCLE_TABLE_HEADER = (
+    "vehicle_id",
+    "order",
+    "face_id",
+    "dump_id",
+    "start_s",
+    "end_s",
+    "dig_x_m",
+    "dig_y_m",
+    "dig_heading_rad",
+    "dump_x_m",
+    "dump_y_m",
+    "dump_heading_rad",
+    "tonnes",
+    "cycle_time_s",
+    "fuel_g",
+    "cost",
+    "trajectory_key",
+)
+# Signals a vehicle's trajectory file carries (the optimizer's full set is in each cycle's solution).
+VEHICLE_SIGNALS = (
+    "x_m",
+    "y_m",
+    "heading_rad",
+    "speed_m_s",
+    "engine_speed_rad_s",
+    "steering_rad",
+    "lift_cylinder_m",
+    "fuel_rate_g_s",
+)
+
+
+def cycle_table_csv(document: PlanDocument) -> str:
+    """One row per planned cycle: vehicle, order, face, dump, poses, tonnes, time, fuel, cost."""
+    rows = [
+        (
+            c.vehicle_id,
+            str(c.order),
+            c.face_id,
+            c.dump_id,
+            c.start_s,
+            c.end_s,
+            c.dig_pose.x_m,
+            c.dig_pose.y_m,
+            c.dig_pose.heading_rad,
+            c.dump_pose.x_m,
+            c.dump_pose.y_m,
+            c.dump_pose.heading_rad,
+            c.tonnes,
+            c.cycle_time_s,
+            c.fuel_g,
+            c.cost,
+            c.trajectory_key,
+        )
+        for c in document.cycles
+    ]
+    return table_csv(CYCLE_TABLE_HEADER, rows, number_format=".8g")
+
+
+def vehicle_trajectory(
+    document: PlanDocument, vehicle_id: str, solutions: Mapping[str, Mapping[str, Any]]
+) -> dict[str, list[Any]]:
+    """The vehicle's planned day as columns: ``t_s`` from the shift's start, ``cycle``, and the signals."""
+    columns: dict[str, list[Any]] = {"t_s": [], "cycle": [], "stage": []}
+    columns.update({name: [] for name in VEHICLE_SIGNALS})
+    for cycle in (c for c in document.cycles if c.vehicle_id == vehicle_id):
+        trajectory = solutions[cycle.trajectory_key].get("trajectory") or {}
+        for k, t_s in enumerate(trajectory.get("t_s", [])):
+            columns["t_s"].append(cycle.start_s + float(t_s))
+            columns["cycle"].append(cycle.order)
+            columns["stage"].append(trajectory["stage"][k])
+            for name in VEHICLE_SIGNALS:
+                columns[name].append(trajectory[name][k])
+    return columns
+
+
+def vehicle_trajectory_csv(columns: Mapping[str, list[Any]]) -> str:
+    return columns_csv(columns)
+
+
+def paths_geojson(
+    document: PlanDocument, solutions: Mapping[str, Mapping[str, Any]], crs: str | None = None
+) -> dict[str, Any]:
+    """Each planned cycle's path as a LineString in site metres, with its vehicle, order, face and dump."""
+    features = []
+    for cycle in document.cycles:
+        trajectory = solutions[cycle.trajectory_key].get("trajectory") or {}
+        coordinates = [
+            [float(x), float(y)] for x, y in zip(trajectory.get("x_m", []), trajectory.get("y_m", []), strict=True)
+        ]
+        features.append(
+            {
+                "type": "Feature",
+                "geometry": {"type": "LineString", "coordinates": coordinates},
+                "properties": {
+                    "vehicle_id": cycle.vehicle_id,
+                    "order": cycle.order,
+                    "face_id": cycle.face_id,
+                    "dump_id": cycle.dump_id,
+                    "start_s": cycle.start_s,
+                    "tonnes": cycle.tonnes,
+                },
+            }
+        )
+    collection: dict[str, Any] = {"type": "FeatureCollection", "features": features}
+    collection["crs"] = {"type": "name", "properties": {"name": crs or "site metres (local engineering grid)"}}
+    return collection
