@@ -9,7 +9,13 @@ import pytest
 
 from tests.scheduling.shift_factories import CYCLE_S, EXACT, FUEL_G, PAYLOAD_KG, site, timeline
 from worksite_engine.scheduling.instance import DIESEL_CO2_KG_PER_L, DIESEL_DENSITY_KG_PER_L, PlanInputError
-from worksite_engine.scheduling.shift_outcome import SimEvent
+from worksite_engine.scheduling.shift_outcome import (
+    IDLE_MEDIUM_MAX_S,
+    IDLE_SHORT_MAX_S,
+    SimEvent,
+    classify_idle,
+    idle_spells_s,
+)
 from worksite_engine.scheduling.shift_simulation import SimulationOptions, simulate_plan
 from worksite_engine.scheduling.timeline import TimelineEvent, VehicleTimeline
 from worksite_engine.scheduling.variation import sample_time_s
@@ -165,3 +171,43 @@ def test_bad_timelines_are_refused() -> None:
     with pytest.raises(PlanInputError, match="two timelines"):
         simulate_plan(instance, (timeline(instance, "L1", [("F1-T", 1)]), timeline(instance, "L1", [("F1-T", 1)])))
     assert math.isfinite(simulate_plan(instance, ()).end_s)
+
+
+def test_idle_spells_are_merged_and_classified_at_the_stated_thresholds() -> None:
+    def wait(kind: str, start_s: float, end_s: float) -> SimEvent:
+        return SimEvent("L1", kind, start_s, end_s)
+
+    events = [
+        wait("wait_face", 0.0, 60.0),
+        wait("wait_truck", 60.0, 130.0),  # back to back with the face wait: one 130 s spell
+        SimEvent("L1", "cycle", 130.0, 170.0),
+        wait("wait_truck", 170.0, 289.0),  # 119 s
+        SimEvent("L1", "move", 289.0, 300.0),
+        wait("wait_plan", 300.0, 1200.0),  # exactly 15 min: still medium
+        SimEvent("L1", "cycle", 1200.0, 1240.0),
+        wait("wait_face", 1240.0, 2141.0),  # 901 s
+    ]
+    spells = idle_spells_s(events)
+    assert spells == [130.0, 119.0, 900.0, 901.0]
+    idle = classify_idle(spells)
+    assert (idle.short_count, idle.medium_count, idle.long_count) == (1, 2, 1)
+    assert (idle.short_s, idle.medium_s, idle.long_s) == (119.0, 1030.0, 901.0)
+    assert idle.total_s == sum(spells)
+    assert (IDLE_SHORT_MAX_S, IDLE_MEDIUM_MAX_S) == (120.0, 900.0)
+
+
+def test_queueing_at_a_shared_face_is_short_idle() -> None:
+    instance = site()
+    plans = (timeline(instance, "L1", [("F1-T", 20)]), timeline(instance, "L2", [("F1-T", 20)]))
+    result = simulate_plan(instance, plans, options=EXACT)
+    l2 = result.vehicles[1]
+    # L2 arrives 10 s after L1 and then waits a cycle (40 s) for every one of its own: short spells only.
+    assert l2.idle.short_count > 10 and l2.idle.medium_count == l2.idle.long_count == 0
+    assert l2.idle.total_s == l2.wait_face_s
+
+
+def test_a_stand_without_trucks_takes_nothing() -> None:
+    instance = site(vehicles=1, truck_count=0)
+    result = simulate_plan(instance, (timeline(instance, "L1", [("F1-T", 5)]),), options=EXACT)
+    assert result.achieved_tonnes == 0.0
+    assert result.vehicles[0].idle.long_count == 1  # one bucket held until the shift's end
