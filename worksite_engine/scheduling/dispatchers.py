@@ -4,7 +4,7 @@ The shift simulation asks a dispatcher whenever a vehicle is free; the dispatche
 through :class:`SiteView` (what is left, who queues where, how far things are) and answers with a
 candidate cycle or ``None`` (release the vehicle). Only cycles the view calls feasible are offered:
 material left at the face, room at a fill, an unmet goal served, and time in the shift to finish.
-So every dispatcher stops at the goals and at the shift's end (decision #94).
+So every dispatcher stops at the goals and at the shift's end (decision #94); the rules are decision #98.
 """
 
 from __future__ import annotations

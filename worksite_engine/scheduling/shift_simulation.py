@@ -1,5 +1,5 @@
 """Discrete-event simulation of a shift (SimPy): the plan's timelines, or a dispatcher, against queues,
-trucks, finite faces and cycle-time variation (decisions #90-#97).
+trucks, finite faces and cycle-time variation (decisions #90-#98).
 
 A face serves one loader at a time (a ``simpy.Resource``); a loader that wants a busy face queues.
 A cycle takes its material from the face (and room from a fill) when it starts and delivers at its
@@ -20,7 +20,14 @@ import numpy as np
 import simpy
 
 from worksite_engine.scheduling.dispatchers import BASELINES, Dispatcher
-from worksite_engine.scheduling.instance import CandidateCycle, PlanInputError, PlanInstance, Vehicle, cycle_cost
+from worksite_engine.scheduling.instance import (
+    DIESEL_DENSITY_KG_PER_L,
+    CandidateCycle,
+    PlanInputError,
+    PlanInstance,
+    Vehicle,
+    cycle_cost,
+)
 from worksite_engine.scheduling.shift_outcome import (
     KG_PER_TONNE,
     SECONDS_PER_HOUR,
@@ -37,8 +44,8 @@ from worksite_engine.scheduling.variation import CYCLE_TIME_CV, TRAVEL_TIME_CV, 
 from worksite_engine.units import G_PER_KG
 
 # Fuel while standing (decision #93). Judgement: a 150-200 kW loader diesel at low idle burns a few
-# litres an hour; 3 L/h at 0.835 kg/L.
-IDLE_FUEL_G_PER_S = 3.0 * 0.835 * G_PER_KG / SECONDS_PER_HOUR
+# litres an hour; 3 L/h.
+IDLE_FUEL_G_PER_S = 3.0 * DIESEL_DENSITY_KG_PER_L * G_PER_KG / SECONDS_PER_HOUR
 
 Process = Generator[simpy.Event, Any, Any]
 
