@@ -211,3 +211,13 @@ def test_a_stand_without_trucks_takes_nothing() -> None:
     result = simulate_plan(instance, (timeline(instance, "L1", [("F1-T", 5)]),), options=EXACT)
     assert result.achieved_tonnes == 0.0
     assert result.vehicles[0].idle.long_count == 1  # one bucket held until the shift's end
+
+
+def test_nobody_queues_past_the_shift_end() -> None:
+    instance = site(shift_h=1.0)
+    # Two loaders planned on one face for 80 cycles each: twice what the hour holds.
+    plans = (timeline(instance, "L1", [("F1-T", 80)]), timeline(instance, "L2", [("F1-T", 80)]))
+    result = simulate_plan(instance, plans, options=EXACT)
+    assert max(e.end_s for e in result.events) <= 3600.0
+    assert sum(v.cycles_run for v in result.vehicles) == (3600 - 20) // 40
+    assert all(v.active_h <= 1.0 for v in result.vehicles)

@@ -102,6 +102,12 @@ class _Site:
         self.events: list[SimEvent] = []
         self.skipped: Counter[str] = Counter()
         self.candidates = {c.candidate_id: c for c in instance.candidates}
+        region = {f.face_id: f.region_id for f in instance.faces}
+        self.serves = {  # the goals each candidate's tonnes can count for, in goal order
+            c.candidate_id: [g for g in instance.goals if g.region_id == region[c.face_id] and c.dump_id in g.dump_ids]
+            for c in instance.candidates
+        }
+        self.fuel_rate_g_per_s = {v.vehicle_id: _fuel_rate(instance, v) for v in instance.vehicles}
 
     # --- the dispatchers' view -------------------------------------------------------------------
     @property
@@ -145,14 +151,12 @@ class _Site:
 
     def credit_goal(self, candidate: CandidateCycle, *, need_unmet: bool = False) -> str | None:
         """The goal a cycle's tonnes count for: the first it serves that is not yet met (counting cycles underway)."""
-        region = self.instance.face(candidate.face_id).region_id
-        serves = [g for g in self.instance.goals if g.region_id == region and candidate.dump_id in g.dump_ids]
-        for goal in serves:
+        for goal in self.serves[candidate.candidate_id]:
             if self.goal_delivered_t[goal.goal_id] + self.goal_committed_t[goal.goal_id] < goal.tonnes - 1e-9:
                 return goal.goal_id
-        if need_unmet or not serves:
+        if need_unmet or not self.serves[candidate.candidate_id]:
             return None
-        return serves[0].goal_id
+        return self.serves[candidate.candidate_id][0].goal_id
 
     # --- a vehicle's acts --------------------------------------------------------------------------
     def log(self, vehicle: Vehicle, kind: str, start_s: float, **fields: Any) -> None:
@@ -178,7 +182,12 @@ class _Site:
         yield self.env.timeout(sample_time_s(self.rng[vehicle.vehicle_id], mean_s, self.options.travel_time_cv))
         # Travelling burns at the vehicle's mean cycle rate: its cycles are mostly driving too (#93).
         self.log(
-            vehicle, "move", start, face_id=to_id, from_id=here, fuel_g=(self.now_s - start) * _fuel_rate(self, vehicle)
+            vehicle,
+            "move",
+            start,
+            face_id=to_id,
+            from_id=here,
+            fuel_g=(self.now_s - start) * self.fuel_rate_g_per_s[vehicle.vehicle_id],
         )
         self.locations[vehicle.vehicle_id] = to_id
 
@@ -201,8 +210,11 @@ class _Site:
             heading = False
             asked = self.now_s
             with self.faces[candidate.face_id].request() as turn:
-                yield turn
+                # Nobody queues past the shift's end: the wait is cut there and the cycle not run.
+                yield turn | self.env.timeout(max(0.0, self.shift_end_s - self.now_s))
                 self.log(vehicle, "wait_face", asked, face_id=candidate.face_id)
+                if not turn.triggered:
+                    return None
                 # A cycle is started only if it can end by the shift's end at its planned time.
                 if not self._has_material(candidate) or self.now_s + candidate.cycle_time_s > self.shift_end_s:
                     return None
@@ -270,8 +282,8 @@ class _Site:
         return True
 
 
-def _fuel_rate(site: _Site, vehicle: Vehicle) -> float:
-    own = [c for c in site.instance.candidates_for(vehicle) if c.cycle_time_s > 0.0]
+def _fuel_rate(instance: PlanInstance, vehicle: Vehicle) -> float:
+    own = [c for c in instance.candidates_for(vehicle) if c.cycle_time_s > 0.0]
     return sum(c.fuel_g for c in own) / sum(c.cycle_time_s for c in own) if own else 0.0
 
 
