@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import defaultdict
 
@@ -167,10 +168,14 @@ def test_idle_burns_idle_fuel_and_is_paid() -> None:
 def test_bad_timelines_are_refused() -> None:
     instance = site()
     with pytest.raises(PlanInputError, match="not in the fleet"):
-        simulate_plan(instance, (timeline(instance, "L1", [("F1-T", 1)]).__class__("X9", ()),))
+        simulate_plan(instance, (VehicleTimeline("X9", ()),))
     with pytest.raises(PlanInputError, match="two timelines"):
         simulate_plan(instance, (timeline(instance, "L1", [("F1-T", 1)]), timeline(instance, "L1", [("F1-T", 1)])))
     assert math.isfinite(simulate_plan(instance, ()).end_s)
+    no_road = dataclasses.replace(instance, travel_time_s={})
+    with pytest.raises(PlanInputError, match="no travel time from L1 to F1"):
+        # A cycle away from where the vehicle stands, with no planned move: the table must say how far.
+        simulate_plan(no_road, (VehicleTimeline("L1", (TimelineEvent("cycle", 0.0, 40.0, candidate_id="F1-T"),)),))
 
 
 def test_idle_spells_are_merged_and_classified_at_the_stated_thresholds() -> None:

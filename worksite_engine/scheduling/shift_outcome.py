@@ -45,6 +45,10 @@ class SimEvent:
     tonnes: float = 0.0  # cycle: delivered at the dump (0 when the bucket never found a truck)
     fuel_g: float = 0.0
 
+    def __post_init__(self) -> None:
+        if self.kind not in SIM_EVENT_KINDS:
+            raise ValueError(f"event kind {self.kind!r} is not one of {SIM_EVENT_KINDS}")
+
     @property
     def duration_s(self) -> float:
         return self.end_s - self.start_s
