@@ -88,6 +88,7 @@ def test_trucks_wait_when_the_loaders_are_slow() -> None:
     instance = site(vehicles=1, truck_count=5, haul_rate_t_per_h=2000.0)
     result = simulate_plan(instance, (timeline(instance, "L1", [("F1-T", 100)]),), options=EXACT)
     assert result.truck_wait_s > 0.0
+    assert result.stands[0].trucks_waited > 0
     assert result.vehicles[0].wait_truck_s == 0.0
     loads = result.stands[0].loads_hauled
     assert loads == 100 // 7  # full trucks left; the last part-loaded one is still standing

@@ -127,6 +127,7 @@ class TruckStandOutcome:
     loads_hauled: int
     tonnes_hauled: float
     truck_wait_s: float  # trucks standing before their first bucket, summed over trucks
+    trucks_waited: int  # truck visits that stood before their first bucket
     loader_wait_s: float  # loaders standing with a full bucket and no truck, summed over loaders
 
 
@@ -256,11 +257,11 @@ def stand_outcome(
 ) -> TruckStandOutcome:
     """A truck stand's loads and waits; a truck still standing at ``end_s`` has waited until then."""
     mine = [v for v in visits if v.dump_id == dump_id]
-    truck_wait_s = sum(
+    waits_s = [
         max(0.0, (v.first_load_s if v.first_load_s is not None else end_s) - v.arrive_s)
         for v in mine
         if v.arrive_s <= end_s
-    )
+    ]
     departed = [v for v in mine if v.depart_s is not None]
     return TruckStandOutcome(
         dump_id=dump_id,
@@ -269,6 +270,7 @@ def stand_outcome(
         away_s=away_s,
         loads_hauled=len(departed),
         tonnes_hauled=sum(v.tonnes for v in departed),
-        truck_wait_s=truck_wait_s,
+        truck_wait_s=sum(waits_s),
+        trucks_waited=sum(1 for w in waits_s if w > 1e-9),
         loader_wait_s=sum(e.duration_s for e in events if e.kind == "wait_truck" and e.dump_id == dump_id),
     )

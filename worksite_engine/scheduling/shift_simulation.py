@@ -191,7 +191,7 @@ class _Site:
         )
         self.locations[vehicle.vehicle_id] = to_id
 
-    def run_cycle(self, vehicle: Vehicle, candidate: CandidateCycle, planned_move_s: float | None = None) -> Process:
+    def run_cycle(self, vehicle: Vehicle, candidate: CandidateCycle) -> Process:
         """Go to the face, queue for it, dig, carry, dump. Returns the cycle's start, or None if it could not run."""
         self.heading_to_face[candidate.face_id] += 1  # the shortest-queue rule counts loaders on their way
         self.bound_for_dump[candidate.dump_id] += 1
@@ -205,7 +205,7 @@ class _Site:
         try:
             if self.now_s + self.travel_s(self.locations[vehicle.vehicle_id], candidate.face_id) > self.shift_end_s:
                 return None
-            yield from self.travel(vehicle, candidate.face_id, planned_move_s)
+            yield from self.travel(vehicle, candidate.face_id)  # a move the plan left out: from the table
             self.heading_to_face[candidate.face_id] -= 1  # arrived: from here on it is in the face's own queue
             heading = False
             asked = self.now_s
