@@ -7,12 +7,15 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable, Sequence
+from concurrent.futures import Executor
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from api_schemas.cycle_scenario import CycleScenario, CycleWeights
+from api_schemas.plan_document import PlanDocument
+from api_schemas.plan_request import PlanRequest, SiteFileRef, SitePlanFile
 from api_schemas.scenario import Scenario, ScenarioFileError, Weights, load_scenario_file, parse_scenario
 from api_schemas.solution import (
     GearTrialSummary,
@@ -35,11 +38,13 @@ from worksite_engine.optimal_control.problem import StageValues
 from worksite_engine.optimal_control.solution import CycleSolution
 from worksite_engine.optimal_control.stage import Stage
 from worksite_engine.optimal_control.transport import build_transport_problem, check_transport_scenario, solve_transport
-from worksite_engine.scheduling.cycle_costs import CycleCost
+from worksite_engine.scheduling.cycle_costs import CycleCost, CycleCostStore
+from worksite_engine.scheduling.instance import PlanInputError
+from worksite_engine.scheduling.shift_plan import plan_shift
 from worksite_engine.site.material_formats import parse_material_map
-from worksite_engine.site.material_map import check_material_extent, summarize_material
+from worksite_engine.site.material_map import MaterialMap, check_material_extent, summarize_material
 from worksite_engine.site.terrain_formats import parse_terrain
-from worksite_engine.site.terrain_surface import TerrainSummary, summarize
+from worksite_engine.site.terrain_surface import TerrainSummary, TerrainSurface, summarize
 from worksite_engine.vehicle.commands import CommandTable
 from worksite_engine.vehicle.driveline import CONVERTER_METHODS
 from worksite_engine.vehicle.machine_assembly import machine_model
@@ -293,6 +298,48 @@ def solve_cost_group(group: list[tuple[str, dict[str, Any]]]) -> list[dict[str, 
         )
         out.append(cost.as_dict())
     return out
+
+
+def read_site_surfaces(
+    site: SitePlanFile, folder: Path
+) -> tuple[TerrainSurface, TerrainSurface, MaterialMap | None]:
+    """The terrain, design and material map a site plan file names (paths relative to ``folder``)."""
+
+    def surface(ref: SiteFileRef) -> TerrainSurface:
+        path = folder / ref.path
+        try:
+            data = path.read_bytes()
+        except OSError as exc:
+            raise PlanInputError(f"cannot read {path}: {exc.strerror}") from exc
+        return parse_terrain(
+            path.name, data, surface_name=ref.surface_name, cell_size_m=ref.cell_size_m, linear_unit=ref.linear_unit
+        )
+
+    materials = None
+    if site.materials is not None:
+        path = folder / site.materials.path
+        try:
+            data = path.read_bytes()
+        except OSError as exc:
+            raise PlanInputError(f"cannot read {path}: {exc.strerror}") from exc
+        materials = parse_material_map(path.name, data, cell_size_m=site.materials.cell_size_m)
+    return surface(site.terrain), surface(site.design), materials
+
+
+def plan(
+    request: PlanRequest,
+    terrain: TerrainSurface,
+    design: TerrainSurface,
+    materials: MaterialMap | None,
+    store: CycleCostStore,
+    *,
+    executor: Executor | None = None,
+    progress: ProgressListener | None = None,
+) -> PlanDocument:
+    """A shift plan for the fleet (report sec. 2.1.3): every cycle priced by a verified optimizer solve."""
+    return plan_shift(
+        request, terrain, design, materials, store, solve_cost_group, executor=executor, progress=progress
+    )
 
 
 def build_problem(scenario: Scenario) -> None:

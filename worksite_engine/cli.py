@@ -193,6 +193,57 @@ def _dig(args: argparse.Namespace) -> int:
     return EXIT_OK if solution.ok else EXIT_SOLVE_FAILED
 
 
+def _plan(args: argparse.Namespace) -> int:
+    import json
+    from concurrent.futures import ProcessPoolExecutor
+
+    from api_schemas.plan_request import PlanRequest, load_site_plan_file
+    from worksite_engine.scheduling.cycle_costs import DirectoryCycleCostStore
+    from worksite_engine.scheduling.plan_exports import (
+        cycle_table_csv,
+        paths_geojson,
+        vehicle_trajectory,
+        vehicle_trajectory_csv,
+    )
+
+    site = load_site_plan_file(args.site)
+    terrain, design, materials = api.read_site_surfaces(site, args.site.parent)
+    request = PlanRequest.model_validate(site.model_dump(exclude={"terrain", "design", "materials"}))
+    store = DirectoryCycleCostStore(args.cache or args.out / "cycle_costs")
+
+    def progress(fraction: float, message: str) -> bool:
+        print(f"[{100 * fraction:5.1f} %] {message}", file=sys.stderr, flush=True)
+        return False
+
+    with ProcessPoolExecutor(max_workers=args.workers) as executor:
+        document = api.plan(request, terrain, design, materials, store, executor=executor, progress=progress)
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "plan.json").write_text(document.model_dump_json(indent=1), encoding="utf-8")
+    print(f"plan       {document.status}: {document.message}")
+    if document.status != "planned":
+        print(f"wrote {args.out / 'plan.json'}")
+        return EXIT_OK
+    (args.out / "plan_cycles.csv").write_text(cycle_table_csv(document), encoding="utf-8")
+    solutions = {}
+    for key in {c.trajectory_key for c in document.cycles}:
+        cost = store.get(key)
+        solutions[key] = (cost.solution if cost is not None else None) or {}
+    folder = args.out / "trajectories"
+    folder.mkdir(exist_ok=True)
+    for vehicle in document.vehicles:
+        columns = vehicle_trajectory(document, vehicle.vehicle_id, solutions)
+        (folder / f"{vehicle.vehicle_id}.csv").write_text(vehicle_trajectory_csv(columns), encoding="utf-8")
+        (folder / f"{vehicle.vehicle_id}.json").write_text(json.dumps(columns), encoding="utf-8")
+    (args.out / "paths.geojson").write_text(json.dumps(paths_geojson(document, solutions)), encoding="utf-8")
+    for goal in document.goals:
+        simulated = "" if goal.tonnes_simulated is None else f", simulated {goal.tonnes_simulated:,.0f} t"
+        print(f"goal {goal.goal_id}: asked {goal.tonnes_asked:,.0f} t, planned {goal.tonnes_planned:,.0f} t{simulated}")
+    for policy in document.simulation:
+        print(f"simulated {policy.policy:<16} {policy.tonnes:>9,.0f} t {policy.cost:>10,.0f} {document.currency}")
+    print(f"wrote {args.out}/plan.json, plan_cycles.csv, paths.geojson and trajectories/")
+    return EXIT_OK
+
+
 def _machines(_args: argparse.Namespace) -> int:
     for model_id in available_machines():
         machine = load_machine(model_id)
@@ -243,6 +294,12 @@ def build_parser(more_commands: CommandAdder | None = None) -> argparse.Argument
     dig.add_argument("--material", default="gravel")
     dig.add_argument("--resistance", choices=("constant_15kN", "fee"), default="constant_15kN")
     dig.set_defaults(run=_dig)
+    plan = commands.add_parser("plan", help="plan a shift for the fleet from a site file (goals, fleet, constraints)")
+    plan.add_argument("--site", type=Path, required=True, help="site plan JSON file (see docs/formats.md)")
+    plan.add_argument("--out", type=Path, default=Path("out"))
+    plan.add_argument("--cache", type=Path, default=None, help="folder of solved cycles (default OUT/cycle_costs)")
+    plan.add_argument("--workers", type=int, default=2, help="worker processes for the cycle solves (default 2)")
+    plan.set_defaults(run=_plan)
     machines = commands.add_parser("machines", help="list the machine models")
     machines.set_defaults(run=_machines)
     if more_commands is not None:

@@ -92,3 +92,16 @@ def demo_site() -> SyntheticSite:
         length_m=120.0,
         mounds=(Mound(50.0, 80.0, 8.0, 3.0), Mound(110.0, 40.0, 10.0, 3.5)),
     )
+
+
+def esri_ascii_text(surface: TerrainSurface, nodata: float = -9999.0) -> str:
+    """A grid surface as an ESRI ASCII grid (the format the terrain upload reads), elevations to the millimetre."""
+    if surface.elevation_m is None or surface.cell_size_m is None:
+        raise ValueError("only a grid surface can be written as an ESRI ASCII grid")
+    rows, cols = surface.elevation_m.shape
+    header = (
+        f"ncols {cols}\nnrows {rows}\nxllcorner {surface.x0_m}\nyllcorner {surface.y0_m}\n"
+        f"cellsize {surface.cell_size_m}\nNODATA_value {nodata:g}\n"
+    )
+    values = np.where(np.isfinite(surface.elevation_m), surface.elevation_m, nodata)
+    return header + "\n".join(" ".join(f"{v:.3f}" for v in row) for row in values) + "\n"
