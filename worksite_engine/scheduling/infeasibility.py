@@ -113,12 +113,15 @@ def _region_density_kg_m3(instance: PlanInstance, region_id: str) -> float:
 
 
 def _worst(instance: PlanInstance, short: dict[str, float]) -> tuple[ProductionGoal, str]:
+    """The goal furthest short (as a share of itself), and a clause naming the others short."""
     goal_id = max(short, key=lambda g: short[g] / max(_goal(instance, g).tonnes, 1e-9))
     others = [g for g, t in short.items() if g != goal_id and t > SHORTFALL_TOLERANCE_T]
-    also = (
-        f" (goal{'s' if len(others) > 1 else ''} {', '.join(others)} also fall{'' if len(others) > 1 else 's'} short)"
-    )
-    return _goal(instance, goal_id), also if others else ""
+    if not others:
+        return _goal(instance, goal_id), ""
+    plural = len(others) > 1
+    return _goal(
+        instance, goal_id
+    ), f"; goal{'s' if plural else ''} {', '.join(others)} also fall{'' if plural else 's'} short"
 
 
 def _goal(instance: PlanInstance, goal_id: str) -> ProductionGoal:
