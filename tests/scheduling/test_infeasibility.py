@@ -1,0 +1,72 @@
+"""Goals that cannot be met give an ``infeasible`` allocation whose sentence names the binding constraint."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import pytest
+
+from tests.scheduling.problems import tiny_instance
+from worksite_engine.scheduling.allocation import allocate
+
+
+def test_material_short_names_the_region_and_its_volume() -> None:
+    allocation = allocate(tiny_instance(goal_t=45.0, bank_m3=(10.0, 10.0)))
+    assert allocation.status == "infeasible" and not allocation.ok
+    found = allocation.infeasibility
+    assert found is not None and found.kind == "material"
+    assert "cut region A holds 20 m³ bank" in found.sentence
+    assert "45 t" in found.sentence
+    # 20 m3 at 2 t/m3 is 40 t, in whole cycles of 3 and 5 t: 40 t, so 5 t short.
+    assert found.shortfall == pytest.approx(5.0)
+    assert allocation.message == found.sentence
+
+
+def test_hours_short_gives_the_loader_hours_and_a_shift_that_suffices() -> None:
+    instance = tiny_instance(goal_t=80.0)
+    allocation = allocate(instance)
+    found = allocation.infeasibility
+    assert found is not None and found.kind == "hours", allocation.message
+    assert "loader-hours beyond the 1 h shift" in found.sentence
+    assert found.shortfall > 0.0
+    assert found.sufficient_shift_h is not None
+    assert f"extend the shift to {found.sufficient_shift_h:.1f} h" in found.sentence
+    # The shift named is enough, and 0.1 h less is not.
+    longer = replace(instance, constraints=replace(instance.constraints, shift_length_h=found.sufficient_shift_h))
+    assert allocate(longer).ok
+    shorter = replace(
+        instance, constraints=replace(instance.constraints, shift_length_h=found.sufficient_shift_h - 0.1)
+    )
+    assert allocate(shorter).status == "infeasible"
+
+
+def test_hours_short_with_every_face_busy_asks_for_another_face() -> None:
+    allocation = allocate(tiny_instance(goal_t=60.0))
+    assert allocation.infeasibility is not None and allocation.infeasibility.kind == "hours"
+    assert "open another face in cut region A" in allocation.message
+
+
+def test_cost_limit_gives_the_least_the_goals_cost() -> None:
+    cheapest = allocate(tiny_instance(goal_t=45.0))
+    assert cheapest.ok and cheapest.cost is not None
+    allocation = allocate(tiny_instance(goal_t=45.0, max_cost=150.0))
+    found = allocation.infeasibility
+    assert found is not None and found.kind == "cost"
+    assert found.minimum_cost == pytest.approx(cheapest.cost, rel=1e-3)
+    assert f"meeting the goals costs at least {found.minimum_cost:,.0f} EUR" in found.sentence
+    assert "the limit is 150 EUR" in found.sentence
+
+
+def test_fill_zone_capacity_short() -> None:
+    allocation = allocate(tiny_instance(goal_t=45.0, dump_kind="fill", fill_capacity_m3=20.0))
+    found = allocation.infeasibility
+    assert found is not None and found.kind == "fill_capacity"
+    assert "fill zone D1 takes 20 m³ bank" in found.sentence
+
+
+def test_truck_haul_short() -> None:
+    allocation = allocate(tiny_instance(goal_t=45.0, haul_rate_t_per_h=30.0))
+    found = allocation.infeasibility
+    assert found is not None and found.kind == "truck_haul"
+    assert "the trucks at D1 haul 30 t/h, 30 t over the 1 h shift" in found.sentence
+    assert "add trucks" in found.sentence
