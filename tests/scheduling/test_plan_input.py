@@ -49,3 +49,15 @@ def test_goals_counting_the_same_tonnes_twice() -> None:
 
 def test_refusals_are_input_errors_the_api_turns_into_4xx() -> None:
     assert issubclass(PlanInputError, WorksiteInputError)
+
+
+def test_goal_no_candidate_serves() -> None:
+    instance = tiny_instance()
+    with pytest.raises(PlanInputError, match="goal G1 has no candidate cycle from region A to D1"):
+        allocate(replace(instance, candidates=()))
+
+
+def test_no_goals_is_an_empty_plan() -> None:
+    instance = replace(tiny_instance(), goals=())
+    allocation = allocate(instance)
+    assert allocation.ok and allocation.cost == 0.0 and allocation.cycle_counts == {}

@@ -74,6 +74,18 @@ class LinearModel:
     def solve(self, *, time_limit_s: float, mip_rel_gap: float) -> MilpOutcome:
         """Solve with HiGHS branch and bound, stopping at ``mip_rel_gap`` or ``time_limit_s``."""
         n = len(self.cost)
+        if n == 0:
+            # Nothing to decide (no goal, or no cycle that serves one): HiGHS refuses an empty program.
+            feasible = all(row.lower <= 0.0 <= row.upper for row in self.rows.values())
+            return MilpOutcome(
+                status=0 if feasible else 2,
+                message="empty program",
+                x=np.zeros(0) if feasible else None,
+                objective=0.0 if feasible else None,
+                dual_bound=0.0 if feasible else None,
+                mip_gap=0.0 if feasible else None,
+                solve_time_s=0.0,
+            )
         constraints = []
         if self.rows:
             r_idx, c_idx, values, lows, highs = [], [], [], [], []

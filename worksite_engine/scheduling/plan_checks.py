@@ -54,6 +54,13 @@ def check_plan_input(instance: PlanInstance) -> None:
                     f"goals {first.goal_id} and {second.goal_id} both count tonnes from region {first.region_id} "
                     f"to {', '.join(shared)}: merge them into one goal or give them different dump points"
                 )
+    region_of = {f.face_id: f.region_id for f in instance.faces}
     for goal in instance.goals:
         if goal.tonnes > 0.0 and not goal.dump_ids:
             raise PlanInputError(f"goal {goal.goal_id} names no dump point: say where its material goes")
+        served = any(region_of[c.face_id] == goal.region_id and c.dump_id in goal.dump_ids for c in instance.candidates)
+        if goal.tonnes > 0.0 and not served:
+            raise PlanInputError(
+                f"goal {goal.goal_id} has no candidate cycle from region {goal.region_id} to "
+                f"{', '.join(goal.dump_ids)}: add candidates for those faces and dump points"
+            )
