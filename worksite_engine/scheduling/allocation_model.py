@@ -41,7 +41,10 @@ class ModelVariant:
     with_hours: bool = True  # vehicle hours, stands, one loader per face; off: only capacities count
     with_cost_limit: bool = True
     elastic_goals: bool = False  # shortfall slacks u[g] on the goals
-    objective: str = "cost"  # "cost", "shortfall" (tonnes short only) or "none" (feasibility)
+    # "cost"; "shortfall" (tonnes short only); "penalized" (tonnes short, then cost: each tonne
+    # short is priced above any plan's cost per tonne, so the elastic plan does not waste time on
+    # moves it need not make); "none" (feasibility only).
+    objective: str = "cost"
 
 
 @dataclass
@@ -99,7 +102,7 @@ def build_allocation_model(instance: PlanInstance, variant: ModelVariant) -> All
     shift = variant.constraints
     model = AllocationModel(lp=LinearModel(), variant=variant)
     lp = model.lp
-    priced = variant.objective == "cost"
+    priced = variant.objective in ("cost", "penalized")
     blocks = range(shift.block_count)
     face_of = {f.face_id: f for f in instance.faces}
 
@@ -126,8 +129,9 @@ def build_allocation_model(instance: PlanInstance, variant: ModelVariant) -> All
                 model.s[vehicle.vehicle_id, face_id, b] = lp.add_variable(0.0, 1.0, True, arrival_price)
 
     if variant.elastic_goals:
+        weights = {"shortfall": 1.0, "penalized": _shortfall_price_per_t(instance, model)}
         for goal in instance.goals:
-            weight = 1.0 if variant.objective == "shortfall" else 0.0
+            weight = weights.get(variant.objective, 0.0)
             model.shortfall[goal.goal_id] = lp.add_variable(0.0, math.inf, False, weight)
 
     _add_goal_rows(instance, model)
@@ -139,6 +143,14 @@ def build_allocation_model(instance: PlanInstance, variant: ModelVariant) -> All
         spend.update({model.s[k]: model.move_cost[k[0], k[1]] for k in model.s})
         lp.add_row(("cost_limit",), spend, -math.inf, shift.max_operating_cost)
     return model
+
+
+def _shortfall_price_per_t(instance: PlanInstance, model: AllocationModel) -> float:
+    """A price per tonne short a hundred times any cycle's cost per tonne moved, moves included."""
+    by_id = {c.candidate_id: c for c in instance.candidates}
+    per_t = [money / (by_id[c].payload_kg / 1000.0) for (_, c), money in model.cycle_cost.items()]
+    most_move = max(model.move_cost.values(), default=0.0)
+    return 100.0 * (max(per_t, default=1.0) + most_move) + 1.0
 
 
 def _add_goal_rows(instance: PlanInstance, model: AllocationModel) -> None:

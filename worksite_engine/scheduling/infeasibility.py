@@ -7,8 +7,11 @@ The diagnosis relaxes the plan step by step and looks at what the relaxation can
    truck stand's haul rate over the shift), told apart by which of them the best relaxed plan
    exhausts.
 2. With the shift's hours, no cost limit: if that is infeasible the fleet's time is short. The
-   elastic plan's shortfall, at the best productivity of the loaders that could serve the goal,
-   gives the loader-hours missing, and a bisection on the shift length the shift that would do.
+   elastic plan's shortfall (tonnes short priced above any cost), at the best productivity of the
+   loaders that could serve the goal, gives the loader-hours missing; a bisection of the linear
+   relaxation on the shift length, then whole plans tried upward from it, the shift that would do.
+   Whether to add a loader or open a face: once the loaders can fill every face, another loader
+   has nowhere to dig.
 3. Otherwise the cost limit: the cheapest plan without it, whose dual bound no plan beats.
 """
 
@@ -31,6 +34,8 @@ from worksite_engine.scheduling.instance import PlanInstance, ProductionGoal
 SHORTFALL_TOLERANCE_T = 1e-6
 SHIFT_RESOLUTION_H = 0.1
 LONGEST_SHIFT_FACTOR = 4.0  # the bisection looks for a sufficient shift up to 4x the given one
+# Each whole-plan try of a longer shift; see _sufficient_shift_h.
+PROBE_TIME_LIMIT_S = 4.0
 
 
 @dataclass(frozen=True)
@@ -91,8 +96,19 @@ def _shortfalls(model: AllocationModel, x: np.ndarray) -> dict[str, float]:
     return {g: float(x[var]) for g, var in model.shortfall.items()}
 
 
-def _feasible(instance: PlanInstance, shift, *, time_limit_s: float) -> bool:
+def _feasible(instance: PlanInstance, shift, *, time_limit_s: float, relaxed: bool = False) -> bool:
+    """Whether the goals fit ``shift`` without the cost limit; a search that times out counts as no.
+
+    ``relaxed``: whether the linear relaxation fits (when it does not, no plan does).
+    """
     model = build_allocation_model(instance, ModelVariant(shift, with_cost_limit=False, objective="none"))
+    integer = model.lp.integer
+    model.lp.integer = [0] * len(integer)
+    if model.lp.solve(time_limit_s=time_limit_s, mip_rel_gap=1.0).x is None:
+        return False
+    if relaxed:
+        return True
+    model.lp.integer = integer
     return model.lp.solve(time_limit_s=time_limit_s, mip_rel_gap=1.0).x is not None
 
 
@@ -200,32 +216,31 @@ def _best_rate_t_per_h(instance: PlanInstance, goal: ProductionGoal) -> float:
 def _hours_diagnosis(instance: PlanInstance, *, time_limit_s: float) -> Infeasibility:
     shift = instance.constraints
     elastic = build_allocation_model(
-        instance, ModelVariant(shift, with_cost_limit=False, elastic_goals=True, objective="shortfall")
+        instance, ModelVariant(shift, with_cost_limit=False, elastic_goals=True, objective="penalized")
     )
-    outcome = elastic.lp.solve(time_limit_s=time_limit_s, mip_rel_gap=1e-4)
+    outcome = elastic.lp.solve(time_limit_s=time_limit_s, mip_rel_gap=1e-2)
     short = _shortfalls(elastic, outcome.x) if outcome.x is not None else {}
     loader_h = sum(
         t / rate
         for g, t in short.items()
         if t > SHORTFALL_TOLERANCE_T and (rate := _best_rate_t_per_h(instance, _goal(instance, g))) > 0.0
     )
-    sufficient = _sufficient_shift_h(instance, time_limit_s=time_limit_s)
-    extend = (
-        f"extend the shift to {sufficient:.1f} h"
-        if sufficient is not None
-        else f"no shift up to {LONGEST_SHIFT_FACTOR * shift.shift_length_h:g} h would do"
-    )
+    sufficient, bound = _sufficient_shift_h(instance, time_limit_s=time_limit_s)
+    if sufficient is None:
+        extend = f"no shift up to {LONGEST_SHIFT_FACTOR * shift.shift_length_h:g} h would do"
+    elif bound is not None and sufficient - bound > SHIFT_RESOLUTION_H + 1e-9:
+        extend = f"extend the shift to {sufficient:.1f} h (no plan fits in less than {bound:.1f} h)"
+    else:
+        extend = f"extend the shift to {sufficient:.1f} h"
     action = "add a loader"
     also = ""
     if short and outcome.x is not None:
         goal, also = _worst(instance, short)
-        faces = {c.face_id for v in instance.vehicles for c in useful_candidates(instance, v)}
-        region_faces = [f.face_id for f in instance.faces if f.region_id == goal.region_id and f.face_id in faces]
-        occupied = all(
-            any(outcome.x[var] > 0.5 for (v, f, b), var in elastic.y.items() if f == face and b == block)
-            for face in region_faces
-            for block in range(shift.block_count)
-        )
+        # One loader per face: once there are as many loaders as faces they can dig, another
+        # loader has nowhere to dig, whatever the plan.
+        working = [v for v in instance.vehicles if useful_candidates(instance, v)]
+        faces = {c.face_id for v in working for c in useful_candidates(instance, v)}
+        faces_full = len(working) >= len(faces)
         trucks_full = all(
             _exhausted(elastic, outcome.x, ("truck_haul", d, b))
             for d in goal.dump_ids
@@ -234,12 +249,15 @@ def _hours_diagnosis(instance: PlanInstance, *, time_limit_s: float) -> Infeasib
         ) and any(instance.dump(d).kind == "truck" for d in goal.dump_ids)
         if trucks_full:
             action = f"add trucks at {', '.join(goal.dump_ids)}"
-        elif occupied:
-            action = f"open another face in cut region {goal.region_id} (each face takes one loader at a time)"
+        elif faces_full:
+            action = (
+                f"open another face in cut region {goal.region_id} (each face takes one loader at a time, and "
+                f"the {len(working)} loaders can already fill all {len(faces)} faces)"
+            )
         also = f" (goal {goal.goal_id} falls {short[goal.goal_id]:,.0f} t short{also})"
     return Infeasibility(
         "hours",
-        f"the goals need at least {loader_h:,.{1 if loader_h >= 1.0 else 2}f} loader-hours beyond the "
+        f"the goals need about {loader_h:,.{1 if loader_h >= 1.0 else 2}f} loader-hours beyond the "
         f"{shift.shift_length_h:g} h shift{also}: "
         f"{action}, or {extend}",
         shortfall=loader_h,
@@ -249,23 +267,41 @@ def _hours_diagnosis(instance: PlanInstance, *, time_limit_s: float) -> Infeasib
     )
 
 
-def _sufficient_shift_h(instance: PlanInstance, *, time_limit_s: float) -> float | None:
-    """Shortest shift (to 0.1 h, blocks as long as the plan's) in which the goals fit, without the cost limit."""
+def _sufficient_shift_h(instance: PlanInstance, *, time_limit_s: float) -> tuple[float | None, float | None]:
+    """A shift (to 0.1 h, blocks as long as the plan's) in which the goals fit without the cost limit,
+    and the shortest in which even the linear relaxation fits (no plan fits in less).
+
+    The relaxation is bisected first: it is quick, and a lower bound. Whole plans are then tried
+    upward from it, 0.1 h at a time and then doubling the step. Near the bound a search for a
+    whole plan can time out; that counts as "does not fit", so the shift named is always one a
+    plan was found for, if perhaps a little longer than the shortest.
+    """
     base = instance.constraints
+    longest = LONGEST_SHIFT_FACTOR * base.shift_length_h
 
-    def fits(hours: float) -> bool:
-        return _feasible(instance, replace(base, shift_length_h=hours), time_limit_s=time_limit_s)
+    def relaxed_fits(hours: float) -> bool:
+        return _feasible(instance, replace(base, shift_length_h=hours), time_limit_s=time_limit_s, relaxed=True)
 
-    low, high = base.shift_length_h, base.shift_length_h * 2.0
-    while not fits(high):
-        low, high = high, high * 2.0
-        if high > LONGEST_SHIFT_FACTOR * base.shift_length_h + 1e-9:
-            return None
+    low, high = base.shift_length_h, min(base.shift_length_h * 2.0, longest)
+    while not relaxed_fits(high):
+        if high >= longest - 1e-9:
+            return None, None
+        low, high = high, min(high * 2.0, longest)
     while high - low > SHIFT_RESOLUTION_H / 2.0:
         middle = 0.5 * (low + high)
-        if fits(middle):
+        if relaxed_fits(middle):
             high = middle
         else:
             low = middle
-    rounded = math.ceil(high / SHIFT_RESOLUTION_H - 1e-9) * SHIFT_RESOLUTION_H
-    return rounded
+    bound = high
+    first = math.ceil(bound / SHIFT_RESOLUTION_H - 1e-9) * SHIFT_RESOLUTION_H
+    steps = [0.1, 0.2, 0.3, 0.4, 0.5]
+    while steps[-1] < longest:
+        steps.append(steps[-1] * 2.0)
+    limit_s = min(time_limit_s, PROBE_TIME_LIMIT_S)
+    for hours in [first, *(round(first + step, 1) for step in steps)]:
+        if hours > longest + 1e-9:
+            break
+        if _feasible(instance, replace(base, shift_length_h=hours), time_limit_s=limit_s):
+            return hours, bound
+    return None, bound
