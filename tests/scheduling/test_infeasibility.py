@@ -8,6 +8,7 @@ import pytest
 
 from tests.scheduling.problems import tiny_instance
 from worksite_engine.scheduling.allocation import allocate
+from worksite_engine.scheduling.instance import DumpPoint, Pose, ProductionGoal
 
 
 def test_material_short_names_the_region_and_its_volume() -> None:
@@ -70,3 +71,24 @@ def test_truck_haul_short() -> None:
     assert found is not None and found.kind == "truck_haul"
     assert "the trucks at D1 haul 30 t/h, 30 t over the 1 h shift" in found.sentence
     assert "add trucks" in found.sentence
+
+
+def test_truck_stand_and_fill_zone_both_full() -> None:
+    instance = tiny_instance(goal_t=45.0, haul_rate_t_per_h=30.0)
+    fill = DumpPoint("D2", Pose(0.0, 30.0, 0.0), "fill", capacity_bank_m3=5.0)
+    to_fill = tuple(
+        replace(c, candidate_id=f"{c.candidate_id}-fill", dump_id="D2", cycle_time_s=c.cycle_time_s + 20.0)
+        for c in instance.candidates
+    )
+    both = replace(
+        instance,
+        dumps=(*instance.dumps, fill),
+        candidates=instance.candidates + to_fill,
+        goals=(ProductionGoal("G1", "A", ("D1", "D2"), 45.0),),
+    )
+    allocation = allocate(both)
+    found = allocation.infeasibility
+    assert found is not None and found.kind == "dump_points", allocation.message
+    assert "fill zone D2 takes 5 m³ bank and the trucks at D1 haul 30 t/h" in found.sentence
+    # 30 t by truck and 5 m3 (10 t) to fill: 40 t of 45.
+    assert found.shortfall == pytest.approx(5.0)

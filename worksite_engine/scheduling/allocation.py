@@ -22,6 +22,7 @@ from worksite_engine.scheduling.allocation_model import (
 from worksite_engine.scheduling.binding import BindingConstraint, find_binding
 from worksite_engine.scheduling.infeasibility import Infeasibility, diagnose
 from worksite_engine.scheduling.instance import DIESEL_CO2_KG_PER_L, DIESEL_DENSITY_KG_PER_L, PlanInstance
+from worksite_engine.scheduling.linear_rows import MilpOutcome
 from worksite_engine.scheduling.plan_checks import check_plan_input
 
 REQUIRED_GAP = 0.01  # the issue asks for a plan within 1 % of the optimum
@@ -93,7 +94,9 @@ def allocate(instance: PlanInstance, options: AllocationOptions | None = None) -
     return _read_plan(instance, model, outcome.x, outcome, options)
 
 
-def _read_plan(instance: PlanInstance, model: AllocationModel, x: np.ndarray, outcome, options) -> Allocation:
+def _read_plan(
+    instance: PlanInstance, model: AllocationModel, x: np.ndarray, outcome: MilpOutcome, options: AllocationOptions
+) -> Allocation:
     by_id = {c.candidate_id: c for c in instance.candidates}
     counts = {k: int(x[var]) for k, var in model.n.items() if x[var] > 0.5}
     stands = {(v, b): f for (v, f, b), var in model.y.items() if x[var] > 0.5}
@@ -134,7 +137,9 @@ def _read_plan(instance: PlanInstance, model: AllocationModel, x: np.ndarray, ou
     )
 
 
-def _trim_stands(stands: dict[tuple[str, int], str], counts: dict[tuple[str, str, int], int]) -> dict:
+def _trim_stands(
+    stands: dict[tuple[str, int], str], counts: dict[tuple[str, str, int], int]
+) -> dict[tuple[str, int], str]:
     """Drop stands after a vehicle's last cycle: a move there would take time and do nothing."""
     last_work: dict[str, int] = {}
     for v, _, b in counts:

@@ -29,7 +29,7 @@ from worksite_engine.scheduling.allocation_model import (
     build_allocation_model,
     useful_candidates,
 )
-from worksite_engine.scheduling.instance import PlanInstance, ProductionGoal
+from worksite_engine.scheduling.instance import PlanInstance, ProductionGoal, ShiftConstraints
 
 SHORTFALL_TOLERANCE_T = 1e-6
 SHIFT_RESOLUTION_H = 0.1
@@ -42,7 +42,7 @@ PROBE_TIME_LIMIT_S = 4.0
 class Infeasibility:
     """The constraint that stops the goals, and by how much."""
 
-    kind: str  # "material", "fill_capacity", "truck_haul", "hours", "cost", "unknown"
+    kind: str  # "material", "fill_capacity", "truck_haul", "dump_points" (both), "hours", "cost", "unknown"
     sentence: str
     shortfall: float  # in ``unit``: tonnes, loader-hours or currency missing
     unit: str
@@ -96,7 +96,7 @@ def _shortfalls(model: AllocationModel, x: np.ndarray) -> dict[str, float]:
     return {g: float(x[var]) for g, var in model.shortfall.items()}
 
 
-def _feasible(instance: PlanInstance, shift, *, time_limit_s: float, relaxed: bool = False) -> bool:
+def _feasible(instance: PlanInstance, shift: ShiftConstraints, *, time_limit_s: float, relaxed: bool = False) -> bool:
     """Whether the goals fit ``shift`` without the cost limit; a search that times out counts as no.
 
     ``relaxed``: whether the linear relaxation fits (when it does not, no plan does).
@@ -189,6 +189,19 @@ def _capacity_diagnosis(
             shortfall_t_by_goal=by_goal,
         )
     rate = sum(instance.dump(d).haul_rate_t_per_h or 0.0 for d in trucks)
+    if fills:
+        capacity = sum(instance.dump(d).capacity_bank_m3 or 0.0 for d in fills)
+        return Infeasibility(
+            "dump_points",
+            f"goal {goal.goal_id}'s dump points are full: fill zone{'s' if len(fills) > 1 else ''} "
+            f"{', '.join(fills)} take{'' if len(fills) > 1 else 's'} {capacity:,.0f} m³ bank and the trucks at "
+            f"{', '.join(trucks)} haul {rate:,.0f} t/h ({rate * hours:,.0f} t over the {hours:g} h shift); the goal "
+            f"needs {goal.tonnes:,.0f} t and falls {missing_t:,.0f} t short{also}: add trucks or a dump point, or "
+            "lower the goal",
+            shortfall=missing_t,
+            unit="t",
+            shortfall_t_by_goal=by_goal,
+        )
     hauled = goal.tonnes - missing_t
     needed_rate = goal.tonnes / hauled * rate if hauled > 0.0 else math.inf
     return Infeasibility(
