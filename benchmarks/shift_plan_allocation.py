@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
+from dataclasses import replace
 
 from benchmarks.generated_site import fleet_capacity_t, generated_site
 from worksite_engine.scheduling.allocation import REQUIRED_GAP, allocate
@@ -58,15 +59,19 @@ def main() -> None:
         f"   goals {goals_t:,.0f} t = {goals_t / fleet_capacity_t(instance):.0%} of the fleet's capacity on this site"
     )
 
-    plan, allocation_only, sequencing_only, baselines = [], [], [], []
+    plan, allocation_only, sequencing_only, baselines, gaps = [], [], [], [], []
+    statuses: list[str] = []
     allocation = None
     for _ in range(args.runs):
         baselines.append(baseline_s(instance))
         started = time.perf_counter()
         allocation = allocate(instance)
         allocated = time.perf_counter()
-        assert allocation.ok, allocation.message
-        timelines = sequence(instance, allocation)
+        statuses.append(allocation.status)
+        gaps.append(allocation.mip_gap if allocation.mip_gap is not None else float("inf"))
+        assert allocation.status in ("optimal", "gap_not_reached"), allocation.message
+        # A plan stopped above 1 % by the time limit is still sequenced and timed; the gap target says it missed.
+        timelines = sequence(instance, replace(allocation, status="optimal"))
         done = time.perf_counter()
         plan.append(done - started)
         allocation_only.append(allocated - started)
@@ -84,7 +89,7 @@ def main() -> None:
         f"   target {PLAN_TARGET_S:g} s: measured/target = {plan_med / PLAN_TARGET_S:.2f}; "
         f"plan/baseline = {plan_med / base:.1f}"
     )
-    print(f"MILP gap: {allocation.mip_gap:.2%} (target {REQUIRED_GAP:.0%}); status {allocation.status}")
+    print(f"MILP gap: {max(gaps):.2%} at worst (target {REQUIRED_GAP:.0%}); status {', '.join(sorted(set(statuses)))}")
     currency = allocation.currency
     print(
         f"cost {allocation.cost:,.0f} {currency} (cycles {allocation.cycle_cost:,.0f}, move reserve "
@@ -99,7 +104,7 @@ def main() -> None:
     print("binding:")
     for line in describe_binding(allocation.binding).splitlines():
         print(f"   {line}")
-    ok = plan_med <= PLAN_TARGET_S and allocation.mip_gap <= REQUIRED_GAP
+    ok = plan_med <= PLAN_TARGET_S and max(gaps) <= REQUIRED_GAP + 1e-12
     print("targets met" if ok else "TARGETS NOT MET")
 
 
