@@ -139,7 +139,9 @@ def load_site_plan_file(path: Path) -> SitePlanFile:
     try:
         document = json.loads(text)
     except json.JSONDecodeError as exc:
-        raise ScenarioFileError(f"{path} is not valid JSON: {exc.msg} at line {exc.lineno}, column {exc.colno}") from exc
+        raise ScenarioFileError(
+            f"{path} is not valid JSON: {exc.msg} at line {exc.lineno}, column {exc.colno}"
+        ) from exc
     try:
         return SitePlanFile.model_validate(document)
     except ValidationError as exc:

@@ -300,9 +300,7 @@ def solve_cost_group(group: list[tuple[str, dict[str, Any]]]) -> list[dict[str, 
     return out
 
 
-def read_site_surfaces(
-    site: SitePlanFile, folder: Path
-) -> tuple[TerrainSurface, TerrainSurface, MaterialMap | None]:
+def read_site_surfaces(site: SitePlanFile, folder: Path) -> tuple[TerrainSurface, TerrainSurface, MaterialMap | None]:
     """The terrain, design and material map a site plan file names (paths relative to ``folder``)."""
 
     def surface(ref: SiteFileRef) -> TerrainSurface:

@@ -187,12 +187,16 @@ def interpolation_check(
     checks: list[CandidateSpec], direct: list[CycleCost], tables: dict[str, AdvanceTable]
 ) -> dict[str, object]:
     """The interpolated figures against direct solves at the held-out points: relative errors."""
-    rows = []
+    rows: list[dict[str, object]] = []
+    time_errors: list[float] = []
+    fuel_errors: list[float] = []
     for spec, cost in zip(checks, direct, strict=True):
         table = tables.get(spec.candidate_id)
         if table is None or not cost.ok or cost.cycle_time_s is None or cost.fuel_g is None:
             continue
         time_s, fuel_g = table.at(spec.removed_bank_m3)
+        time_errors.append(abs(time_s - cost.cycle_time_s) / cost.cycle_time_s)
+        fuel_errors.append(abs(fuel_g - cost.fuel_g) / cost.fuel_g)
         rows.append(
             {
                 "candidate_id": spec.candidate_id,
@@ -201,14 +205,14 @@ def interpolation_check(
                 "interpolated_cycle_time_s": time_s,
                 "direct_fuel_g": cost.fuel_g,
                 "interpolated_fuel_g": fuel_g,
-                "time_error": abs(time_s - cost.cycle_time_s) / cost.cycle_time_s,
-                "fuel_error": abs(fuel_g - cost.fuel_g) / cost.fuel_g,
+                "time_error": time_errors[-1],
+                "fuel_error": fuel_errors[-1],
             }
         )
     return {
         "points": rows,
-        "max_time_error": max((r["time_error"] for r in rows), default=None),
-        "max_fuel_error": max((r["fuel_error"] for r in rows), default=None),
+        "max_time_error": max(time_errors, default=None),
+        "max_fuel_error": max(fuel_errors, default=None),
         "limit": 0.03,
     }
 
