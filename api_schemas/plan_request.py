@@ -43,7 +43,10 @@ class DumpPointSpec(StrictModel):
     y_m: FiniteFloat
     heading_rad: FiniteFloat
     truck_count: int | None = Field(None, ge=1, le=200)  # truck stand: trucks serving it
-    haul_rate_t_per_h: PositiveFloat | None = None  # truck stand: what its trucks haul away per hour
+    # Truck stand: what its trucks carry away per hour not counting loading: count x payload over the
+    # time a truck is away (haul, tip, return). Loading time comes on top (docs/model-decisions.md).
+    haul_rate_t_per_h: PositiveFloat | None = None
+    truck_payload_kg: PositiveFloat | None = None  # truck stand: one truck's payload (default 28 t)
     capacity_bank_m3: PositiveFloat | None = None  # fill zone: bank m^3 it takes
 
     @model_validator(mode="after")

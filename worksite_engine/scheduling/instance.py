@@ -23,6 +23,11 @@ DIESEL_DENSITY_KG_PER_L = 0.835
 DIESEL_CO2_KG_PER_L = 2.68
 
 
+# A 30 t-class articulated hauler, the size a mid-size loader usually loads in a handful of passes:
+# rated payload 28 t for both the Volvo A30G and the Cat 730 (makers' spec sheets). A stand may say its own.
+TRUCK_PAYLOAD_KG = 28_000.0
+
+
 class PlanInputError(WorksiteInputError):
     """A plan's input cannot be planned as given (unknown machine, empty fleet, negative rates...)."""
 
@@ -58,9 +63,11 @@ class DumpPoint:
     kind: str  # "truck" or "fill"
     # Fill zone: bank cubic metres it can take. Truck stand: None.
     capacity_bank_m3: float | None = None
-    # Truck stand: trucks serving it and what they haul away, tonnes per hour. Fill zone: None.
+    # Truck stand: trucks serving it, and what they haul away per hour when loading took no time (their
+    # count x payload over the time a truck is away: haul, tip, return). Fill zone: None.
     truck_count: int | None = None
     haul_rate_t_per_h: float | None = None
+    truck_payload_kg: float | None = None  # None: TRUCK_PAYLOAD_KG
 
 
 @dataclass(frozen=True)

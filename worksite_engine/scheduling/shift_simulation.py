@@ -22,6 +22,7 @@ import simpy
 from worksite_engine.scheduling.dispatchers import BASELINES, Dispatcher
 from worksite_engine.scheduling.instance import (
     DIESEL_DENSITY_KG_PER_L,
+    TRUCK_PAYLOAD_KG,
     CandidateCycle,
     PlanInputError,
     PlanInstance,
@@ -39,7 +40,7 @@ from worksite_engine.scheduling.shift_outcome import (
     vehicle_outcome,
 )
 from worksite_engine.scheduling.timeline import VehicleTimeline
-from worksite_engine.scheduling.trucks import TRUCK_PAYLOAD_KG, TruckStand
+from worksite_engine.scheduling.trucks import TruckStand
 from worksite_engine.scheduling.variation import CYCLE_TIME_CV, TRAVEL_TIME_CV, TRUCK_TRIP_CV, sample_time_s
 from worksite_engine.units import G_PER_KG
 
@@ -92,7 +93,11 @@ class _Site:
             # A truck stand without a truck count or haul rate is served without waiting (trucks not modelled).
             if dump.kind == "truck" and dump.truck_count is not None and dump.haul_rate_t_per_h is not None:
                 self.stands[dump.dump_id] = TruckStand(
-                    self.env, dump, options.truck_payload_kg, options.truck_trip_cv, np.random.default_rng(stream)
+                    self.env,
+                    dump,
+                    dump.truck_payload_kg or options.truck_payload_kg,
+                    options.truck_trip_cv,
+                    np.random.default_rng(stream),
                 )
         self.goal_delivered_t = {g.goal_id: 0.0 for g in instance.goals}
         self.goal_committed_t = {g.goal_id: 0.0 for g in instance.goals}

@@ -67,6 +67,7 @@ def prepare_site(
             capacity_bank_m3=d.capacity_bank_m3,
             truck_count=d.truck_count,
             haul_rate_t_per_h=d.haul_rate_t_per_h,
+            truck_payload_kg=d.truck_payload_kg,
         )
         for d in request.dumps
     )

@@ -18,9 +18,8 @@ from worksite_engine.scheduling.instance import DumpPoint, PlanInputError
 from worksite_engine.scheduling.shift_outcome import KG_PER_TONNE, SECONDS_PER_HOUR, TruckVisit
 from worksite_engine.scheduling.variation import sample_time_s
 
-# A 30 t-class articulated hauler, the size a mid-size loader usually loads in a handful of passes:
-# rated payload 28 t for both the Volvo A30G and the Cat 730 (makers' spec sheets). Configurable.
-TRUCK_PAYLOAD_KG = 28_000.0
+# The shortest time a truck can be away: haul, tip and return take at least a minute on any site (judgement).
+MIN_AWAY_S = 60.0
 
 
 @dataclass
@@ -46,6 +45,7 @@ class TruckStand:
         if dump.truck_count < 0:
             raise PlanInputError(f"truck stand {dump.dump_id} has {dump.truck_count} trucks: give zero or more")
         self.payload_kg = payload_kg
+        self.haul_rate_t_per_h = dump.haul_rate_t_per_h
         count = dump.truck_count if dump.haul_rate_t_per_h > 0.0 else 0  # no haul rate: nothing leaves
         self.away_s = count * payload_kg / KG_PER_TONNE / dump.haul_rate_t_per_h * SECONDS_PER_HOUR if count else 0.0
         self.trip_cv = trip_cv
@@ -67,7 +67,18 @@ class TruckStand:
             truck.departed = self.env.event()
             yield self.waiting.put(truck)
             yield truck.departed
-            yield self.env.timeout(sample_time_s(self.rng, self.away_s, self.trip_cv))
+            yield self.env.timeout(sample_time_s(self.rng, self.trip_away_s(truck), self.trip_cv))
+
+    def trip_away_s(self, truck: Truck) -> float:
+        """Time away after this load: the haul rate counts loading (first bucket to departure) in the trip.
+
+        A stand's ``haul_rate_t_per_h`` is what its trucks take away per hour when they are loaded without
+        waiting, loading included, so a truck's whole round (loading plus away) is count x load / rate.
+        """
+        assert truck.first_load_s is not None and truck.visits
+        loading_s = float(self.env.now) - truck.first_load_s
+        round_s = self.truck_count * truck.load_kg / KG_PER_TONNE / self.haul_rate_t_per_h * SECONDS_PER_HOUR
+        return max(round_s - loading_s, MIN_AWAY_S)
 
     def truck_for_bucket(self, patience_s: float) -> Generator[simpy.Event, Any, Truck | None]:
         """The truck a loader dumps into: a part-loaded one, else the first waiting; None after ``patience_s``."""
