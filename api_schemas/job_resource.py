@@ -20,7 +20,9 @@ class JobCreate(StrictModel):
 class JobPublic(BaseModel):
     id: int
     site_id: int
-    scenario_id: int
+    # A job optimizes one scenario or makes one shift plan: one of the two is set.
+    scenario_id: int | None
+    plan_id: int | None = None
     status: JobStatus
     # Share of the work done, 0..1, from real milestones (IPOPT iterations against the limit).
     progress: float

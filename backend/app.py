@@ -24,7 +24,7 @@ from backend.errors import install_error_handlers
 from backend.jobs import job_store
 from backend.jobs.local_pool import DatabaseQueue, LocalProcessPool
 from backend.jobs.runner import JobRunner
-from backend.routes import jobs, machines, results, scenarios, site_files, sites
+from backend.routes import jobs, machines, plans, results, scenarios, site_design, site_files, sites
 from backend.settings import Settings
 from backend.upload_limit import UploadLimitMiddleware
 
@@ -61,7 +61,13 @@ def create_app(
         if runner_factory is not None:
             runner = runner_factory(settings, sessions)
         elif settings.run_jobs:
-            runner = LocalProcessPool(settings.sqlalchemy_url, sessions, settings.workers, settings.job_poll_interval_s)
+            runner = LocalProcessPool(
+                settings.sqlalchemy_url,
+                sessions,
+                settings.workers,
+                settings.job_poll_interval_s,
+                upload_dir=settings.upload_dir,
+            )
         else:
             runner = DatabaseQueue(sessions)
         app.state.runner = runner
@@ -75,8 +81,9 @@ def create_app(
     app = FastAPIOffline(
         title="Worksite Planner",
         version="0.1.0",
-        description="Plans autonomous wheel-loader cycles: sites, terrain and material uploads, scenarios, "
-        "optimization jobs and their trajectories. Authenticate with `Authorization: Bearer <API key>`.",
+        description="Plans autonomous wheel-loader cycles and shifts: sites, terrain, design and material uploads, "
+        "cut/fill, scenarios, optimization jobs and their trajectories, and shift plans for a fleet. "
+        "Authenticate with `Authorization: Bearer <API key>`.",
         lifespan=lifespan,
         generate_unique_id_function=_operation_id,
         responses={500: {"model": ErrorPublic, "description": "internal error; nothing was changed"}},
@@ -88,8 +95,9 @@ def create_app(
     app.add_middleware(UploadLimitMiddleware, max_bytes=settings.max_upload_bytes)
 
     api = APIRouter(prefix=API_PREFIX)
-    for module in (machines, sites, site_files, scenarios, jobs, results):
+    for module in (machines, sites, site_files, site_design, scenarios, jobs, results, plans):
         api.include_router(module.router)
+    api.include_router(plans.site_router)
     app.include_router(api)
 
     @app.get("/api/v1/health", tags=["health"], operation_id="health")

@@ -31,7 +31,7 @@ def _serve(args: argparse.Namespace) -> int:
     import uvicorn
 
     from backend.app import create_app
-    from backend.seed import seed_demo_site
+    from backend.seed import seed_demo_plan_site, seed_demo_site
 
     settings = _settings(args)
     settings.data_dir.mkdir(parents=True, exist_ok=True)
@@ -43,6 +43,9 @@ def _serve(args: argparse.Namespace) -> int:
         if args.demo:
             site, added = seed_demo_site(session)
             print(f"demo site {site.id} ({site.name}): {len(added)} scenario(s) added", file=sys.stderr)
+            plan_site, plan = seed_demo_plan_site(session, settings.upload_dir)
+            if plan is not None:
+                print(f"demo site {plan_site.id} ({plan_site.name}): plan {plan.id} queued", file=sys.stderr)
             if secret is None:  # the first key was shown at an earlier start; the demo needs one to print
                 _key, secret = create_key(session, "admin", label="demo start")
     engine.dispose()
@@ -68,7 +71,13 @@ def _worker(args: argparse.Namespace) -> int:
     sessions = session_factory(engine)
     with sessions() as session:
         recover_jobs(session, settings)
-    pool = LocalProcessPool(settings.sqlalchemy_url, sessions, settings.workers, settings.job_poll_interval_s)
+    pool = LocalProcessPool(
+        settings.sqlalchemy_url,
+        sessions,
+        settings.workers,
+        settings.job_poll_interval_s,
+        upload_dir=settings.upload_dir,
+    )
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     signal.signal(signal.SIGINT, lambda *_: stop.set())

@@ -73,7 +73,7 @@ class SiteFile(Base):
 
     id: Mapped[int] = mapped_column(primary_key=True)
     site_id: Mapped[int] = mapped_column(ForeignKey("sites.id", ondelete="CASCADE"), index=True)
-    kind: Mapped[str] = mapped_column(String(16))  # "terrain" or "materials"
+    kind: Mapped[str] = mapped_column(String(16))  # "terrain", "materials" or "design"
     filename: Mapped[str] = mapped_column(String(255))
     stored_name: Mapped[str] = mapped_column(String(255))  # under the data folder's uploads/
     size_bytes: Mapped[int] = mapped_column(Integer)
@@ -93,12 +93,43 @@ class Scenario(Base):
     created_at: Mapped[datetime] = mapped_column(default=utc_now)
 
 
+class Plan(Base):
+    """A shift plan asked of a site: the request, and the plan document once its job has made it."""
+
+    __tablename__ = "plans"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    site_id: Mapped[int] = mapped_column(ForeignKey("sites.id", ondelete="CASCADE"), index=True)
+    name: Mapped[str] = mapped_column(String(200))
+    request: Mapped[dict[str, Any]] = mapped_column(JSON)
+    # Which terrain, design and material uploads the plan was made from (their ids at submission).
+    terrain_file_id: Mapped[int] = mapped_column(ForeignKey("site_files.id", ondelete="CASCADE"))
+    design_file_id: Mapped[int] = mapped_column(ForeignKey("site_files.id", ondelete="CASCADE"))
+    material_file_id: Mapped[int | None] = mapped_column(ForeignKey("site_files.id", ondelete="SET NULL"))
+    # Loaded only when read (hundreds of kilobytes): listings should not pay for it.
+    document: Mapped[dict[str, Any] | None] = mapped_column(JSON, default=None, deferred=True)
+    created_at: Mapped[datetime] = mapped_column(default=utc_now)
+
+
+class CycleCostRow(Base):
+    """A solved candidate cycle, by the hash of its inputs (worksite_engine.scheduling.cycle_costs.cycle_key)."""
+
+    __tablename__ = "cycle_costs"
+
+    key: Mapped[str] = mapped_column(String(64), primary_key=True)
+    status: Mapped[str] = mapped_column(String(16))
+    document: Mapped[dict[str, Any]] = mapped_column(JSON)  # CycleCost.as_dict(), the solution included
+    created_at: Mapped[datetime] = mapped_column(default=utc_now)
+
+
 class Job(Base):
     __tablename__ = "jobs"
 
     id: Mapped[int] = mapped_column(primary_key=True)
     site_id: Mapped[int] = mapped_column(ForeignKey("sites.id", ondelete="CASCADE"), index=True)
-    scenario_id: Mapped[int] = mapped_column(ForeignKey("scenarios.id", ondelete="CASCADE"), index=True)
+    # A job optimizes one scenario, or makes one plan.
+    scenario_id: Mapped[int | None] = mapped_column(ForeignKey("scenarios.id", ondelete="CASCADE"), index=True)
+    plan_id: Mapped[int | None] = mapped_column(ForeignKey("plans.id", ondelete="CASCADE"), index=True, default=None)
     status: Mapped[str] = mapped_column(String(16), index=True, default="queued")
     progress: Mapped[float] = mapped_column(Float, default=0.0)
     message: Mapped[str] = mapped_column(Text, default="waiting for a worker")

@@ -41,6 +41,17 @@ from worksite_engine.optimal_control.transport import build_transport_problem, c
 from worksite_engine.scheduling.cycle_costs import CycleCost, CycleCostStore
 from worksite_engine.scheduling.instance import PlanInputError
 from worksite_engine.scheduling.shift_plan import plan_shift
+from worksite_engine.scheduling.site_candidates import candidate_specs, prepare_site
+from worksite_engine.site.cut_fill import (
+    DEFAULT_CELL_SIZE_M,
+    DEFAULT_TOLERANCE_M,
+    CutFillGrid,
+    compute_cut_fill,
+    connected_regions,
+    heatmap_document,
+    volumes,
+)
+from worksite_engine.site.earthwork_volumes import earthwork_balance
 from worksite_engine.site.material_formats import parse_material_map
 from worksite_engine.site.material_map import MaterialMap, check_material_extent, summarize_material
 from worksite_engine.site.terrain_formats import parse_terrain
@@ -128,6 +139,57 @@ def summarize_terrain_upload(
         notes=list(surface.notes),
     )
     return summary
+
+
+def parse_stored_terrain(filename: str, data: bytes, options: dict[str, Any]) -> TerrainSurface:
+    """A terrain or design surface from a stored upload and the options it was uploaded with."""
+    return parse_terrain(filename, data, **options)
+
+
+def parse_stored_material_map(filename: str, data: bytes, options: dict[str, Any]) -> MaterialMap:
+    """A material map from a stored upload and the options it was uploaded with."""
+    return parse_material_map(filename, data, **options)
+
+
+def summarize_design_upload(
+    filename: str, data: bytes, options: dict[str, Any], terrain: TerrainSurface
+) -> dict[str, Any]:
+    """Parse a design surface, compare it with the site's terrain, and describe both it and the cut/fill.
+
+    A design that does not overlap the terrain is refused with both extents (DesignSurfaceError).
+    """
+    design = parse_terrain(filename, data, **options)
+    cut_fill = compute_cut_fill(terrain, design)
+    summary: dict[str, Any] = summarize(design).as_dict()
+    summary.update(
+        source_format=design.source_format,
+        source_linear_unit=design.source_linear_unit,
+        surface_name=design.surface_name,
+        crs=design.crs,
+        notes=list(design.notes),
+        cut_fill=volumes(cut_fill).as_dict(),
+        regions=[r.as_dict() for r in connected_regions(cut_fill)],
+    )
+    return summary
+
+
+def cut_fill_report(
+    terrain: TerrainSurface,
+    design: TerrainSurface,
+    materials: MaterialMap | None,
+    *,
+    cell_size_m: float = DEFAULT_CELL_SIZE_M,
+    tolerance_m: float = DEFAULT_TOLERANCE_M,
+) -> tuple[CutFillGrid, dict[str, Any]]:
+    """The cut/fill grid and its document: volumes, the balance by soil class, regions, and the heatmap."""
+    cut_fill = compute_cut_fill(terrain, design, cell_size_m=cell_size_m, tolerance_m=tolerance_m)
+    document = {
+        "volumes": volumes(cut_fill).as_dict(),
+        "balance": earthwork_balance(cut_fill, materials).as_dict(),
+        "regions": [r.as_dict() for r in connected_regions(cut_fill)],
+        "heatmap": heatmap_document(cut_fill),
+    }
+    return cut_fill, document
 
 
 def summarize_material_upload(
@@ -322,6 +384,13 @@ def read_site_surfaces(site: SitePlanFile, folder: Path) -> tuple[TerrainSurface
             raise PlanInputError(f"cannot read {path}: {exc.strerror}") from exc
         materials = parse_material_map(path.name, data, cell_size_m=site.materials.cell_size_m)
     return surface(site.terrain), surface(site.design), materials
+
+
+def check_plan_request(
+    request: PlanRequest, terrain: TerrainSurface, design: TerrainSurface, materials: MaterialMap | None
+) -> None:
+    """Refuse, with a sentence, a request its site cannot carry (machines, regions, goals, faces)."""
+    candidate_specs(request, prepare_site(request, terrain, design, materials))
 
 
 def plan(

@@ -13,6 +13,7 @@ import logging
 import multiprocessing
 import threading
 import time
+from pathlib import Path
 
 from sqlalchemy.orm import Session, sessionmaker
 
@@ -59,7 +60,9 @@ class LocalProcessPool:
         workers: int,
         poll_interval_s: float = 0.2,
         warm_up: bool = True,
+        upload_dir: Path | None = None,
     ) -> None:
+        self._upload_dir = upload_dir
         self._url = database_url
         self._sessions = sessions
         self._workers = workers
@@ -102,7 +105,7 @@ class LocalProcessPool:
     # -- dispatcher ---------------------------------------------------------
     def _spawn(self) -> WarmWorker:
         self._spawned += 1
-        return WarmWorker(self._context, self._url, self._spawned, self._warm_up)
+        return WarmWorker(self._context, self._url, self._spawned, self._warm_up, self._upload_dir)
 
     def _dispatch(self) -> None:
         while not self._stopping.is_set():

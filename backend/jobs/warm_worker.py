@@ -40,7 +40,7 @@ def warm_up() -> None:
             log.exception("warming up on %s failed", name)
 
 
-def serve_jobs(database_url: str, connection: Connection, warm: bool) -> None:
+def serve_jobs(database_url: str, connection: Connection, warm: bool, upload_dir: Path | None = None) -> None:
     """Entry point of a warm worker process: run the jobs the pool sends, until told to stop or orphaned."""
     if warm:
         warm_up()
@@ -52,17 +52,27 @@ def serve_jobs(database_url: str, connection: Connection, warm: bool) -> None:
             return
         if job_id is None:
             return
-        run_job(database_url, job_id)
+        run_job(database_url, job_id, upload_dir)
         connection.send(job_id)
 
 
 class WarmWorker:
     """The pool's handle on one warm worker process."""
 
-    def __init__(self, context: multiprocessing.context.SpawnContext, database_url: str, number: int, warm: bool):
+    def __init__(
+        self,
+        context: multiprocessing.context.SpawnContext,
+        database_url: str,
+        number: int,
+        warm: bool,
+        upload_dir: Path | None = None,
+    ):
         self._connection, child = context.Pipe()
         self.process: BaseProcess = context.Process(
-            target=serve_jobs, args=(database_url, child, warm), name=f"worksite-worker-{number}", daemon=True
+            target=serve_jobs,
+            args=(database_url, child, warm, upload_dir),
+            name=f"worksite-worker-{number}",
+            daemon=True,
         )
         self.process.start()
         child.close()

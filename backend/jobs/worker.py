@@ -10,16 +10,18 @@ import gzip
 import json
 import logging
 import time
+from pathlib import Path
 
 from sqlalchemy import create_engine
-from sqlalchemy.orm import Session
+from sqlalchemy.orm import Session, sessionmaker
 from sqlalchemy.pool import NullPool
 
 from api_schemas.solution import TransportSolution
 from backend.jobs import job_store
-from backend.orm import Job, Result, Scenario
+from backend.orm import Job, Plan, Result, Scenario, SiteFile
 from worksite_engine import api
 from worksite_engine.errors import WorksiteInputError
+from worksite_engine.scheduling.shift_plan import PlanCancelledError
 from worksite_engine.trajectory_files import rounded_columns
 
 log = logging.getLogger("worksite.worker")
@@ -46,8 +48,11 @@ def result_row(job_id: int, solution: TransportSolution) -> Result:
     )
 
 
-def execute(session: Session, job_id: int) -> None:
+def execute(session: Session, job_id: int, upload_dir: Path | None = None) -> None:
     job = session.get(Job, job_id)
+    if job is not None and job.plan_id is not None:
+        execute_plan(session, job, upload_dir)
+        return
     scenario_row = session.get(Scenario, job.scenario_id) if job is not None else None
     if job is None or scenario_row is None:
         return
@@ -79,16 +84,65 @@ def execute(session: Session, job_id: int) -> None:
         job_store.finish(session, job_id, "failed", f"no plan: {solution.message}", result)
 
 
-def run_job(database_url: str, job_id: int) -> None:
+def run_job(database_url: str, job_id: int, upload_dir: Path | None = None) -> None:
     """Entry point of a worker process."""
     engine = create_engine(database_url, poolclass=NullPool)
     try:
         with Session(engine, expire_on_commit=False) as session:
             try:
-                execute(session, job_id)
+                execute(session, job_id, upload_dir)
             except Exception as exc:  # the job fails with the reason; the process exits cleanly
                 log.exception("job %s failed", job_id)
                 session.rollback()
                 job_store.finish(session, job_id, "failed", f"internal error while running the job: {exc}")
     finally:
         engine.dispose()
+
+
+def execute_plan(session: Session, job: Job, upload_dir: Path | None) -> None:
+    """A plan job: the site's files as they were when it was asked, every candidate solved or found stored."""
+    from api_schemas.plan_request import PlanRequest
+    from backend.cycle_cost_store import DatabaseCycleCostStore
+    from backend.settings import Settings
+    from backend.site_surfaces import load_materials, load_surface
+
+    plan = session.get(Plan, job.plan_id)
+    if plan is None:
+        job_store.finish(session, job.id, "failed", "the plan was deleted before it ran")
+        return
+    upload_dir = upload_dir or Settings().upload_dir
+    last_write = 0.0
+    cancelled = False
+
+    def progress(fraction: float, message: str) -> bool:
+        nonlocal last_write, cancelled
+        now = time.monotonic()
+        if now - last_write >= PROGRESS_WRITE_INTERVAL_S or fraction >= 1.0:
+            last_write = now
+            cancelled = job_store.record_progress(session, job.id, fraction, message)
+        return cancelled
+
+    files = {f: session.get(SiteFile, getattr(plan, f)) for f in ("terrain_file_id", "design_file_id")}
+    material_row = session.get(SiteFile, plan.material_file_id) if plan.material_file_id is not None else None
+    if files["terrain_file_id"] is None or files["design_file_id"] is None:
+        job_store.finish(session, job.id, "failed", "the plan's terrain or design file was deleted before it ran")
+        return
+    store = DatabaseCycleCostStore(sessionmaker(bind=session.get_bind(), expire_on_commit=False))
+    try:
+        document = api.plan(
+            PlanRequest.model_validate(plan.request),
+            load_surface(upload_dir, files["terrain_file_id"]),
+            load_surface(upload_dir, files["design_file_id"]),
+            load_materials(upload_dir, material_row) if material_row is not None else None,
+            store,
+            progress=progress,
+        )
+    except PlanCancelledError:
+        job_store.finish(session, job.id, "cancelled", "cancelled while running")
+        return
+    except WorksiteInputError as exc:
+        job_store.finish(session, job.id, "failed", f"the plan cannot be made: {exc}")
+        return
+    plan.document = document.model_dump(mode="json")
+    session.commit()
+    job_store.finish(session, job.id, "succeeded", f"{document.status}: {document.message}")

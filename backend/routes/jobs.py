@@ -44,12 +44,19 @@ JOB_EVENT_SCHEMA = {
 }
 
 
+def _result_url(job: Job, url: str) -> str | None:
+    if job.plan_id is not None:
+        return f"/api/v1/plans/{job.plan_id}" if job.status == "succeeded" else None
+    return f"{url}/result" if job.status in ("succeeded", "failed") else None
+
+
 def job_public(job: Job) -> JobPublic:
     url = f"/api/v1/jobs/{job.id}"
     return JobPublic(
         id=job.id,
         site_id=job.site_id,
         scenario_id=job.scenario_id,
+        plan_id=job.plan_id,
         status=job.status,  # type: ignore[arg-type]
         progress=job.progress,
         message=job.message,
@@ -58,7 +65,7 @@ def job_public(job: Job) -> JobPublic:
         started_at=job.started_at,
         finished_at=job.finished_at,
         url=url,
-        result_url=f"{url}/result" if job.status in ("succeeded", "failed") else None,
+        result_url=_result_url(job, url),
     )
 
 

@@ -123,6 +123,8 @@ def upload_terrain(
         linear_unit=linear_unit,
         datum_m=datum_m,
     )
+    given = {"surface_name": surface_name, "cell_size_m": cell_size_m, "nodata": nodata, "linear_unit": linear_unit}
+    summary["upload_options"] = {key: value for key, value in given.items() if value is not None}
     return file_public(_store(session, FileStore(settings.upload_dir), site.id, "terrain", filename, data, summary))
 
 
@@ -176,6 +178,14 @@ def upload_material_map(
         class_mapping=mapping,
         terrain_summary=_latest_terrain_summary(session, site.id),
     )
+    given = {
+        "cell_size_m": cell_size_m,
+        "x0_m": origin_x_m,
+        "y0_m": origin_y_m,
+        "class_property": class_property,
+        "class_mapping": mapping,
+    }
+    summary["upload_options"] = {key: value for key, value in given.items() if value is not None}
     return file_public(_store(session, FileStore(settings.upload_dir), site.id, "materials", filename, data, summary))
 
 

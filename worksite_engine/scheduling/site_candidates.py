@@ -92,7 +92,26 @@ def prepare_site(
         )
         for face in faces
     )
+    _check_goals_fit_regions(request, regions, dig_faces)
     return PreparedSite(cut_fill, regions, faces, dig_faces, dumps, materials)
+
+
+def _check_goals_fit_regions(
+    request: PlanRequest, regions: tuple[EarthworkRegion, ...], dig_faces: tuple[DigFace, ...]
+) -> None:
+    """A goal larger than the material its region holds is refused: no plan could meet it."""
+    for region in regions:
+        asked_t = sum(g.tonnes for g in request.goals if g.region_id == region.region_id)
+        faces = [f for f in dig_faces if f.region_id == region.region_id]
+        if not faces or asked_t == 0.0:
+            continue
+        held_t = region.volume_m3 * faces[0].bank_density_kg_m3 / 1000.0
+        if asked_t > held_t:
+            raise PlanInputError(
+                f"cut region {region.region_id} holds {region.volume_m3:,.0f} m3 bank ({held_t:,.0f} t of "
+                f"{faces[0].material_id}); the goals ask {asked_t:,.0f} t from it: lower the goal, or take the rest "
+                "from another region"
+            )
 
 
 def _faces(

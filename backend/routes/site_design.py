@@ -1,0 +1,127 @@
+"""``/api/v1/sites/{site_id}/design`` and ``.../cutfill``: the design surface and the cut/fill against the terrain.
+
+A design is compared with the site's latest terrain before it is stored: one that does not overlap
+it is refused (422) with both extents, and nothing is kept. The cut/fill is computed from the
+latest terrain and design on the cell size asked for, and served as JSON (volumes, the balance by
+soil class, regions, a heatmap grid), CSV or GeoTIFF.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal
+
+from fastapi import APIRouter, File, Form, Query, Response, UploadFile, status
+from fastapi.responses import JSONResponse
+from sqlalchemy.orm import Session
+
+from api_schemas.site_resource import SiteFilePublic
+from backend.access import visible_site
+from backend.dependencies import CallerDep, RowId, SessionDep, SettingsDep, require_write
+from backend.errors import COMMON_ERRORS, ServiceError
+from backend.file_store import FileStore
+from backend.routes.site_files import UPLOAD_ERRORS, _read, _store, file_public
+from backend.site_surfaces import latest_file, load_materials, load_surface
+from worksite_engine import api
+from worksite_engine.site.cut_fill_export import cut_fill_csv, cut_fill_geotiff
+
+router = APIRouter(prefix="/sites/{site_id}", tags=["design and cut/fill"])
+
+
+@router.post(
+    "/design",
+    response_model=SiteFilePublic,
+    status_code=status.HTTP_201_CREATED,
+    operation_id="upload_design",
+    responses=UPLOAD_ERRORS,
+)
+def upload_design(
+    site_id: RowId,
+    session: SessionDep,
+    caller: CallerDep,
+    settings: SettingsDep,
+    file: Annotated[UploadFile, File(description="the design (target) surface, in a format the terrain upload takes")],
+    surface_name: Annotated[str | None, Form(description="LandXML: the surface to use when there are several")] = None,
+    cell_size_m: Annotated[float | None, Form(gt=0, allow_inf_nan=False, description="height grids: cell size")] = None,
+    nodata: Annotated[float | None, Form(allow_inf_nan=False, description="grids: the no-data value")] = None,
+    linear_unit: Annotated[
+        str | None, Form(description="where the file does not say: meter, foot, USSurveyFoot")
+    ] = None,
+) -> SiteFilePublic:
+    site = visible_site(session, caller, site_id)
+    require_write(caller)
+    filename, data = _read(file)
+    terrain_row = latest_file(session, site.id, "terrain")
+    if terrain_row is None:
+        raise ServiceError(409, f"site {site.id} has no terrain yet: upload the terrain before its design")
+    terrain = load_surface(settings.upload_dir, terrain_row)
+    options: dict[str, Any] = {
+        key: value
+        for key, value in {
+            "surface_name": surface_name,
+            "cell_size_m": cell_size_m,
+            "nodata": nodata,
+            "linear_unit": linear_unit,
+        }.items()
+        if value is not None
+    }
+    summary = api.summarize_design_upload(filename, data, options, terrain)
+    summary["upload_options"] = options
+    summary["compared_with_terrain_file_id"] = terrain_row.id
+    return file_public(_store(session, FileStore(settings.upload_dir), site.id, "design", filename, data, summary))
+
+
+def _surfaces(session: Session, settings: Any, site_id: int) -> tuple[Any, Any, Any]:
+    terrain_row, design_row = latest_file(session, site_id, "terrain"), latest_file(session, site_id, "design")
+    if terrain_row is None or design_row is None:
+        missing = "terrain" if terrain_row is None else "design surface"
+        raise ServiceError(409, f"site {site_id} has no {missing} yet: upload it to compute cut and fill")
+    material_row = latest_file(session, site_id, "materials")
+    materials = load_materials(settings.upload_dir, material_row) if material_row is not None else None
+    return load_surface(settings.upload_dir, terrain_row), load_surface(settings.upload_dir, design_row), materials
+
+
+@router.get(
+    "/cutfill",
+    operation_id="get_cut_fill",
+    responses={
+        **COMMON_ERRORS,
+        409: {"description": "the site has no terrain or no design yet"},
+        200: {
+            "description": "JSON (volumes, balance, regions, heatmap grid), or a CSV / GeoTIFF download",
+            "content": {
+                "application/json": {"schema": {"type": "object"}},
+                "text/csv": {"schema": {"type": "string"}},
+                "image/tiff": {"schema": {"type": "string", "format": "binary"}},
+            },
+        },
+    },
+)
+def get_cut_fill(
+    site_id: RowId,
+    session: SessionDep,
+    caller: CallerDep,
+    settings: SettingsDep,
+    cell_size_m: Annotated[float, Query(ge=0.1, le=100.0, allow_inf_nan=False)] = 1.0,
+    tolerance_m: Annotated[float, Query(ge=0.0, le=10.0, allow_inf_nan=False)] = 0.05,
+    format: Annotated[Literal["json", "csv", "geotiff"], Query()] = "json",
+) -> Response:
+    site = visible_site(session, caller, site_id)
+    terrain, design, materials = _surfaces(session, settings, site.id)
+    cut_fill, document = api.cut_fill_report(
+        terrain, design, materials, cell_size_m=cell_size_m, tolerance_m=tolerance_m
+    )
+    name = f"site-{site.id}-cutfill"
+    if format == "csv":
+        return Response(
+            cut_fill_csv(cut_fill),
+            media_type="text/csv",
+            headers={"Content-Disposition": f'attachment; filename="{name}.csv"'},
+        )
+    if format == "geotiff":
+        return Response(
+            cut_fill_geotiff(cut_fill, epsg_code=None),
+            media_type="image/tiff",
+            headers={"Content-Disposition": f'attachment; filename="{name}.tif"'},
+        )
+    document["site_id"] = site.id
+    return JSONResponse(document)

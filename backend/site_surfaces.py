@@ -1,0 +1,50 @@
+"""A site's stored uploads read back as engine surfaces: the latest of each kind, parsed as it was uploaded."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from sqlalchemy import select
+from sqlalchemy.orm import Session
+
+from backend.errors import ServiceError
+from backend.file_store import FileStore
+from backend.orm import SiteFile
+from worksite_engine import api
+from worksite_engine.site.material_map import MaterialMap
+from worksite_engine.site.terrain_surface import TerrainSurface
+
+
+def latest_file(session: Session, site_id: int, kind: str) -> SiteFile | None:
+    return session.scalar(
+        select(SiteFile).where(SiteFile.site_id == site_id, SiteFile.kind == kind).order_by(SiteFile.id.desc()).limit(1)
+    )
+
+
+def _bytes(upload_dir: Path, row: SiteFile) -> bytes:
+    try:
+        return FileStore(upload_dir).path(row.stored_name).read_bytes()
+    except OSError as exc:
+        raise ServiceError(
+            409, f"the stored {row.kind} file {row.filename} (id {row.id}) cannot be read: upload it again"
+        ) from exc
+
+
+def upload_options(row: SiteFile) -> dict[str, Any]:
+    """The options the file was parsed with at upload (older rows: what their summary says)."""
+    options = row.summary.get("upload_options")
+    if isinstance(options, dict):
+        return dict(options)
+    fallback: dict[str, Any] = {}
+    if row.summary.get("surface_name"):
+        fallback["surface_name"] = row.summary["surface_name"]
+    return fallback
+
+
+def load_surface(upload_dir: Path, row: SiteFile) -> TerrainSurface:
+    return api.parse_stored_terrain(row.filename, _bytes(upload_dir, row), upload_options(row))
+
+
+def load_materials(upload_dir: Path, row: SiteFile) -> MaterialMap:
+    return api.parse_stored_material_map(row.filename, _bytes(upload_dir, row), upload_options(row))
