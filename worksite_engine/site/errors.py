@@ -81,3 +81,10 @@ class ExtentMismatchError(MaterialMapError):
         super().__init__(message)
         self.map_extent_m = map_extent_m
         self.terrain_extent_m = terrain_extent_m
+
+
+class CrsError(SiteFileError):
+    """A coordinate reference system (a site's, or an upload's) is unknown, missing, or cannot be used.
+
+    ``field`` is ``"crs"`` (the upload option or the site's field) unless the file itself is at fault.
+    """
