@@ -37,6 +37,7 @@ from worksite_engine.optimal_control.stage import Stage
 from worksite_engine.optimal_control.transport import build_transport_problem, check_transport_scenario, solve_transport
 from worksite_engine.site.material_formats import parse_material_map
 from worksite_engine.site.material_map import check_material_extent, summarize_material
+from worksite_engine.site.site_crs import UNREFERENCED_SITE, SiteCrs
 from worksite_engine.site.terrain_formats import parse_terrain
 from worksite_engine.site.terrain_surface import TerrainSummary, summarize
 from worksite_engine.vehicle.commands import CommandTable
@@ -105,13 +106,25 @@ def summarize_terrain_upload(
     nodata: float | None = None,
     linear_unit: str | None = None,
     datum_m: float | None = None,
+    crs: str | None = None,
+    site_crs: SiteCrs = UNREFERENCED_SITE,
 ) -> dict[str, Any]:
-    """Parse an uploaded terrain file and describe it (extent, areas, elevations, volume above a datum).
+    """Parse an uploaded terrain file, transform it into the site's CRS and describe it.
 
-    Raises a :class:`~worksite_engine.site.errors.TerrainFileError` naming the line or field at fault.
+    The summary gives the extent, areas, elevations and volume above a datum, ``crs`` (the CRS it was
+    transformed from; None for site coordinates) and ``site_crs`` (what the site's x and y are).
+    Raises a :class:`~worksite_engine.site.errors.TerrainFileError` naming the line or field at fault,
+    or a :class:`~worksite_engine.site.errors.CrsError` for a CRS that is unknown or cannot be placed.
     """
     surface = parse_terrain(
-        filename, data, surface_name=surface_name, cell_size_m=cell_size_m, nodata=nodata, linear_unit=linear_unit
+        filename,
+        data,
+        surface_name=surface_name,
+        cell_size_m=cell_size_m,
+        nodata=nodata,
+        linear_unit=linear_unit,
+        crs=crs,
+        site_crs=site_crs,
     )
     summary: dict[str, Any] = summarize(surface, datum_m).as_dict()
     summary.update(
@@ -119,6 +132,7 @@ def summarize_terrain_upload(
         source_linear_unit=surface.source_linear_unit,
         surface_name=surface.surface_name,
         crs=surface.crs,
+        site_crs=site_crs.describe(),
         notes=list(surface.notes),
     )
     return summary
@@ -134,6 +148,8 @@ def summarize_material_upload(
     class_property: str | None = None,
     class_mapping: dict[str, str | None] | None = None,
     terrain_summary: dict[str, Any] | None = None,
+    crs: str | None = None,
+    site_crs: SiteCrs = UNREFERENCED_SITE,
 ) -> dict[str, Any]:
     """Parse an uploaded material (soil-class) map and give each class's area and share.
 
@@ -148,6 +164,8 @@ def summarize_material_upload(
         y0_m=origin_y_m,
         class_property=class_property,
         class_mapping=class_mapping,
+        crs=crs,
+        site_crs=site_crs,
     )
     terrain = None
     if terrain_summary is not None:
@@ -158,6 +176,7 @@ def summarize_material_upload(
         kind=material.kind,
         source_format=material.source_format,
         crs=material.crs,
+        site_crs=site_crs.describe(),
         notes=list(material.notes),
         class_shares={name: share for name, share in summary["share_by_class"].items() if share > 0.0},
     )

@@ -10,6 +10,7 @@ import pytest
 import trimesh
 
 from worksite_engine.site.errors import SurfaceChoiceRequiredError, TerrainFileError
+from worksite_engine.site.site_crs import UNREFERENCED_SITE, SiteCrs
 from worksite_engine.site.terrain_formats import SUPPORTED_TERRAIN_EXTENSIONS, parse_terrain
 from worksite_engine.site.terrain_surface import summarize
 
@@ -25,7 +26,8 @@ from worksite_engine.site.terrain_surface import summarize
 def test_samples_dispatch_by_extension(
     read_sample: Callable[[str], bytes], name: str, source_format: str, kind: str
 ) -> None:
-    surface = parse_terrain(name, read_sample(name))
+    site = SiteCrs(32610) if source_format == "geotiff" else UNREFERENCED_SITE  # the GeoTIFF declares EPSG:3857
+    surface = parse_terrain(name, read_sample(name), site_crs=site)
     assert (surface.source_format, surface.kind) == (source_format, kind)
 
 

@@ -6,23 +6,18 @@ ModelTransformation) and the CRS from the GeoKey directory. Cells equal to
 lowest value with more digits than float32 holds) and cells <= -1e30 (the
 float fill values DEM tools use) are nodata.
 
-CRS handling:
+CRS handling (decisions #84-#86):
 
-- Projected CRS in metres (UTM, most national grids): the pixel scale is the
-  ground cell size. Their scale error is below 0.1 % near the zone centre,
-  which the planner accepts. Feet and US survey feet are converted.
-- EPSG:3857 (WGS 84 / Pseudo-Mercator, web maps): a Mercator metre is
-  1 / cos(latitude) ground metres, so the cell size and the coordinates are
-  multiplied by cos(latitude) at the raster's centre (spherical scale factor,
-  radius 6,378,137 m). Over a site (< 2 km) the factor varies by less than
-  0.03 %. Pseudo-Mercator applies sphere formulas to ellipsoidal latitudes, so
-  the true ground scale differs from cos(latitude) by about +0.1 % east-west
-  and -0.3 % north-south at mid latitudes; square cells cannot carry that
-  difference, and it is accepted.
-- Geographic CRSs (EPSG:4326 and other lon/lat rasters) are refused: their
-  cells are not square on the ground and resampling them belongs in a GIS,
-  where the user can choose the target projection (e.g. the UTM zone).
-- No georeferencing: read only if ``cell_size_m`` is given (origin 0, 0).
+- The CRS is the GeoKeys' ProjectedCSTypeGeoKey (a projected CRS) or GeographicTypeGeoKey
+  (a lon/lat raster), as an EPSG code; a user-defined CRS (32767) counts as undeclared, and the
+  upload's ``crs`` must say it. :mod:`.site_placement` takes the raster into the site's frame:
+  a raster in the site's own CRS keeps its cells; any other (another projection, EPSG:3857 web
+  maps, EPSG:4326 and other geographic rasters) is resampled onto square site metres by
+  :mod:`.grid_resampling` (bilinear, nearest at edges and holes).
+- Elevations: VerticalUnitsGeoKey, else the upload's ``linear_unit``, else the unit of a
+  projected CRS's axes (a state-plane DEM in US survey feet has its heights in them too),
+  else metres; a note says which.
+- No georeferencing: read only if ``cell_size_m`` is given (origin 0, 0), in site coordinates.
 """
 
 from __future__ import annotations
@@ -36,7 +31,10 @@ import numpy as np
 import tifffile
 
 from worksite_engine.site.errors import TerrainFileError
+from worksite_engine.site.grid_resampling import PlacedGrid, SourceGrid, place_grid
 from worksite_engine.site.linear_units import M_PER_FOOT, M_PER_US_SURVEY_FOOT, metres_per_unit
+from worksite_engine.site.site_crs import SITE_COORDINATES, axis_metres_per_unit
+from worksite_engine.site.site_placement import Placement, SourceCrs, resolve_source_crs
 from worksite_engine.site.terrain_checks import check_grid
 from worksite_engine.site.terrain_surface import TerrainSurface
 
@@ -61,9 +59,8 @@ _MODEL_TYPE_GEOGRAPHIC = 2
 _MODEL_TYPE_GEOCENTRIC = 3
 _RASTER_PIXEL_IS_POINT = 2
 _USER_DEFINED = 32767
-_PSEUDO_MERCATOR_CODES = (3857, 3785, 900913, 102100, 102113)
 _EPSG_LINEAR_UNITS = {9001: ("meter", 1.0), 9002: ("foot", M_PER_FOOT), 9003: ("USSurveyFoot", M_PER_US_SURVEY_FOOT)}
-_WEB_MERCATOR_RADIUS_M = 6378137.0
+_EPSG_UNIT_NAME_OF_FACTOR = {factor: name for name, factor in _EPSG_LINEAR_UNITS.values()}
 _FILL_VALUE_LIMIT = -1.0e30  # float DEM fill values (-3.4e38, -1e38, ...) are all below this
 
 
@@ -75,8 +72,9 @@ def parse_geotiff(
     cell_size_m: float | None = None,
     x0_m: float | None = None,
     y0_m: float | None = None,
+    placement: Placement | None = None,
 ) -> TerrainSurface:
-    """Read a single-band GeoTIFF DEM into a terrain grid in metres.
+    """Read a single-band GeoTIFF DEM into a terrain grid in site metres.
 
     Parameters
     ----------
@@ -91,18 +89,21 @@ def parse_geotiff(
     x0_m, y0_m
         Lower-left corner in site metres for a TIFF without georeferencing (default 0, 0); likewise refused
         when the file is georeferenced.
+    placement
+        The site's CRS and the upload's ``crs``; default an unreferenced site, no ``crs``.
 
     Returns
     -------
     TerrainSurface
-        A grid, row 0 north, NaN for nodata; coordinates in the file's projected CRS converted to metres
-        (for Pseudo-Mercator, Mercator coordinates times cos(latitude) at the raster centre).
+        A grid in site metres, row 0 north, NaN for nodata; resampled when the raster's CRS is not the
+        site's (see the module docstring).
 
     Raises
     ------
     TerrainFileError
-        Not a readable TIFF, several bands, a rotated, non-square or geographic raster, an unsupported
-        unit, or no valid cell.
+        Not a readable TIFF, several bands, a rotated raster, an unsupported unit, or no valid cell.
+    CrsError
+        An unknown CRS, or one the site cannot place (see :mod:`.site_placement`).
     """
     try:
         with tifffile.TiffFile(io.BytesIO(data)) as tif:
@@ -128,18 +129,24 @@ def parse_geotiff(
     notes: list[str] = []
     keys = _geo_keys(tags)
     elevation = _elevations(raster, tags, nodata, notes)
-    z_unit, z_factor = _vertical_unit(keys, linear_unit, notes)
-    crs, cell_size, x0, y0 = _placement(tags, keys, raster.shape, (cell_size_m, x0_m, y0_m), notes)
-    elevation_m = elevation * z_factor
-    check_grid(elevation_m, cell_size, "The GeoTIFF")
+    placement = placement or Placement()
+    placing_notes: list[str] = []
+    source, placed = _placement(tags, keys, elevation, (cell_size_m, x0_m, y0_m), placement, placing_notes)
+    z_unit, z_factor = _vertical_unit(keys, linear_unit, source, notes)
+    notes.extend(placing_notes)
+    notes.append(source.note)
+    if placed.note:
+        notes.append(placed.note)
+    elevation_m = placed.elevation_m * z_factor
+    check_grid(elevation_m, placed.cell_size_m, "The GeoTIFF")
     return TerrainSurface(
         source_format="geotiff",
         source_linear_unit=z_unit,
         elevation_m=elevation_m,
-        cell_size_m=cell_size,
-        x0_m=x0,
-        y0_m=y0,
-        crs=crs,
+        cell_size_m=placed.cell_size_m,
+        x0_m=placed.x0_m,
+        y0_m=placed.y0_m,
+        crs=source.label,
         notes=tuple(notes),
     )
 
@@ -206,13 +213,24 @@ def _gdal_scale_offset(tags: dict[int, Any]) -> tuple[float, float]:
     return found["scale"], found["offset"]
 
 
-def _vertical_unit(keys: dict[int, Any], linear_unit: str | None, notes: list[str]) -> tuple[str, float]:
+def _vertical_unit(
+    keys: dict[int, Any], linear_unit: str | None, source: SourceCrs, notes: list[str]
+) -> tuple[str, float]:
     code = keys.get(_VERTICAL_UNITS)
     if code is None:
-        unit = linear_unit or "meter"
-        if linear_unit is None:
-            notes.append("The GeoTIFF does not state the unit of its elevations; they were read as metres.")
-        return unit, metres_per_unit(unit)
+        if linear_unit is not None:
+            return linear_unit, metres_per_unit(linear_unit)
+        transform = source.transform
+        if transform is not None and not transform.source.is_geographic:
+            unit, factor = axis_metres_per_unit(transform.source, what="The GeoTIFF's CRS")
+            if factor != 1.0:
+                notes.append(
+                    f"The GeoTIFF does not state the unit of its elevations; they were read in its CRS's unit, "
+                    f"{unit} (1 {unit} = {factor!r} m)."
+                )
+                return _EPSG_UNIT_NAME_OF_FACTOR.get(factor, unit), factor
+        notes.append("The GeoTIFF does not state the unit of its elevations; they were read as metres.")
+        return "meter", 1.0
     if code not in _EPSG_LINEAR_UNITS:
         raise TerrainFileError(f"The GeoTIFF's elevation unit is EPSG unit {code}; only metres and feet are read.")
     unit, factor = _EPSG_LINEAR_UNITS[code]
@@ -230,12 +248,12 @@ def _vertical_unit(keys: dict[int, Any], linear_unit: str | None, notes: list[st
 def _placement(
     tags: dict[int, Any],
     keys: dict[int, Any],
-    shape: tuple[int, ...],
+    elevation_m: np.ndarray,
     given: tuple[float | None, float | None, float | None],
+    placement: Placement,
     notes: list[str],
-) -> tuple[str | None, float, float, float]:
-    """CRS text, cell size in m and lower-left corner (x0, y0) in m; ``given`` is the caller's cell size and origin."""
-    nrows = shape[0]
+) -> tuple[SourceCrs, PlacedGrid]:
+    """The source CRS and the grid in site metres; ``given`` is the caller's cell size and origin."""
     cell_size_m, x0_m, y0_m = given
     corner = _upper_left_and_scale(tags, keys)
     if corner is None:
@@ -245,55 +263,79 @@ def _placement(
                 "give the cell size in metres (> 0), or upload a GeoTIFF.",
                 field="cell_size_m",
             )
+        requested = placement.requested_crs
+        if requested is not None and requested.strip().lower() != SITE_COORDINATES:
+            raise TerrainFileError(
+                "The TIFF has no georeferencing, so it is placed by its cell size and origin in site metres; "
+                "leave crs empty.",
+                field="crs",
+            )
         x0, y0 = x0_m or 0.0, y0_m or 0.0
         notes.append(f"The TIFF has no georeferencing; placed with its lower-left corner at ({x0:g}, {y0:g}) m.")
-        return None, float(cell_size_m), float(x0), float(y0)
+        source = SourceCrs(None, "The TIFF's cells were placed in site coordinates.")
+        return source, PlacedGrid(elevation_m, float(cell_size_m), float(x0), float(y0), None)
     for name, value in (("cell_size_m", cell_size_m), ("x0_m", x0_m), ("y0_m", y0_m)):
         if value is not None:
             raise TerrainFileError(
                 f"The GeoTIFF states its own cell size and position; leave {name} empty.", field=name
             )
-    x_ul, y_ul, scale = corner
+    declared = _declared_crs(keys, notes)
+    source = resolve_source_crs(placement, declared, label="The GeoTIFF")
+    factor = _coordinate_factor(keys, source, notes)
+    x_ul, y_ul, scale_x, scale_y = corner
+    grid = SourceGrid(elevation_m, x_ul, y_ul, scale_x, scale_y)
+    return source, place_grid(grid, source.transform, factor, "The GeoTIFF")
+
+
+def _declared_crs(keys: dict[int, Any], notes: list[str]) -> str | None:
+    """``EPSG:<code>`` of the raster's projected or geographic CRS, or None (none, or user-defined)."""
     model_type = keys.get(_GT_MODEL_TYPE)
-    projected = keys.get(_PROJECTED_CS_TYPE)
-    citation = str(keys.get(_GT_CITATION, ""))
-    # Some writers omit the model type; a geographic CRS key without a projected one still means degrees.
-    implied_geographic = model_type is None and projected is None and _GEOGRAPHIC_TYPE in keys
-    if model_type in (_MODEL_TYPE_GEOGRAPHIC, _MODEL_TYPE_GEOCENTRIC) or implied_geographic:
-        code = keys.get(_GEOGRAPHIC_TYPE)
-        name = f"EPSG:{code}" if isinstance(code, int) and code != _USER_DEFINED else "a geographic CRS"
+    if model_type == _MODEL_TYPE_GEOCENTRIC:
         raise TerrainFileError(
-            f"The GeoTIFF is in {name} (longitude/latitude in degrees), whose cells are not square on the ground; "
-            "reproject it to a projected CRS in metres (for example the local UTM zone) and upload it again."
+            "The GeoTIFF is in a geocentric CRS (x, y, z from the Earth's centre); export it in a projected CRS."
         )
-    crs = f"EPSG:{projected}" if isinstance(projected, int) and projected != _USER_DEFINED else (citation or None)
+    projected = keys.get(_PROJECTED_CS_TYPE)
+    geographic = keys.get(_GEOGRAPHIC_TYPE)
+    # Some writers omit the model type; a geographic CRS key without a projected one still means degrees.
+    is_geographic = model_type == _MODEL_TYPE_GEOGRAPHIC or (model_type is None and projected is None)
+    code = geographic if is_geographic else projected
+    if isinstance(code, int) and code != _USER_DEFINED:
+        return f"EPSG:{code}"
+    citation = str(keys.get(_GT_CITATION, "")).strip()
+    if code is not None or citation:
+        notes.append(
+            f"The GeoTIFF's CRS is user-defined ({citation or 'no citation'}), which the planner cannot read; "
+            "its CRS was taken from the upload, if given."
+        )
+    return None
+
+
+def _coordinate_factor(keys: dict[int, Any], source: SourceCrs, notes: list[str]) -> float:
+    """Metres per coordinate unit for a raster in site coordinates (with a CRS, the CRS's unit governs)."""
     unit_code = keys.get(_PROJ_LINEAR_UNITS)
+    if source.transform is not None:
+        factor = source.transform.source_m_per_unit
+        if unit_code in _EPSG_LINEAR_UNITS and factor is not None and _EPSG_LINEAR_UNITS[unit_code][1] != factor:
+            notes.append(
+                f"The GeoTIFF's ProjLinearUnits ({_EPSG_LINEAR_UNITS[unit_code][0]}) differ from its CRS's unit; "
+                "the CRS's unit was used."
+            )
+        return 1.0
     if unit_code is None:
-        unit, factor = "meter", 1.0
         notes.append("The GeoTIFF does not state its coordinate unit; read as metres.")
-    elif unit_code in _EPSG_LINEAR_UNITS:
-        unit, factor = _EPSG_LINEAR_UNITS[unit_code]
-    else:
+        return 1.0
+    if unit_code not in _EPSG_LINEAR_UNITS:
         raise TerrainFileError(
             f"The GeoTIFF's coordinates are in EPSG unit {unit_code}; only metres and feet are read."
         )
-    y_ll = y_ul - nrows * scale
-    if projected in _PSEUDO_MERCATOR_CODES or "pseudo-mercator" in citation.lower().replace(" ", "-"):
-        y_centre = 0.5 * (y_ul + y_ll) * factor
-        latitude_rad = 2.0 * math.atan(math.exp(y_centre / _WEB_MERCATOR_RADIUS_M)) - 0.5 * math.pi
-        factor *= math.cos(latitude_rad)
-        notes.append(
-            f"Pseudo-Mercator (web map) coordinates scaled to ground metres by cos(latitude) = "
-            f"{math.cos(latitude_rad):.6f} at the raster centre ({math.degrees(latitude_rad):.5f} deg); "
-            f"cells are {scale * factor:.4f} m on the ground."
-        )
-    elif factor != 1.0:
+    unit, factor = _EPSG_LINEAR_UNITS[unit_code]
+    if factor != 1.0:
         notes.append(f"Converted coordinates from {unit} to metres.")
-    return crs, scale * factor, x_ul * factor, y_ll * factor
+    return factor
 
 
-def _upper_left_and_scale(tags: dict[int, Any], keys: dict[int, Any]) -> tuple[float, float, float] | None:
-    """Upper-left corner of the upper-left cell (model units) and the square cell size, or None."""
+def _upper_left_and_scale(tags: dict[int, Any], keys: dict[int, Any]) -> tuple[float, float, float, float] | None:
+    """Upper-left corner of the upper-left cell and the cell width and height (model units), or None."""
     if _MODEL_TRANSFORMATION in tags:
         matrix = [float(value) for value in tags[_MODEL_TRANSFORMATION]]
         if matrix[1] != 0.0 or matrix[4] != 0.0:
@@ -309,11 +351,7 @@ def _upper_left_and_scale(tags: dict[int, Any], keys: dict[int, Any]) -> tuple[f
         raise TerrainFileError(
             f"The GeoTIFF's pixel size is {scale_x:g} x {scale_y:g}; export it north-up with a positive pixel size."
         )
-    if abs(scale_x - scale_y) > 1.0e-9 * scale_x:
-        raise TerrainFileError(
-            f"The GeoTIFF has non-square cells ({scale_x:g} x {scale_y:g}); resample it to square cells."
-        )
     if keys.get(_GT_RASTER_TYPE) == _RASTER_PIXEL_IS_POINT:
         # The tie point is a cell centre, not a cell corner.
         raster_i, raster_j = raster_i + 0.5, raster_j + 0.5
-    return x_origin - raster_i * scale_x, y_origin + raster_j * scale_y, scale_x
+    return x_origin - raster_i * scale_x, y_origin + raster_j * scale_y, scale_x, scale_y

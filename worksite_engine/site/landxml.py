@@ -58,7 +58,9 @@ class _LandXmlReader:
         self.linear_unit: str | None = None
         self.elevation_unit: str | None = None
         self.units_line: int | None = None
-        self.crs: str | None = None
+        self.crs: str | None = None  # epsgCode as EPSG:<code>, or ogcWktCode
+        self.crs_name: str | None = None  # a <CoordinateSystem> without either: its name, for a note
+        self.crs_seen = False
         self.surface_names: list[str] = []
         self.kept: list[_SurfaceData] = []
         self.current: _SurfaceData | None = None  # the surface being collected, if any
@@ -78,9 +80,12 @@ class _LandXmlReader:
             self.linear_unit = attrs.get("linearUnit")
             self.elevation_unit = attrs.get("elevationUnit")
             self.units_line = line
-        elif local == "CoordinateSystem" and self.crs is None:
-            epsg = attrs.get("epsgCode")
-            self.crs = f"EPSG:{epsg}" if epsg else attrs.get("ogcWktCode") or attrs.get("name") or attrs.get("desc")
+        elif local == "CoordinateSystem" and not self.crs_seen:
+            self.crs_seen = True
+            epsg = (attrs.get("epsgCode") or "").strip()
+            wkt = (attrs.get("ogcWktCode") or "").strip()
+            self.crs = f"EPSG:{epsg}" if epsg else wkt or None
+            self.crs_name = attrs.get("name") or attrs.get("desc") or attrs.get("horizontalDatum")
         elif local == "Surface" and parent == "Surfaces":
             name_attr = attrs.get("name", f"surface {len(self.surface_names) + 1}")
             self.surface_names.append(name_attr)
@@ -196,6 +201,11 @@ def parse_landxml(data: bytes, *, surface_name: str | None = None, linear_unit: 
     vertices_m, faces, unused = drop_unused_vertices(vertices_m, faces)
     check_tin(vertices_m, faces, label)
     notes = ["Points read as northing, easting, elevation (the LandXML order).", *unit_notes, *face_notes]
+    if reader.crs is None and reader.crs_seen:
+        notes.append(
+            f"The file's <CoordinateSystem> ({reader.crs_name or 'unnamed'}) gives no epsgCode or ogcWktCode, "
+            "so its CRS counts as undeclared."
+        )
     if surface.invisible_face_count:
         notes.append(f'Skipped {surface.invisible_face_count} face(s) marked invisible (i="1").')
     if unused:

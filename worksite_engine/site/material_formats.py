@@ -3,7 +3,7 @@
 ``.csv``/``.npy`` are grids of soil classes (:mod:`.material_grid`; they need
 ``cell_size_m`` and take an origin); ``.geojson``/``.json`` are polygon
 zones (:mod:`.material_geojson`; they take ``class_property`` and
-``coordinates``). Both take ``class_mapping``. An option the format does not
+``crs``, and are transformed into the site's CRS). Both take ``class_mapping``. An option the format does not
 use is refused rather than ignored.
 """
 
@@ -13,9 +13,11 @@ from collections.abc import Mapping
 from pathlib import PurePath
 
 from worksite_engine.site.errors import MaterialMapError
-from worksite_engine.site.material_geojson import CoordinateKind, parse_material_geojson
+from worksite_engine.site.material_geojson import parse_material_geojson
 from worksite_engine.site.material_grid import parse_material_grid
 from worksite_engine.site.material_map import MaterialMap
+from worksite_engine.site.site_crs import UNREFERENCED_SITE, SiteCrs
+from worksite_engine.site.site_placement import Placement
 from worksite_engine.site.upload_options import refuse_unused_options
 
 SUPPORTED_MATERIAL_EXTENSIONS = (".csv", ".npy", ".geojson", ".json")
@@ -30,7 +32,8 @@ def parse_material_map(
     y0_m: float | None = None,
     class_property: str | None = None,
     class_mapping: Mapping[str, str | None] | None = None,
-    coordinates: CoordinateKind | None = None,
+    crs: str | None = None,
+    site_crs: SiteCrs = UNREFERENCED_SITE,
 ) -> MaterialMap:
     """Parse an uploaded material map into a :class:`MaterialMap` in site metres.
 
@@ -46,8 +49,10 @@ def parse_material_map(
         GeoJSON: the feature property holding the soil class (default ``soil_class``).
     class_mapping
         File value -> soil-class id (GeoJSON also allows None: leave the feature out).
-    coordinates
-        GeoJSON: ``"auto"`` (default), ``"site_m"`` or ``"lonlat"``.
+    crs
+        GeoJSON: the file's CRS when it declares none (default RFC 7946 lon/lat), or ``"site"``.
+    site_crs
+        The site's CRS, into which polygons are transformed; default an unreferenced local grid.
 
     Raises
     ------
@@ -68,12 +73,12 @@ def parse_material_map(
         "x0_m": x0_m,
         "y0_m": y0_m,
         "class_property": class_property,
-        "coordinates": coordinates,
+        "crs": crs,
     }
     if is_grid:
         refuse_unused_options("A material grid", given, ("cell_size_m", "x0_m", "y0_m"), MaterialMapError)
     else:
-        refuse_unused_options("A GeoJSON material map", given, ("class_property", "coordinates"), MaterialMapError)
+        refuse_unused_options("A GeoJSON material map", given, ("class_property", "crs"), MaterialMapError)
     if is_grid:
         grid_mapping = {key: value for key, value in (class_mapping or {}).items() if value is not None}
         if class_mapping and len(grid_mapping) != len(class_mapping):
@@ -93,5 +98,5 @@ def parse_material_map(
         data,
         class_property=class_property or "soil_class",
         class_mapping=class_mapping,
-        coordinates=coordinates or "auto",
+        placement=Placement(site_crs, crs),
     )

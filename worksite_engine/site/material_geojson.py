@@ -5,25 +5,18 @@ either a soil-class id (case, blanks and hyphens forgiven), an integer code
 (index into ``SOIL_CLASS_IDS``), or a value that ``class_mapping`` maps to an
 id; mapping a value to None leaves those features out (water, buildings).
 
-Coordinates (``coordinates`` option):
-
-- ``"site_m"``: already site metres (x east, y north).
-- ``"lonlat"``: WGS84 longitude/latitude in degrees; projected to local metres
-  about the data's centroid with
-  :class:`~worksite_engine.site.local_projection.LocalEqualAreaProjection`.
-- ``"auto"`` (default): lon/lat when the file declares CRS84 / EPSG:4326, or
-  declares no CRS and every coordinate is within +-180/+-90 while the data
-  spans under 2 units in both directions (no worksite is 2 m across, and no
-  worksite in degrees is 2 degrees across); site metres otherwise.
-  A declared Pseudo-Mercator CRS (EPSG:3857) is refused: its metres are not
-  ground metres.
+Coordinates: the CRS is the file's ``crs`` member (GeoJSON 2008's named CRS,
+``{"type": "name", "properties": {"name": "urn:ogc:def:crs:EPSG::32632"}}``), else the upload's
+``crs`` option (``"site"``: already site metres), else RFC 7946's WGS 84 longitude/latitude
+(``OGC:CRS84``). The polygons are transformed into the site's CRS with PROJ
+(:mod:`.site_placement`); an unreferenced site takes only site coordinates.
 """
 
 from __future__ import annotations
 
 import json
 from collections.abc import Mapping
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 import shapely
@@ -31,15 +24,11 @@ from shapely.geometry import shape
 from shapely.geometry.base import BaseGeometry
 
 from worksite_engine.site.errors import MaterialMapError, UnknownSoilClassError
-from worksite_engine.site.local_projection import LocalEqualAreaProjection
 from worksite_engine.site.material_map import MaterialMap
+from worksite_engine.site.site_crs import SiteTransform
+from worksite_engine.site.site_placement import RFC_7946_CRS, Placement, resolve_source_crs
 from worksite_engine.site.soil_classes import SOIL_CLASS_IDS, normalise_soil_class
 
-CoordinateKind = Literal["auto", "site_m", "lonlat"]
-
-_LONLAT_CRS_NAMES = ("CRS84", "EPSG:4326", "EPSG::4326", "EPSG:4979", "EPSG::4979")
-_PSEUDO_MERCATOR_CRS_NAMES = ("EPSG:3857", "EPSG::3857", "EPSG:900913", "EPSG:3785", "EPSG::3785")
-_LONLAT_MAX_SPAN = 2.0  # units; see the module docstring
 # Classes may touch but not overlap; slivers below this fraction of the mapped area are digitising noise.
 _OVERLAP_TOLERANCE_FRACTION = 1.0e-3
 _FEATURES_SHOWN = 8
@@ -50,7 +39,7 @@ def parse_material_geojson(
     *,
     class_property: str = "soil_class",
     class_mapping: Mapping[str, str | None] | None = None,
-    coordinates: CoordinateKind = "auto",
+    placement: Placement | None = None,
 ) -> MaterialMap:
     """Read a GeoJSON FeatureCollection of soil zones into per-class regions in site metres.
 
@@ -62,8 +51,8 @@ def parse_material_geojson(
         Feature property that holds the soil class.
     class_mapping
         File value (as text) -> soil-class id, or None to leave such features out.
-    coordinates
-        ``"auto"``, ``"site_m"`` or ``"lonlat"``; see the module docstring.
+    placement
+        The site's CRS and the upload's ``crs``; default an unreferenced site and no ``crs``.
 
     Returns
     -------
@@ -76,31 +65,26 @@ def parse_material_geojson(
         Features whose class is no soil class, naming the values and feature indexes (0-based).
     MaterialMapError
         Not JSON (with its line), not a FeatureCollection of polygons, a missing class property,
-        a bad mapping, a Pseudo-Mercator CRS, or classes that overlap.
+        a bad mapping, or classes that overlap.
+    CrsError
+        An unknown CRS, or one the site cannot place (see :mod:`.site_placement`).
     """
-    if coordinates not in ("auto", "site_m", "lonlat"):
-        raise MaterialMapError(
-            f"coordinates is {coordinates!r}; use 'auto', 'site_m' or 'lonlat'.", field="coordinates"
-        )
     document = _load_json(data)
     features = _features(document)
     mapping = _checked_mapping(class_mapping)
     geometries = [_polygonal(feature, index) for index, feature in enumerate(features)]
     classes, skipped = _classes(features, class_property, mapping)
-    crs = _declared_crs(document)
-    notes: list[str] = []
-    lonlat = _is_lonlat(crs, geometries, coordinates, notes)
+    source = resolve_source_crs(
+        placement or Placement(), _declared_crs(document), label="The GeoJSON", default=RFC_7946_CRS
+    )
+    notes: list[str] = [source.note]
     if skipped:
         notes.append(f"Left out {len(skipped)} feature(s) whose class maps to nothing (features {_list(skipped)}).")
     kept = [index for index in range(len(features)) if index not in skipped]
     if not kept:
         raise MaterialMapError("The GeoJSON holds no feature with a soil class.")
-    if lonlat:
-        union_deg = shapely.union_all([geometries[index] for index in kept])
-        centre = union_deg.centroid
-        projection = LocalEqualAreaProjection(float(centre.x), float(centre.y))
-        geometries = [shapely.transform(geometry, projection.to_site_m) for geometry in geometries]
-        notes.append(f"Longitude/latitude projected to site metres with a {projection.describe()}.")
+    if source.transform is not None:
+        geometries = [_transformed(geometry, source.transform) for geometry in geometries]
     geometries = _valid(geometries, kept, notes)
     regions: dict[str, BaseGeometry] = {}
     for class_id in SOIL_CLASS_IDS:
@@ -108,7 +92,15 @@ def parse_material_geojson(
         if members:
             regions[class_id] = shapely.union_all(members)
     _check_overlaps(regions, notes)
-    return MaterialMap(source_format="geojson", regions_m=regions, crs=crs, notes=tuple(notes))
+    return MaterialMap(source_format="geojson", regions_m=regions, crs=source.label, notes=tuple(notes))
+
+
+def _transformed(geometry: BaseGeometry, transform: SiteTransform) -> BaseGeometry:
+    def to_site(points: np.ndarray) -> np.ndarray:
+        x_m, y_m = transform.forward(points[:, 0], points[:, 1])
+        return np.column_stack([x_m, y_m])
+
+    return shapely.transform(geometry, to_site)
 
 
 def _load_json(data: bytes) -> Any:
@@ -225,36 +217,6 @@ def _declared_crs(document: dict[str, Any]) -> str | None:
     properties = crs.get("properties")
     name = properties.get("name") if isinstance(properties, dict) else None
     return str(name) if name is not None else None
-
-
-def _is_lonlat(crs: str | None, geometries: list[BaseGeometry], coordinates: CoordinateKind, notes: list[str]) -> bool:
-    if crs is not None and any(crs.upper().endswith(name) for name in _PSEUDO_MERCATOR_CRS_NAMES):
-        raise MaterialMapError(
-            f"The GeoJSON is in {crs} (web-map Pseudo-Mercator), whose metres are not ground metres; "
-            "export it in longitude/latitude (EPSG:4326) or in the site's coordinates."
-        )
-    if coordinates != "auto":
-        return coordinates == "lonlat"
-    if crs is not None:
-        if any(crs.upper().endswith(name) for name in _LONLAT_CRS_NAMES):
-            return True
-        notes.append(f"The file declares {crs}; its coordinates were taken as site metres.")
-        return False
-    bounds = shapely.total_bounds(geometries)
-    looks_lonlat = (
-        -180.0 <= bounds[0] <= bounds[2] <= 180.0
-        and -90.0 <= bounds[1] <= bounds[3] <= 90.0
-        and bounds[2] - bounds[0] < _LONLAT_MAX_SPAN
-        and bounds[3] - bounds[1] < _LONLAT_MAX_SPAN
-    )
-    if looks_lonlat:
-        notes.append(
-            "The file declares no CRS and its coordinates look like longitude/latitude (within +-180/+-90 and "
-            "spanning under 2 units), so they were read as WGS84 degrees."
-        )
-    else:
-        notes.append("The file declares no CRS; its coordinates were taken as site metres.")
-    return looks_lonlat
 
 
 def _valid(geometries: list[BaseGeometry], kept: list[int], notes: list[str]) -> list[BaseGeometry]:

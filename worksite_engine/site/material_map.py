@@ -45,7 +45,7 @@ class MaterialMap:
     regions_m
         Polygon form: soil-class id -> (Multi)Polygon it covers, in site metres (only classes present).
     crs
-        CRS the file declared, if any.
+        The CRS its polygons were transformed from (``OGC:CRS84 (WGS 84 (CRS84))``), None for site coordinates.
     notes
         What was converted, assumed or skipped.
     """

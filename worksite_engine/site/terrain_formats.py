@@ -1,11 +1,15 @@
 """One entry point for terrain uploads: pick the parser by the file's extension.
 
-- ``.xml``, ``.landxml``: :mod:`.landxml`; surface_name, linear_unit.
-- ``.asc``: :mod:`.esri_ascii_grid`; nodata, linear_unit.
-- ``.tif``, ``.tiff``: :mod:`.geotiff`; nodata, linear_unit (of elevations), and for a
+- ``.xml``, ``.landxml``: :mod:`.landxml`; surface_name, linear_unit, crs.
+- ``.asc``: :mod:`.esri_ascii_grid`; nodata, linear_unit, crs.
+- ``.tif``, ``.tiff``: :mod:`.geotiff`; nodata, linear_unit (of elevations), crs, and for a
   TIFF without georeferencing cell_size_m, x0_m, y0_m.
-- ``.stl``, ``.obj``, ``.ply``, ``.glb``: :mod:`.mesh_file`; linear_unit.
-- ``.csv``, ``.npy``: :mod:`.height_grid`; cell_size_m (required), x0_m, y0_m, nodata, linear_unit.
+- ``.stl``, ``.obj``, ``.ply``, ``.glb``: :mod:`.mesh_file`; linear_unit, crs.
+- ``.csv``, ``.npy``: :mod:`.height_grid`; cell_size_m (required), x0_m, y0_m, nodata, linear_unit
+  (always in site coordinates).
+
+Every upload is placed on the site's CRS (``site_crs``) by :mod:`.site_placement`, from the CRS
+the file declares or the ``crs`` option.
 
 An option the format does not use is refused rather than ignored, so a
 user who typed a cell size for a LandXML file learns that it had no effect.
@@ -21,6 +25,8 @@ from worksite_engine.site.geotiff import parse_geotiff
 from worksite_engine.site.height_grid import parse_height_grid
 from worksite_engine.site.landxml import parse_landxml
 from worksite_engine.site.mesh_file import parse_mesh
+from worksite_engine.site.site_crs import UNREFERENCED_SITE, SiteCrs
+from worksite_engine.site.site_placement import Placement, place_terrain, resolve_source_crs
 from worksite_engine.site.terrain_surface import TerrainSurface
 from worksite_engine.site.upload_options import refuse_unused_options
 
@@ -38,10 +44,10 @@ _FORMAT_OF_EXTENSION = {
     ".npy": "height grid",
 }
 _OPTIONS_OF_FORMAT = {
-    "LandXML": {"surface_name", "linear_unit"},
-    "ESRI ASCII grid": {"nodata", "linear_unit"},
-    "GeoTIFF": {"nodata", "linear_unit", "cell_size_m", "x0_m", "y0_m"},
-    "mesh": {"linear_unit"},
+    "LandXML": {"surface_name", "linear_unit", "crs"},
+    "ESRI ASCII grid": {"nodata", "linear_unit", "crs"},
+    "GeoTIFF": {"nodata", "linear_unit", "cell_size_m", "x0_m", "y0_m", "crs"},
+    "mesh": {"linear_unit", "crs"},
     "height grid": {"cell_size_m", "nodata", "linear_unit", "x0_m", "y0_m"},
 }
 SUPPORTED_TERRAIN_EXTENSIONS = tuple(_FORMAT_OF_EXTENSION)
@@ -57,6 +63,8 @@ def parse_terrain(
     linear_unit: str | None = None,
     x0_m: float | None = None,
     y0_m: float | None = None,
+    crs: str | None = None,
+    site_crs: SiteCrs = UNREFERENCED_SITE,
 ) -> TerrainSurface:
     """Parse an uploaded terrain file into a surface in site metres.
 
@@ -76,6 +84,10 @@ def parse_terrain(
         Unit of the file's numbers where the format does not declare one (``meter``, ``foot``, ``USSurveyFoot``).
     x0_m, y0_m
         Height grids and un-georeferenced TIFFs: lower-left corner in site metres (default 0, 0).
+    crs
+        The file's CRS where it declares none (``EPSG:32632``, ...), or ``"site"``: already site coordinates.
+    site_crs
+        The site's CRS, into which the upload is transformed; default an unreferenced local grid.
 
     Returns
     -------
@@ -88,6 +100,8 @@ def parse_terrain(
         A LandXML file holds several surfaces and no ``surface_name`` was given.
     TerrainFileError
         Unknown extension, an option the format does not take, or any problem with the file.
+    CrsError
+        An unknown CRS, or one that cannot be placed on the site (see :mod:`.site_placement`).
     """
     extension = PurePath(filename).suffix.lower()
     file_format = _FORMAT_OF_EXTENSION.get(extension)
@@ -104,18 +118,28 @@ def parse_terrain(
         "linear_unit": linear_unit,
         "x0_m": x0_m,
         "y0_m": y0_m,
+        "crs": crs,
     }
     refuse_unused_options(f"A {file_format} file", given, _OPTIONS_OF_FORMAT[file_format], TerrainFileError)
-    if file_format == "LandXML":
-        return parse_landxml(data, surface_name=surface_name, linear_unit=linear_unit)
-    if file_format == "ESRI ASCII grid":
-        return parse_esri_ascii_grid(data, nodata=nodata, linear_unit=linear_unit)
+    placement = Placement(site_crs, crs)
     if file_format == "GeoTIFF":
         return parse_geotiff(
-            data, nodata=nodata, linear_unit=linear_unit, cell_size_m=cell_size_m, x0_m=x0_m, y0_m=y0_m
+            data,
+            nodata=nodata,
+            linear_unit=linear_unit,
+            cell_size_m=cell_size_m,
+            x0_m=x0_m,
+            y0_m=y0_m,
+            placement=placement,
         )
-    if file_format == "mesh":
-        return parse_mesh(data, extension, linear_unit=linear_unit)
+    if file_format in ("LandXML", "ESRI ASCII grid", "mesh"):
+        if file_format == "LandXML":
+            surface, label = parse_landxml(data, surface_name=surface_name, linear_unit=linear_unit), "The LandXML file"
+        elif file_format == "ESRI ASCII grid":
+            surface, label = parse_esri_ascii_grid(data, nodata=nodata, linear_unit=linear_unit), "The ESRI ASCII grid"
+        else:
+            surface, label = parse_mesh(data, extension, linear_unit=linear_unit), "The mesh"
+        return place_terrain(surface, resolve_source_crs(placement, surface.crs, label=label), label)
     return parse_height_grid(
         data,
         extension,

@@ -58,7 +58,9 @@ class TerrainSurface:
     surface_name
         Name of the surface in the file (LandXML), if any.
     crs
-        Coordinate reference system the file declares (as written, e.g. ``EPSG:3857``), if any.
+        From a parser: the CRS the file declares, as written (``EPSG:3857``, WKT), if any. Once placed on
+        the site (:func:`~worksite_engine.site.site_placement.place_terrain`): the CRS it was transformed
+        from, as ``EPSG:3857 (WGS 84 / Pseudo-Mercator)``, or None when it was in site coordinates.
     notes
         What was converted, assumed or skipped, one sentence each, to show after the upload.
     skipped_invisible_face_count
