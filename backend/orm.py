@@ -52,6 +52,8 @@ class Site(Base):
     origin_y_m: Mapped[float] = mapped_column(Float, default=0.0)
     origin_elevation_m: Mapped[float] = mapped_column(Float, default=0.0)
     notes: Mapped[str] = mapped_column(Text, default="")
+    # api_schemas.site_resource.SiteCrsSpec as JSON; None: an unreferenced local grid (migration 0002).
+    crs: Mapped[dict[str, Any] | None] = mapped_column(JSON, default=None)
     owner_key_id: Mapped[int | None] = mapped_column(ForeignKey("api_keys.id", ondelete="SET NULL"))
     created_at: Mapped[datetime] = mapped_column(default=utc_now)
 

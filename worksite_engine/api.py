@@ -6,7 +6,7 @@ The CLI and (later) the web service call only this module.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -14,6 +14,7 @@ import numpy as np
 
 from api_schemas.cycle_scenario import CycleScenario, CycleWeights
 from api_schemas.scenario import Scenario, ScenarioFileError, Weights, load_scenario_file, parse_scenario
+from api_schemas.site_resource import SiteCrsSpec
 from api_schemas.solution import (
     GearTrialSummary,
     ParetoCurve,
@@ -95,6 +96,23 @@ def validate_scenario(document: object, source: str = "scenario") -> Scenario:
 def machines() -> list[MachineParams]:
     """Every bundled machine model, by id."""
     return [load_machine(model_id) for model_id in available_machines()]
+
+
+def site_crs(spec: SiteCrsSpec | Mapping[str, Any] | None) -> SiteCrs:
+    """A site's CRS from its wire form (None: an unreferenced local grid), checked against PROJ's EPSG database.
+
+    Raises a :class:`~worksite_engine.site.errors.CrsError` with a sentence for an unknown code, a
+    geographic or Pseudo-Mercator CRS, or a unit the planner does not read.
+    """
+    if spec is None:
+        return UNREFERENCED_SITE
+    checked = spec if isinstance(spec, SiteCrsSpec) else SiteCrsSpec.model_validate(spec)
+    return SiteCrs(
+        epsg=checked.epsg,
+        origin_easting_m=checked.origin_easting_m,
+        origin_northing_m=checked.origin_northing_m,
+        rotation_deg=checked.rotation_deg,
+    )
 
 
 def summarize_terrain_upload(

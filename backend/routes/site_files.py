@@ -26,6 +26,10 @@ from backend.orm import SiteFile
 from worksite_engine import api
 
 router = APIRouter(prefix="/sites/{site_id}", tags=["site files"])
+CRS_DESCRIPTION = (
+    "where the file declares no CRS: its CRS (EPSG:32632, ...), or 'site' if it is in site coordinates; "
+    "it is transformed into the site's CRS"
+)
 UPLOAD_ERRORS: dict[int | str, dict[str, Any]] = {
     **WRITE_ERRORS,
     413: {"description": "the file is larger than the service's upload limit"},
@@ -110,6 +114,7 @@ def upload_terrain(
         str | None, Form(description="where the file does not say: meter, foot, USSurveyFoot")
     ] = None,
     datum_m: Annotated[float | None, Form(allow_inf_nan=False, description="volume datum (default: lowest)")] = None,
+    crs: Annotated[str | None, Form(description=CRS_DESCRIPTION)] = None,
 ) -> SiteFilePublic:
     site = visible_site(session, caller, site_id)
     require_write(caller)
@@ -122,6 +127,8 @@ def upload_terrain(
         nodata=nodata,
         linear_unit=linear_unit,
         datum_m=datum_m,
+        crs=crs,
+        site_crs=api.site_crs(site.crs),
     )
     return file_public(_store(session, FileStore(settings.upload_dir), site.id, "terrain", filename, data, summary))
 
@@ -148,6 +155,7 @@ def upload_material_map(
     class_mapping: Annotated[
         str | None, Form(description='GeoJSON: JSON object from file values to soil classes, e.g. {"t": "silty_sand"}')
     ] = None,
+    crs: Annotated[str | None, Form(description=CRS_DESCRIPTION)] = None,
 ) -> SiteFilePublic:
     site = visible_site(session, caller, site_id)
     require_write(caller)
@@ -175,6 +183,8 @@ def upload_material_map(
         class_property=class_property,
         class_mapping=mapping,
         terrain_summary=_latest_terrain_summary(session, site.id),
+        crs=crs,
+        site_crs=api.site_crs(site.crs),
     )
     return file_public(_store(session, FileStore(settings.upload_dir), site.id, "materials", filename, data, summary))
 

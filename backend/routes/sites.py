@@ -6,11 +6,12 @@ from fastapi import APIRouter, status
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
-from api_schemas.site_resource import SiteCreate, SitePublic, SitesPublic
+from api_schemas.site_resource import SiteCreate, SiteCrsSpec, SitePublic, SitesPublic
 from backend.access import visible_site
 from backend.dependencies import CallerDep, RowId, SessionDep, require_write
 from backend.errors import COMMON_ERRORS, WRITE_ERRORS
 from backend.orm import Site, SiteFile
+from worksite_engine import api
 
 router = APIRouter(prefix="/sites", tags=["sites"])
 
@@ -27,6 +28,8 @@ def site_public(session: Session, site: Site) -> SitePublic:
         origin_y_m=site.origin_y_m,
         origin_elevation_m=site.origin_elevation_m,
         notes=site.notes,
+        crs=SiteCrsSpec.model_validate(site.crs) if site.crs is not None else None,
+        crs_description=api.site_crs(site.crs).describe(),
         created_at=site.created_at,
         terrain_file_id=_latest_file(session, site.id, "terrain"),
         material_file_id=_latest_file(session, site.id, "materials"),
@@ -51,6 +54,7 @@ def list_sites(session: SessionDep, caller: CallerDep) -> SitesPublic:
 )
 def create_site(body: SiteCreate, session: SessionDep, caller: CallerDep) -> SitePublic:
     require_write(caller)
+    api.site_crs(body.crs)  # refuses an unknown or unusable CRS (422) before anything is stored
     site = Site(**body.model_dump(), owner_key_id=caller.key_id)
     session.add(site)
     session.commit()

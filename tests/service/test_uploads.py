@@ -17,8 +17,9 @@ US_SURVEY_FOOT_M = 1200.0 / 3937.0
 FOOT_M = 0.3048
 
 
-def _site(service: Service, name: str = "uploads") -> int:
-    return int(service.post("/api/v1/sites", json={"name": name}).json()["id"])
+def _site(service: Service, name: str = "uploads", epsg: int | None = None) -> int:
+    body: dict[str, object] = {"name": name} if epsg is None else {"name": name, "crs": {"epsg": epsg}}
+    return int(service.post("/api/v1/sites", json=body).json()["id"])
 
 
 def _upload(service: Service, site_id: int, kind: str, name: str, data: bytes, **form: str) -> object:
@@ -71,19 +72,24 @@ def test_dem_grids_honour_their_nodata(service: Service) -> None:
     assert summary["planimetric_area_m2"] == pytest.approx(9792.0)
     assert summary["elevation_min_m"] == pytest.approx(1680.779, abs=5e-4)
     assert summary["elevation_max_m"] == pytest.approx(1725.433, abs=5e-4)
-    tif = _upload(
-        service, site, "terrain", "raster.tif", (TERRAIN_DIR / "heremaps_tin-terrain_valid_raster.tif").read_bytes()
-    )
+    raster = (TERRAIN_DIR / "heremaps_tin-terrain_valid_raster.tif").read_bytes()
+    # The GeoTIFF declares EPSG:3857; a site without a CRS cannot place it, and says so.
+    refused = _upload(service, site, "terrain", "raster.tif", raster)
+    assert refused.status_code == 422 and refused.json()["field"] == "crs"
+    assert "no coordinate reference system" in refused.json()["detail"]
+    utm_site = _site(service, "San Francisco", epsg=32610)
+    tif = _upload(service, utm_site, "terrain", "raster.tif", raster)
     assert tif.status_code == 201, tif.text
     summary = tif.json()["summary"]
-    # README: 7,030 valid and 970 NoData cells; z 26.579-44.073 (mean 35.235); about 67,400 m^2 on the ground.
-    assert (summary["valid_cell_count"], summary["nodata_cell_count"]) == (7030, 970)
-    assert summary["elevation_mean_m"] == pytest.approx(35.235, abs=5e-4)
+    # README: z 26.579-44.073 (mean 35.235); about 67,400 m^2 on the ground. Resampled onto UTM 10N.
+    assert summary["crs"] == "EPSG:3857 (WGS 84 / Pseudo-Mercator)"
+    assert summary["site_crs"].startswith("EPSG:32610 (WGS 84 / UTM zone 10N)")
+    assert summary["elevation_mean_m"] == pytest.approx(35.235, abs=0.05)
     assert summary["planimetric_area_m2"] == pytest.approx(67_400, rel=0.005)
 
 
 def test_geojson_material_polygons_with_a_class_mapping(service: Service) -> None:
-    site = _site(service)
+    site = _site(service, "Bangor", epsg=5070)  # NAD83 / Conus Albers: equal-area, so grid areas are ground areas
     mapping = '{"t": "silty_sand", "m": "lean_clay", "s": "fat_clay", "ge": "gravel", "wa": null}'
     response = _upload(
         service,
