@@ -183,3 +183,19 @@ def test_a_declared_crs_on_a_site_without_one_is_refused() -> None:
 def test_a_height_grid_takes_no_crs() -> None:
     with pytest.raises(Exception, match=r"does not use crs"):
         parse_terrain("grid.csv", b"1,2\n3,4\n", cell_size_m=1.0, crs="EPSG:32632")
+
+
+def test_an_ascii_grid_in_the_site_s_own_crs_keeps_its_cells(read_sample: Callable[[str], bytes]) -> None:
+    # README: no .prj, UTM 13N inferred; on a NAD83 / UTM 13N site, the upload's crs says so.
+    data = read_sample("landlab_west_bijou_gully.asc")
+    surface = parse_terrain("gully.asc", data, crs="EPSG:26913", site_crs=SiteCrs(26913))
+    summary = summarize(surface)
+    assert surface.crs == "EPSG:26913 (NAD83 / UTM zone 13N)"
+    # README: 43 x 89 grid at 3 m, 1,088 valid cells (9,792 m^2), xllcorner 559705, yllcorner 4380220.
+    assert (summary.valid_cell_count, summary.nodata_cell_count) == (1_088, 2_739)
+    assert (summary.min_x_m, summary.min_y_m, surface.cell_size_m) == (559_705.0, 4_380_220.0, 3.0)
+    # On a local grid turned by 45 degrees the cells are resampled; the valid area stays within 2 %.
+    site = SiteCrs(26913, origin_easting_m=559_705.0, origin_northing_m=4_380_220.0, rotation_deg=45.0)
+    turned = summarize(parse_terrain("gully.asc", data, crs="EPSG:26913", site_crs=site))
+    assert turned.planimetric_area_m2 == pytest.approx(9_792.0, rel=0.02)
+    assert turned.elevation_mean_m == pytest.approx(summary.elevation_mean_m, abs=0.1)
