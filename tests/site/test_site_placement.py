@@ -194,8 +194,9 @@ def test_an_ascii_grid_in_the_site_s_own_crs_keeps_its_cells(read_sample: Callab
     # README: 43 x 89 grid at 3 m, 1,088 valid cells (9,792 m^2), xllcorner 559705, yllcorner 4380220.
     assert (summary.valid_cell_count, summary.nodata_cell_count) == (1_088, 2_739)
     assert (summary.min_x_m, summary.min_y_m, surface.cell_size_m) == (559_705.0, 4_380_220.0, 3.0)
-    # On a local grid turned by 45 degrees the cells are resampled; the valid area stays within 2 %.
+    # On a local grid turned by 45 degrees the cells are resampled; the valid area stays within 1 %
+    # (0.4 % here: the watershed is narrow, so much of it lies along its outline).
     site = SiteCrs(26913, origin_easting_m=559_705.0, origin_northing_m=4_380_220.0, rotation_deg=45.0)
     turned = summarize(parse_terrain("gully.asc", data, crs="EPSG:26913", site_crs=site))
-    assert turned.planimetric_area_m2 == pytest.approx(9_792.0, rel=0.02)
+    assert turned.planimetric_area_m2 == pytest.approx(9_792.0, rel=0.01)
     assert turned.elevation_mean_m == pytest.approx(summary.elevation_mean_m, abs=0.1)
