@@ -72,6 +72,9 @@ def test_a_local_grid_is_shifted_and_turned_clockwise() -> None:
         (lambda: SiteCrs(99999), r"EPSG:99999 is not a coordinate reference system the planner knows"),
         (lambda: SiteCrs(4326), r"EPSG:4326 \(WGS 84\) is geographic \(longitude/latitude in degrees\)"),
         (lambda: SiteCrs(3857), r"web-map Pseudo-Mercator\) cannot be a site's CRS"),
+        (lambda: SiteCrs(4978), r"EPSG:4978 \(WGS 84\) is not a projected map grid"),
+        (lambda: SiteCrs(7405), r"is a compound CRS .*give the code of its horizontal CRS"),
+        (lambda: SiteCrs(2065), r"has axes pointing south and west, not east and north"),
         (lambda: SiteCrs(None, origin_easting_m=10.0), r"origin and rotation are on a base CRS; give its EPSG code"),
         (lambda: SiteCrs(32632, rotation_deg=float("nan")), r"must be finite numbers"),
         (lambda: parse_crs("EPSG:326320", what="The upload's crs"), r"^The upload's crs is 'EPSG:326320', which is"),
@@ -82,6 +85,12 @@ def test_unusable_crs_are_refused_with_a_sentence(make: object, words: str) -> N
         make()  # type: ignore[operator]
     assert isinstance(caught.value, SiteFileError)
     assert str(caught.value).endswith(".")
+
+
+def test_a_northing_first_crs_is_a_site_crs_with_x_east() -> None:
+    # EPSG:3035 (LAEA Europe) lists northing first; its natural origin 52 N 10 E is at E 4,321,000, N 3,210,000.
+    x_m, y_m = _forward("EPSG:4258", SiteCrs(3035), 10.0, 52.0)
+    assert (x_m, y_m) == pytest.approx((4_321_000.0, 3_210_000.0), abs=1e-6)
 
 
 def test_unreferenced_site_describes_itself() -> None:

@@ -122,6 +122,19 @@ class SiteCrs:
                 "metres or feet, such as the site's UTM zone or state plane.",
                 field="crs",
             )
+        if crs.is_compound:
+            raise CrsError(
+                f"EPSG:{self.epsg} ({crs.name}) is a compound CRS (a map grid with heights); give the code of its "
+                "horizontal CRS: heights are read as the files give them, and vertical datums are not transformed.",
+                field="crs",
+            )
+        directions = sorted(axis.direction.lower() for axis in crs.axis_info[:2])
+        if directions != ["east", "north"]:
+            raise CrsError(
+                f"EPSG:{self.epsg} ({crs.name}) has axes pointing {' and '.join(directions)}, not east and north, so "
+                "site x and y cannot be its coordinates; use a CRS with east and north axes (for Krovak, EPSG:5514).",
+                field="crs",
+            )
         axis_metres_per_unit(crs, what=f"The site's CRS EPSG:{self.epsg}")
 
     @property
@@ -129,11 +142,8 @@ class SiteCrs:
         """``"unreferenced"``, ``"projected"`` or ``"local_grid"``."""
         if self.epsg is None:
             return "unreferenced"
-        return (
-            "projected"
-            if (self.origin_easting_m, self.origin_northing_m, self.rotation_deg) == (0, 0, 0)
-            else ("local_grid")
-        )
+        is_plain = (self.origin_easting_m, self.origin_northing_m, self.rotation_deg) == (0.0, 0.0, 0.0)
+        return "projected" if is_plain else "local_grid"
 
     @cached_property
     def base_crs(self) -> CRS:
