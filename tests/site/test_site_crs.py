@@ -21,6 +21,7 @@ import pytest
 
 from worksite_engine.site.errors import CrsError, SiteFileError
 from worksite_engine.site.site_crs import SiteCrs, SiteTransform, parse_crs
+from worksite_engine.site.site_placement import Placement, resolve_source_crs
 
 M_PER_US_SURVEY_FOOT = 1200.0 / 3937.0  # exact, written out so the test does not rest on the code's constant
 CENTIMETRE_M = 0.01
@@ -96,3 +97,17 @@ def test_a_northing_first_crs_is_a_site_crs_with_x_east() -> None:
 def test_unreferenced_site_describes_itself() -> None:
     assert SiteCrs().kind == "unreferenced"
     assert "no geodetic reference" in SiteCrs().describe()
+
+
+def test_a_compound_source_is_placed_by_its_horizontal_part_and_a_vertical_one_is_refused() -> None:
+    # EPSG:7405 is British National Grid + ODN height: x, y are EPSG:27700's, heights are left as given.
+    source = resolve_source_crs(Placement(SiteCrs(27700)), "EPSG:7405", label="The LandXML file")
+    assert source.transform is not None and source.transform.is_similarity
+    assert "vertical datums are not transformed" in source.note
+    with pytest.raises(CrsError, match=r"EPSG:5773 \(EGM96 height\) gives no map position"):
+        resolve_source_crs(Placement(SiteCrs(27700)), "EPSG:5773", label="The LandXML file")
+
+
+def test_crs_site_is_refused_for_a_file_that_declares_a_crs() -> None:
+    with pytest.raises(CrsError, match=r"declares EPSG:32632 .* but the upload says its coordinates are site"):
+        resolve_source_crs(Placement(SiteCrs(32632), "site"), "EPSG:32632", label="The GeoTIFF")

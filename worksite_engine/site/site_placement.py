@@ -137,8 +137,26 @@ def resolve_source_crs(
             f"local grid), so it cannot be placed; give the site a CRS (an EPSG code, or a local grid on one){remedy}.",
             field="crs",
         )
+    source, horizontal_note = _horizontal(source, label)
     transform = SiteTransform(source, placement.site)
-    return SourceCrs(transform, f"{how}. {transform.describe()}")
+    return SourceCrs(transform, f"{how}.{horizontal_note} {transform.describe()}")
+
+
+def _horizontal(source: CRS, label: str) -> tuple[CRS, str]:
+    """The horizontal part of a compound CRS (heights are not transformed); refuses a CRS with no map position."""
+    if source.is_compound:
+        horizontal = source.sub_crs_list[0]
+        return (
+            horizontal,
+            f" Its heights were read as given (vertical datums are not transformed); x, y are {horizontal.name}.",
+        )
+    if not (source.is_projected or source.is_geographic):
+        raise CrsError(
+            f"{label}'s CRS {crs_label(source)} gives no map position (it is vertical, geocentric or engineering); "
+            "give the CRS of its eastings and northings, or longitudes and latitudes, in the upload's crs.",
+            field="crs",
+        )
+    return source, ""
 
 
 def place_terrain(surface: TerrainSurface, source: SourceCrs, label: str) -> TerrainSurface:
