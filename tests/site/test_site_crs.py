@@ -111,3 +111,9 @@ def test_a_compound_source_is_placed_by_its_horizontal_part_and_a_vertical_one_i
 def test_crs_site_is_refused_for_a_file_that_declares_a_crs() -> None:
     with pytest.raises(CrsError, match=r"declares EPSG:32632 .* but the upload says its coordinates are site"):
         resolve_source_crs(Placement(SiteCrs(32632), "site"), "EPSG:32632", label="The GeoTIFF")
+
+
+def test_a_source_proj_cannot_reach_the_site_from_is_refused() -> None:
+    mars = SiteTransform(parse_crs("IAU_2015:49900", what="The upload's crs"), SiteCrs(32632))
+    with pytest.raises(CrsError, match=r"PROJ knows no way from IAU_2015:49900"):
+        mars.forward(np.array([9.0]), np.array([48.0]))

@@ -85,6 +85,8 @@ def place_grid(grid: SourceGrid, transform: SiteTransform | None, m_per_unit: fl
 def _resampled(grid: SourceGrid, transform: SiteTransform, label: str) -> PlacedGrid:
     nrows, ncols = grid.elevation_m.shape
     cell_m = _ground_cell_size_m(grid, transform)
+    if not (math.isfinite(cell_m) and cell_m > 0.0):
+        raise TerrainFileError(f"{label}'s cells have no size once transformed into the site's CRS; check its CRS.")
     # The outline of the raster's cell centres, transformed, bounds the target grid.
     cols = np.arange(ncols, dtype=np.float64)
     rows = np.arange(nrows, dtype=np.float64)

@@ -27,7 +27,7 @@ import numpy as np
 import pyproj
 from numpy.typing import NDArray
 from pyproj import CRS, Transformer
-from pyproj.exceptions import CRSError
+from pyproj.exceptions import CRSError, ProjError
 
 from worksite_engine.site.errors import CrsError, TerrainFileError
 from worksite_engine.site.linear_units import metres_per_unit
@@ -207,7 +207,14 @@ class SiteTransform:
 
     @cached_property
     def _forward(self) -> Transformer:
-        return Transformer.from_crs(self.source, self.site.base_crs, always_xy=True)
+        try:
+            return Transformer.from_crs(self.source, self.site.base_crs, always_xy=True)
+        except ProjError:
+            raise CrsError(
+                f"PROJ knows no way from {crs_label(self.source)} to the site's {crs_label(self.site.base_crs)} "
+                "(another body or an engineering datum?); check the file's CRS.",
+                field="crs",
+            ) from None
 
     @cached_property
     def _base_m_per_unit(self) -> float:
