@@ -117,3 +117,14 @@ def test_a_source_proj_cannot_reach_the_site_from_is_refused() -> None:
     mars = SiteTransform(parse_crs("IAU_2015:49900", what="The upload's crs"), SiteCrs(32632))
     with pytest.raises(CrsError, match=r"PROJ knows no way from IAU_2015:49900"):
         mars.forward(np.array([9.0]), np.array([48.0]))
+
+
+def test_a_declared_crs_proj_cannot_read_gives_way_to_the_upload_s() -> None:
+    with pytest.raises(
+        CrsError, match=r"declared CRS is 'Bridgeton site grid', which is not .* Or give the file's CRS"
+    ):
+        resolve_source_crs(Placement(SiteCrs(32632)), "Bridgeton site grid", label="The LandXML file")
+    source = resolve_source_crs(
+        Placement(SiteCrs(32632), "EPSG:32632"), "Bridgeton site grid", label="The LandXML file"
+    )
+    assert source.transform is not None and "declares a CRS PROJ cannot read" in source.note

@@ -84,7 +84,9 @@ class _LandXmlReader:
             self.crs_seen = True
             epsg = (attrs.get("epsgCode") or "").strip()
             wkt = (attrs.get("ogcWktCode") or "").strip()
-            self.crs = f"EPSG:{epsg}" if epsg else wkt or None
+            if epsg and not epsg.upper().startswith("EPSG:"):
+                epsg = f"EPSG:{epsg}"
+            self.crs = epsg or wkt or None
             self.crs_name = attrs.get("name") or attrs.get("desc") or attrs.get("horizontalDatum")
         elif local == "Surface" and parent == "Surfaces":
             name_attr = attrs.get("name", f"surface {len(self.surface_names) + 1}")

@@ -87,8 +87,8 @@ def resolve_source_crs(
     """
     requested = placement.requested_crs.strip() if placement.requested_crs else None
     site_coordinates = requested is not None and requested.lower() == SITE_COORDINATES
-    declared_crs = parse_crs(declared, what=f"{label}'s declared CRS", field=None) if declared else None
     requested_crs = None if requested is None or site_coordinates else parse_crs(requested, what="The upload's crs")
+    declared_crs, unreadable_note = _declared(declared, label, requested_crs)
     if declared_crs is not None and site_coordinates:
         raise CrsError(
             f"{label} declares {crs_label(declared_crs)}, but the upload says its coordinates are site coordinates; "
@@ -109,7 +109,8 @@ def resolve_source_crs(
     if declared_crs is not None:
         how = f"{label} declares {crs_label(declared_crs)}"
     elif requested_crs is not None:
-        how = f"{label} declares no CRS; read in {crs_label(requested_crs)}, as the upload says"
+        how = unreadable_note or f"{label} declares no CRS"
+        how += f"; read in {crs_label(requested_crs)}, as the upload says"
     elif default is not None and not site_coordinates:
         source = parse_crs(default, what="The format's default CRS", field=None)
         how = f"{label} declares no CRS, so it is in {crs_label(source)} (the format's default)"
@@ -140,6 +141,19 @@ def resolve_source_crs(
     source, horizontal_note = _horizontal(source, label)
     transform = SiteTransform(source, placement.site)
     return SourceCrs(transform, f"{how}.{horizontal_note} {transform.describe()}")
+
+
+def _declared(declared: str | None, label: str, requested: CRS | None) -> tuple[CRS | None, str | None]:
+    """The file's declared CRS, or None; a declaration PROJ cannot read gives way to the upload's crs, if any."""
+    if not declared:
+        return None, None
+    try:
+        return parse_crs(declared, what=f"{label}'s declared CRS", field=None), None
+    except CrsError as error:
+        if requested is None:
+            raise CrsError(f"{error} Or give the file's CRS in the upload's crs.", field="crs") from None
+        shown = declared if len(declared) <= 60 else declared[:57] + "..."
+        return None, f"{label} declares a CRS PROJ cannot read ({shown!r})"
 
 
 def _horizontal(source: CRS, label: str) -> tuple[CRS, str]:
