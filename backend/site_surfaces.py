@@ -10,7 +10,7 @@ from sqlalchemy.orm import Session
 
 from backend.errors import ServiceError
 from backend.file_store import FileStore
-from backend.orm import SiteFile
+from backend.orm import Site, SiteFile
 from worksite_engine import api
 from worksite_engine.site.material_map import MaterialMap
 from worksite_engine.site.terrain_surface import TerrainSurface
@@ -42,9 +42,12 @@ def upload_options(row: SiteFile) -> dict[str, Any]:
     return fallback
 
 
-def load_surface(upload_dir: Path, row: SiteFile) -> TerrainSurface:
-    return api.parse_stored_terrain(row.filename, _bytes(upload_dir, row), upload_options(row))
+def load_surface(upload_dir: Path, row: SiteFile, site: Site) -> TerrainSurface:
+    """The stored terrain or design, placed on the site's CRS as it was at upload."""
+    options = upload_options(row) | {"site_crs": api.site_crs(site.crs)}
+    return api.parse_stored_terrain(row.filename, _bytes(upload_dir, row), options)
 
 
-def load_materials(upload_dir: Path, row: SiteFile) -> MaterialMap:
-    return api.parse_stored_material_map(row.filename, _bytes(upload_dir, row), upload_options(row))
+def load_materials(upload_dir: Path, row: SiteFile, site: Site) -> MaterialMap:
+    options = upload_options(row) | {"site_crs": api.site_crs(site.crs)}
+    return api.parse_stored_material_map(row.filename, _bytes(upload_dir, row), options)

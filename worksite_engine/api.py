@@ -6,7 +6,7 @@ The CLI and (later) the web service call only this module.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import Executor
 from pathlib import Path
 from typing import Any
@@ -17,6 +17,7 @@ from api_schemas.cycle_scenario import CycleScenario, CycleWeights
 from api_schemas.plan_document import PlanDocument
 from api_schemas.plan_request import PlanRequest, SiteFileRef, SitePlanFile
 from api_schemas.scenario import Scenario, ScenarioFileError, Weights, load_scenario_file, parse_scenario
+from api_schemas.site_resource import SiteCrsSpec
 from api_schemas.solution import (
     GearTrialSummary,
     ParetoCurve,
@@ -54,6 +55,7 @@ from worksite_engine.site.cut_fill import (
 from worksite_engine.site.earthwork_volumes import earthwork_balance
 from worksite_engine.site.material_formats import parse_material_map
 from worksite_engine.site.material_map import MaterialMap, check_material_extent, summarize_material
+from worksite_engine.site.site_crs import UNREFERENCED_SITE, SiteCrs
 from worksite_engine.site.terrain_formats import parse_terrain
 from worksite_engine.site.terrain_surface import TerrainSummary, TerrainSurface, summarize
 from worksite_engine.vehicle.commands import CommandTable
@@ -113,6 +115,23 @@ def machines() -> list[MachineParams]:
     return [load_machine(model_id) for model_id in available_machines()]
 
 
+def site_crs(spec: SiteCrsSpec | Mapping[str, Any] | None) -> SiteCrs:
+    """A site's CRS from its wire form (None: an unreferenced local grid), checked against PROJ's EPSG database.
+
+    Raises a :class:`~worksite_engine.site.errors.CrsError` with a sentence for an unknown code, a
+    geographic or Pseudo-Mercator CRS, or a unit the planner does not read.
+    """
+    if spec is None:
+        return UNREFERENCED_SITE
+    checked = spec if isinstance(spec, SiteCrsSpec) else SiteCrsSpec.model_validate(spec)
+    return SiteCrs(
+        epsg=checked.epsg,
+        origin_easting_m=checked.origin_easting_m,
+        origin_northing_m=checked.origin_northing_m,
+        rotation_deg=checked.rotation_deg,
+    )
+
+
 def summarize_terrain_upload(
     filename: str,
     data: bytes,
@@ -122,13 +141,25 @@ def summarize_terrain_upload(
     nodata: float | None = None,
     linear_unit: str | None = None,
     datum_m: float | None = None,
+    crs: str | None = None,
+    site_crs: SiteCrs = UNREFERENCED_SITE,
 ) -> dict[str, Any]:
-    """Parse an uploaded terrain file and describe it (extent, areas, elevations, volume above a datum).
+    """Parse an uploaded terrain file, transform it into the site's CRS and describe it.
 
-    Raises a :class:`~worksite_engine.site.errors.TerrainFileError` naming the line or field at fault.
+    The summary gives the extent, areas, elevations and volume above a datum, ``crs`` (the CRS it was
+    transformed from; None for site coordinates) and ``site_crs`` (what the site's x and y are).
+    Raises a :class:`~worksite_engine.site.errors.TerrainFileError` naming the line or field at fault,
+    or a :class:`~worksite_engine.site.errors.CrsError` for a CRS that is unknown or cannot be placed.
     """
     surface = parse_terrain(
-        filename, data, surface_name=surface_name, cell_size_m=cell_size_m, nodata=nodata, linear_unit=linear_unit
+        filename,
+        data,
+        surface_name=surface_name,
+        cell_size_m=cell_size_m,
+        nodata=nodata,
+        linear_unit=linear_unit,
+        crs=crs,
+        site_crs=site_crs,
     )
     summary: dict[str, Any] = summarize(surface, datum_m).as_dict()
     summary.update(
@@ -136,6 +167,7 @@ def summarize_terrain_upload(
         source_linear_unit=surface.source_linear_unit,
         surface_name=surface.surface_name,
         crs=surface.crs,
+        site_crs=site_crs.describe(),
         notes=list(surface.notes),
     )
     return summary
@@ -202,6 +234,8 @@ def summarize_material_upload(
     class_property: str | None = None,
     class_mapping: dict[str, str | None] | None = None,
     terrain_summary: dict[str, Any] | None = None,
+    crs: str | None = None,
+    site_crs: SiteCrs = UNREFERENCED_SITE,
 ) -> dict[str, Any]:
     """Parse an uploaded material (soil-class) map and give each class's area and share.
 
@@ -216,6 +250,8 @@ def summarize_material_upload(
         y0_m=origin_y_m,
         class_property=class_property,
         class_mapping=class_mapping,
+        crs=crs,
+        site_crs=site_crs,
     )
     terrain = None
     if terrain_summary is not None:
@@ -226,6 +262,7 @@ def summarize_material_upload(
         kind=material.kind,
         source_format=material.source_format,
         crs=material.crs,
+        site_crs=site_crs.describe(),
         notes=list(material.notes),
         class_shares={name: share for name, share in summary["share_by_class"].items() if share > 0.0},
     )

@@ -18,7 +18,7 @@ from sqlalchemy.pool import NullPool
 
 from api_schemas.solution import TransportSolution
 from backend.jobs import job_store
-from backend.orm import Job, Plan, Result, Scenario, SiteFile
+from backend.orm import Job, Plan, Result, Scenario, Site, SiteFile
 from worksite_engine import api
 from worksite_engine.errors import WorksiteInputError
 from worksite_engine.scheduling.shift_plan import PlanCancelledError
@@ -107,7 +107,8 @@ def execute_plan(session: Session, job: Job, upload_dir: Path | None) -> None:
     from backend.site_surfaces import load_materials, load_surface
 
     plan = session.get(Plan, job.plan_id)
-    if plan is None:
+    site = session.get(Site, job.site_id)
+    if plan is None or site is None:
         job_store.finish(session, job.id, "failed", "the plan was deleted before it ran")
         return
     upload_dir = upload_dir or Settings().upload_dir
@@ -131,9 +132,9 @@ def execute_plan(session: Session, job: Job, upload_dir: Path | None) -> None:
     try:
         document = api.plan(
             PlanRequest.model_validate(plan.request),
-            load_surface(upload_dir, files["terrain_file_id"]),
-            load_surface(upload_dir, files["design_file_id"]),
-            load_materials(upload_dir, material_row) if material_row is not None else None,
+            load_surface(upload_dir, files["terrain_file_id"], site),
+            load_surface(upload_dir, files["design_file_id"], site),
+            load_materials(upload_dir, material_row, site) if material_row is not None else None,
             store,
             progress=progress,
         )

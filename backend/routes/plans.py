@@ -98,9 +98,12 @@ def create_plan(
         missing = "terrain" if terrain_row is None else "design surface"
         raise ServiceError(409, f"site {site.id} has no {missing} yet: upload it before asking for a plan")
     material_row = latest_file(session, site.id, "materials")
-    materials = load_materials(settings.upload_dir, material_row) if material_row is not None else None
+    materials = load_materials(settings.upload_dir, material_row, site) if material_row is not None else None
     api.check_plan_request(
-        body, load_surface(settings.upload_dir, terrain_row), load_surface(settings.upload_dir, design_row), materials
+        body,
+        load_surface(settings.upload_dir, terrain_row, site),
+        load_surface(settings.upload_dir, design_row, site),
+        materials,
     )
     plan = Plan(
         site_id=site.id,

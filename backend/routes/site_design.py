@@ -19,7 +19,9 @@ from backend.access import visible_site
 from backend.dependencies import CallerDep, RowId, SessionDep, SettingsDep, require_write
 from backend.errors import COMMON_ERRORS, ServiceError
 from backend.file_store import FileStore
-from backend.routes.site_files import UPLOAD_ERRORS, _read, _store, file_public
+from backend.orm import Site
+from backend.routes.site_files import CRS_DESCRIPTION, UPLOAD_ERRORS, _read, _store, file_public
+from backend.settings import Settings
 from backend.site_surfaces import latest_file, load_materials, load_surface
 from worksite_engine import api
 from worksite_engine.site.cut_fill_export import cut_fill_csv, cut_fill_geotiff
@@ -46,6 +48,7 @@ def upload_design(
     linear_unit: Annotated[
         str | None, Form(description="where the file does not say: meter, foot, USSurveyFoot")
     ] = None,
+    crs: Annotated[str | None, Form(description=CRS_DESCRIPTION)] = None,
 ) -> SiteFilePublic:
     site = visible_site(session, caller, site_id)
     require_write(caller)
@@ -53,7 +56,7 @@ def upload_design(
     terrain_row = latest_file(session, site.id, "terrain")
     if terrain_row is None:
         raise ServiceError(409, f"site {site.id} has no terrain yet: upload the terrain before its design")
-    terrain = load_surface(settings.upload_dir, terrain_row)
+    terrain = load_surface(settings.upload_dir, terrain_row, site)
     options: dict[str, Any] = {
         key: value
         for key, value in {
@@ -61,23 +64,26 @@ def upload_design(
             "cell_size_m": cell_size_m,
             "nodata": nodata,
             "linear_unit": linear_unit,
+            "crs": crs,
         }.items()
         if value is not None
     }
-    summary = api.summarize_design_upload(filename, data, options, terrain)
+    summary = api.summarize_design_upload(filename, data, options | {"site_crs": api.site_crs(site.crs)}, terrain)
     summary["upload_options"] = options
     summary["compared_with_terrain_file_id"] = terrain_row.id
     return file_public(_store(session, FileStore(settings.upload_dir), site.id, "design", filename, data, summary))
 
 
-def _surfaces(session: Session, settings: Any, site_id: int) -> tuple[Any, Any, Any]:
+def _surfaces(session: Session, settings: Settings, site: Site) -> tuple[Any, Any, Any]:
+    site_id = site.id
     terrain_row, design_row = latest_file(session, site_id, "terrain"), latest_file(session, site_id, "design")
     if terrain_row is None or design_row is None:
         missing = "terrain" if terrain_row is None else "design surface"
         raise ServiceError(409, f"site {site_id} has no {missing} yet: upload it to compute cut and fill")
     material_row = latest_file(session, site_id, "materials")
-    materials = load_materials(settings.upload_dir, material_row) if material_row is not None else None
-    return load_surface(settings.upload_dir, terrain_row), load_surface(settings.upload_dir, design_row), materials
+    materials = load_materials(settings.upload_dir, material_row, site) if material_row is not None else None
+    terrain = load_surface(settings.upload_dir, terrain_row, site)
+    return terrain, load_surface(settings.upload_dir, design_row, site), materials
 
 
 @router.get(
@@ -106,7 +112,7 @@ def get_cut_fill(
     format: Annotated[Literal["json", "csv", "geotiff"], Query()] = "json",
 ) -> Response:
     site = visible_site(session, caller, site_id)
-    terrain, design, materials = _surfaces(session, settings, site.id)
+    terrain, design, materials = _surfaces(session, settings, site)
     cut_fill, document = api.cut_fill_report(
         terrain, design, materials, cell_size_m=cell_size_m, tolerance_m=tolerance_m
     )
@@ -119,9 +125,16 @@ def get_cut_fill(
         )
     if format == "geotiff":
         return Response(
-            cut_fill_geotiff(cut_fill, epsg_code=None),
+            cut_fill_geotiff(cut_fill, epsg_code=_projected_epsg(site)),
             media_type="image/tiff",
             headers={"Content-Disposition": f'attachment; filename="{name}.tif"'},
         )
     document["site_id"] = site.id
     return JSONResponse(document)
+
+
+def _projected_epsg(site: Site) -> int | None:
+    """The EPSG code a GeoTIFF can name: the site's own CRS, unless it is a local grid turned or moved on one."""
+    crs = api.site_crs(site.crs)
+    local_grid = crs.origin_easting_m or crs.origin_northing_m or crs.rotation_deg
+    return None if local_grid else crs.epsg
