@@ -1,0 +1,108 @@
+"""A whole shift plan on a generated site with real cycle solves: links, sums, infeasibility, refusals."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from api_schemas.plan_request import PlanRequest
+from worksite_engine import api
+from worksite_engine.scheduling.cycle_costs import MemoryCycleCostStore
+from worksite_engine.scheduling.instance import PlanInputError
+from worksite_engine.site.synthetic_site import Mound, SyntheticSite
+
+# One mound 3 m high; its west toe at x = 40 - (6 + 3 * 1.5) = 29.5 m, facing east.
+SITE = SyntheticSite(80.0, 60.0, (Mound(40.0, 30.0, 6.0, 3.0),))
+TOE_X_M, TOE_Y_M = 29.5, 30.0
+
+
+def request(tonnes: float = 150.0, shift_h: float = 1.0, **shift: float) -> PlanRequest:
+    # The truck 14 m back from the toe and 4 m aside, across the loader's way out (the report's scene).
+    return PlanRequest.model_validate(
+        {
+            "goals": [{"goal_id": "G", "region_id": "C1", "dump_ids": ["T"], "tonnes": tonnes}],
+            "fleet": [{"machine_model": "reference-midsize", "count": 1, "machine_rate_per_h": 90}],
+            "dumps": [
+                {
+                    "dump_id": "T",
+                    "kind": "truck",
+                    "x_m": TOE_X_M - 14.0,
+                    "y_m": TOE_Y_M + 4.0,
+                    "heading_rad": -math.pi / 2,
+                    "truck_count": 3,
+                    "haul_rate_t_per_h": 400,
+                }
+            ],
+            "faces": [{"face_id": "W", "x_m": TOE_X_M, "y_m": TOE_Y_M, "heading_rad": 0.0}],
+            "shift": {"shift_length_h": shift_h, "block_length_h": min(1.0, shift_h), **shift},
+            "options": {"advance_points": 2},
+        }
+    )
+
+
+@pytest.fixture(scope="module")
+def store() -> MemoryCycleCostStore:
+    return MemoryCycleCostStore()
+
+
+@pytest.fixture(scope="module")
+def planned(store):
+    return api.plan(request(), SITE.terrain(), SITE.design(), None, store)
+
+
+def test_every_cycle_links_to_a_verified_optimized_trajectory(planned, store) -> None:
+    assert planned.status == "planned", planned.message
+    assert planned.cycles, "the plan runs cycles"
+    for cycle in planned.cycles:
+        cost = store.get(cycle.trajectory_key)
+        assert cost is not None and cost.ok and cost.solution is not None
+        assert cost.solution["verification"]["passed"]
+        assert cost.solution["trajectory"]["x_m"], "the linked solution carries its trajectory"
+
+
+def test_the_plans_money_and_tonnes_are_the_sums_of_its_rows(planned) -> None:
+    totals = planned.totals
+    assert totals is not None
+    assert totals.tonnes == pytest.approx(sum(c.tonnes for c in planned.cycles))
+    assert totals.cycle_cost == pytest.approx(sum(c.cost for c in planned.cycles))
+    assert totals.cost == pytest.approx(sum(v.cost for v in planned.vehicles))
+    assert totals.tonnes >= 150.0
+    assert planned.goals[0].tonnes_planned >= 150.0
+    assert "control" in planned.fuel_model and planned.fuel_note
+
+
+def test_the_face_advances_and_the_interpolation_is_checked_against_a_direct_solve(planned) -> None:
+    first, last = planned.cycles[0], planned.cycles[-1]
+    assert last.dig_pose.x_m > first.dig_pose.x_m  # the toe moved into the mound as it was dug
+    check = planned.interpolation_check
+    assert check["points"], "a held-out advance point was solved directly"
+    assert check["max_time_error"] <= 0.03 and check["max_fuel_error"] <= 0.03
+
+
+def test_the_simulation_plays_the_plan_and_three_baselines(planned) -> None:
+    policies = {p.policy for p in planned.simulation}
+    assert {"plan", "nearest_face", "shortest_queue", "fixed_assignment"} <= policies
+    simulated = next(p for p in planned.simulation if p.policy == "plan")
+    assert simulated.tonnes >= 0.9 * planned.totals.tonnes
+
+
+def test_a_shift_too_short_is_an_infeasible_plan_with_its_reason(store) -> None:
+    document = api.plan(request(tonnes=600.0, shift_h=0.25), SITE.terrain(), SITE.design(), None, store)
+    assert document.status == "infeasible"
+    assert document.infeasibility is not None
+    assert "shift" in document.infeasibility.sentence or "loader" in document.infeasibility.sentence
+    assert document.cycles == [] and document.totals is None
+
+
+def test_a_goal_larger_than_its_region_is_refused_before_any_solve() -> None:
+    with pytest.raises(PlanInputError, match="cut region C1 holds"):
+        api.check_plan_request(request(tonnes=50_000.0), SITE.terrain(), SITE.design(), None)
+
+
+def test_an_unknown_machine_is_refused_naming_the_known_ones() -> None:
+    bad = PlanRequest.model_validate(
+        {**request().model_dump(), "fleet": [{"machine_model": "tonka", "count": 1, "machine_rate_per_h": 1}]}
+    )
+    with pytest.raises(api.WorksiteInputError, match="tonka"):
+        api.check_plan_request(bad, SITE.terrain(), SITE.design(), None)
