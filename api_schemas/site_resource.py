@@ -49,6 +49,7 @@ class SitePublic(BaseModel):
     created_at: datetime
     terrain_file_id: int | None
     material_file_id: int | None
+    design_file_id: int | None = None
 
 
 class SitesPublic(BaseModel):
@@ -59,7 +60,7 @@ class SitesPublic(BaseModel):
 class SiteFilePublic(BaseModel):
     id: int
     site_id: int
-    kind: Literal["terrain", "materials"]
+    kind: Literal["terrain", "materials", "design"]
     filename: str
     size_bytes: int
     sha256: str

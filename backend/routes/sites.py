@@ -33,6 +33,7 @@ def site_public(session: Session, site: Site) -> SitePublic:
         created_at=site.created_at,
         terrain_file_id=_latest_file(session, site.id, "terrain"),
         material_file_id=_latest_file(session, site.id, "materials"),
+        design_file_id=_latest_file(session, site.id, "design"),
     )
 
 

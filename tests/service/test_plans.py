@@ -1,0 +1,123 @@
+"""Design, cut/fill and shift plans over HTTP, on SQLite and PostgreSQL: the flow, access, bad input."""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+
+import tifffile
+
+from tests.service.conftest import Service
+from worksite_engine.site.synthetic_site import Mound, SyntheticSite, esri_ascii_text
+
+SITE = SyntheticSite(80.0, 60.0, (Mound(40.0, 30.0, 6.0, 3.0),))
+TOE_X_M, TOE_Y_M = 29.5, 30.0
+
+
+def plan_body(tonnes: float = 120.0, machine: str = "reference-midsize") -> dict[str, object]:
+    return {
+        "goals": [{"goal_id": "G", "region_id": "C1", "dump_ids": ["T"], "tonnes": tonnes}],
+        "fleet": [{"machine_model": machine, "count": 1, "machine_rate_per_h": 90}],
+        "dumps": [
+            {
+                "dump_id": "T",
+                "kind": "truck",
+                "x_m": TOE_X_M - 14.0,
+                "y_m": TOE_Y_M + 4.0,
+                "heading_rad": -math.pi / 2,
+                "truck_count": 3,
+                "haul_rate_t_per_h": 400,
+            }
+        ],
+        "faces": [{"face_id": "W", "x_m": TOE_X_M, "y_m": TOE_Y_M, "heading_rad": 0.0}],
+        "shift": {"shift_length_h": 1, "block_length_h": 1},
+        "options": {"advance_points": 2},
+    }
+
+
+def site_with_surfaces(service: Service) -> int:
+    site = service.post("/api/v1/sites", json={"name": "mound"}).json()
+    terrain = service.post(
+        f"/api/v1/sites/{site['id']}/terrain", files={"file": ("terrain.asc", esri_ascii_text(SITE.terrain()))}
+    )
+    assert terrain.status_code == 201, terrain.text
+    design = service.post(
+        f"/api/v1/sites/{site['id']}/design", files={"file": ("design.asc", esri_ascii_text(SITE.design()))}
+    )
+    assert design.status_code == 201, design.text
+    assert abs(design.json()["summary"]["cut_fill"]["cut_bank_m3"] - SITE.mounds[0].volume_m3) < 0.01 * 1281
+    return int(site["id"])
+
+
+def test_site_design_cut_fill_plan_and_downloads(service: Service) -> None:
+    site_id = site_with_surfaces(service)
+    cut_fill = service.get(f"/api/v1/sites/{site_id}/cutfill").json()
+    assert cut_fill["regions"][0]["region_id"] == "C1"
+    assert cut_fill["heatmap"]["row_count"] == 60 and cut_fill["heatmap"]["column_count"] == 80
+    rows = list(csv.DictReader(io.StringIO(service.get(f"/api/v1/sites/{site_id}/cutfill?format=csv").text)))
+    assert len(rows) == 80 * 60
+    tiff = service.get(f"/api/v1/sites/{site_id}/cutfill?format=geotiff")
+    assert tiff.headers["content-type"] == "image/tiff"
+    assert tifffile.imread(io.BytesIO(tiff.content)).shape == (60, 80)
+
+    created = service.post(f"/api/v1/sites/{site_id}/plans", json=plan_body())
+    assert created.status_code == 202, created.text
+    plan = created.json()
+    job = service.wait_for_job(f"/api/v1/jobs/{plan['job_id']}", timeout_s=240)
+    assert job["status"] == "succeeded", job["message"]
+    assert job["plan_id"] == plan["id"] and job["result_url"] == f"/api/v1/plans/{plan['id']}"
+    fetched = service.get(plan["url"]).json()
+    summary = fetched["summary"]
+    assert summary["status"] == "planned" and summary["totals"]["tonnes"] >= 120.0
+    cycles = service.get(f"{plan['url']}/cycles").json()
+    assert cycles["count"] == summary["totals"]["cycle_count"] and "control" in cycles["fuel_model"]
+    first = cycles["data"][0]
+    solution = service.get(f"{plan['url']}/trajectories/{first['trajectory_key']}").json()
+    assert solution["status"] == "optimal" and solution["verification"]["passed"]
+    table = list(csv.DictReader(io.StringIO(service.get(f"{plan['url']}/cycles?format=csv").text)))
+    assert len(table) == cycles["count"] and table[0]["face_id"] == "W"
+    vehicles = service.get(f"{plan['url']}/vehicles").json()
+    vehicle_id = vehicles["data"][0]["vehicle_id"]
+    trajectory = service.get(f"{plan['url']}/vehicles/{vehicle_id}/trajectory").json()
+    assert trajectory["columns"]["t_s"] == sorted(trajectory["columns"]["t_s"])
+    paths = service.get(f"{plan['url']}/paths").json()
+    assert len(paths["features"]) == cycles["count"]
+    listed = service.get(f"/api/v1/sites/{site_id}/plans").json()
+    assert listed["count"] == 1
+
+
+def test_plans_are_invisible_across_sites_and_read_only_for_fleet_keys(service: Service) -> None:
+    site_id = site_with_surfaces(service)
+    other = service.post("/api/v1/sites", json={"name": "elsewhere"}).json()
+    outsider = service.make_key("site_manager", (other["id"],))
+    fleet = service.make_key("fleet", (site_id,))
+    assert service.get(f"/api/v1/sites/{site_id}/cutfill", outsider).status_code == 404
+    assert service.post(f"/api/v1/sites/{site_id}/plans", outsider, json=plan_body()).status_code == 404
+    assert service.post(f"/api/v1/sites/{site_id}/plans", fleet, json=plan_body()).status_code == 403
+    assert service.get(f"/api/v1/sites/{site_id}/cutfill", fleet).status_code == 200
+    assert service.get("/api/v1/plans/999").status_code == 404
+
+
+def test_bad_plan_input_is_refused_with_a_sentence_and_nothing_is_stored(service: Service) -> None:
+    site = service.post("/api/v1/sites", json={"name": "empty"}).json()
+    no_design = service.post(f"/api/v1/sites/{site['id']}/plans", json=plan_body())
+    assert no_design.status_code == 409 and "terrain" in no_design.json()["detail"]
+    site_id = site_with_surfaces(service)
+    too_much = service.post(f"/api/v1/sites/{site_id}/plans", json=plan_body(tonnes=90_000))
+    assert too_much.status_code == 422 and "cut region C1 holds" in too_much.json()["detail"]
+    unknown = service.post(f"/api/v1/sites/{site_id}/plans", json=plan_body(machine="tonka"))
+    assert unknown.status_code == 422 and "tonka" in unknown.json()["detail"]
+    empty_fleet = dict(plan_body(), fleet=[])
+    assert service.post(f"/api/v1/sites/{site_id}/plans", json=empty_fleet).status_code == 422
+    negative = plan_body()
+    negative["fleet"] = [{"machine_model": "reference-midsize", "count": 1, "machine_rate_per_h": -5}]
+    assert service.post(f"/api/v1/sites/{site_id}/plans", json=negative).status_code == 422
+    assert service.get(f"/api/v1/sites/{site_id}/plans").json()["count"] == 0
+    elsewhere = SyntheticSite(50.0, 50.0, (), x0_m=10_000.0, y0_m=10_000.0)
+    design = service.post(
+        f"/api/v1/sites/{site_id}/design", files={"file": ("far.asc", esri_ascii_text(elsewhere.design()))}
+    )
+    assert design.status_code == 422 and "does not overlap the terrain" in design.json()["detail"]
+    files = service.get(f"/api/v1/sites/{site_id}/files").json()
+    assert [f["kind"] for f in files["data"]] == ["terrain", "design"]
