@@ -34,7 +34,7 @@ router = APIRouter(prefix="/sites/{site_id}", tags=["design and cut/fill"])
     response_model=SiteFilePublic,
     status_code=status.HTTP_201_CREATED,
     operation_id="upload_design",
-    responses=UPLOAD_ERRORS,
+    responses={**UPLOAD_ERRORS, 409: {"description": "the site has no terrain yet"}},
 )
 def upload_design(
     site_id: RowId,

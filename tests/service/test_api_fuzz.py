@@ -88,6 +88,9 @@ PATH_EXAMPLES: dict[str, Any] = {
     "scenario_id": 1,
     "job_id": 1,
     "machine_id": "reference-midsize",
+    "plan_id": 1,
+    "vehicle_id": "reference-midsize-1",
+    "key": "0" * 64,
 }
 BODY_EXAMPLES: dict[str, dict[str, Any]] = {
     "create_scenario": REFERENCE_SCENARIO,

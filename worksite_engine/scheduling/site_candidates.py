@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -80,6 +80,8 @@ def prepare_site(
                 f"its cut regions are {known}"
             )
     faces = _faces(request, cut_fill, regions, dumps)
+    # Faces sharing a region share its width: each retreats over its part of the region's front.
+    faces = tuple(replace(f, width_m=f.width_m / sum(g.region_id == f.region_id for g in faces)) for f in faces)
     codes = soil_class_codes_on(cut_fill.grid, materials)
     dig_faces = tuple(
         _dig_face(
