@@ -25,6 +25,9 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+from api_schemas.scenario import load_scenario_file
+from benchmarks.cycle_solve import SCENARIO as REFERENCE_CYCLE
+from benchmarks.cycle_solve import baseline_s as cycle_baseline_s
 from benchmarks.planning_site import SHIFT_H, planning_request, planning_site, with_goals_at
 from worksite_engine import api
 from worksite_engine.scheduling.cycle_costs import DirectoryCycleCostStore
@@ -33,22 +36,8 @@ ALLOCATION_TARGET_S, GAP_TARGET, PRODUCTION_TARGET = 10.0, 0.01, 0.97
 
 
 def baseline_s() -> float:
-    """10,000 numeric evaluations of the reference cycle model's dynamics."""
-    import numpy as np
-
-    from api_schemas.scenario import load_scenario_file
-    from worksite_engine.optimal_control import loading_cycle
-
-    scenario = load_scenario_file(Path(__file__).resolve().parents[1] / "scenarios" / "cycle_reference.json")
-    problem, _ = loading_cycle._cycle_problem(loading_cycle._problem_key(scenario))
-    model = problem.stages[0].model
-    x = np.ones(model.state_count)
-    u = np.zeros(model.control_count)
-    p = problem.stages[0].parameter_vector(1500.0, ())
-    start = time.perf_counter()
-    for _ in range(10_000):
-        model.dynamics(x, u, p)
-    return time.perf_counter() - start
+    """10,000 numeric evaluations of the reference cycle model's dynamics (the cycle benchmark's baseline)."""
+    return cycle_baseline_s(load_scenario_file(REFERENCE_CYCLE))
 
 
 def main() -> None:
