@@ -97,12 +97,12 @@ class PlanOptions(StrictModel):
     cell_size_m: PositiveFloat = 1.0
     tolerance_m: NonNegativeFloat = 0.05
     # Face advance: cycles solved at this many toe positions from untouched to fully dug, interpolated between.
-    advance_points: int = Field(3, ge=2, le=9)
+    advance_points: int = Field(4, ge=2, le=9)
     # Soil class of faces the material map does not cover (or of every face, when the site has none).
     default_material: str = "gravel"
     # The shift simulation's seed and cycle-time variation (coefficient of variation).
     seed: int = 1
-    cycle_time_cv: float = Field(0.08, ge=0.0, le=0.5)
+    cycle_time_cv: float = Field(0.10, ge=0.0, le=0.5)  # decision #108
 
 
 class PlanRequest(StrictModel):

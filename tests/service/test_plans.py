@@ -85,6 +85,22 @@ def test_site_design_cut_fill_plan_and_downloads(service: Service) -> None:
     assert len(paths["features"]) == cycles["count"]
     listed = service.get(f"/api/v1/sites/{site_id}/plans").json()
     assert listed["count"] == 1
+    other = service.post("/api/v1/sites", json={"name": "another site"}).json()
+    outsider = service.make_key("site_manager", (other["id"],))
+    fleet = service.make_key("fleet", (site_id,))
+    for url in (
+        plan["url"],
+        f"{plan['url']}/vehicles",
+        f"{plan['url']}/cycles",
+        f"{plan['url']}/paths",
+        f"{plan['url']}/trajectories/{first['trajectory_key']}",
+        f"{plan['url']}/vehicles/{vehicle_id}/trajectory",
+        f"/api/v1/sites/{site_id}/plans",
+    ):
+        assert service.get(url, outsider).status_code == 404, url
+        assert service.get(url, fleet).status_code == 200, url  # fleet systems read plans
+    assert service.get(f"{plan['url']}/trajectories/{'0' * 64}").status_code == 404
+    assert service.get(f"{plan['url']}/vehicles/nobody/trajectory").status_code == 404
 
 
 def test_plans_are_invisible_across_sites_and_read_only_for_fleet_keys(service: Service) -> None:
