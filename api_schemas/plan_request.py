@@ -6,14 +6,13 @@ Poses are in site metres, headings in radians from +x (east), counter-clockwise.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Literal
 
 from pydantic import Field, ValidationError, model_validator
 
 from api_schemas.common import NO_NUL_PATTERN, FiniteFloat, NonNegativeFloat, PositiveFloat, StrictModel
-from api_schemas.scenario import ScenarioFileError, describe_validation_error
+from api_schemas.scenario import ScenarioFileError, describe_validation_error, read_json_file
 
 Identifier = str  # ids are short names a site manager types: "north pad", "T1"
 MoistureState = Literal["dry", "moist", "wet", "saturated"]
@@ -135,16 +134,7 @@ class SitePlanFile(PlanRequest):
 
 def load_site_plan_file(path: Path) -> SitePlanFile:
     """Read ``worksite plan --site FILE``; every problem is a ScenarioFileError naming the field."""
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ScenarioFileError(f"cannot read site file {path}: {exc.strerror}") from exc
-    try:
-        document = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise ScenarioFileError(
-            f"{path} is not valid JSON: {exc.msg} at line {exc.lineno}, column {exc.colno}"
-        ) from exc
+    document = read_json_file(path, "site file")
     try:
         return SitePlanFile.model_validate(document)
     except ValidationError as exc:

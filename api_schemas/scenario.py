@@ -141,15 +141,19 @@ def parse_scenario(document: object, source: str = "scenario") -> TransportScena
         raise ScenarioFileError(f"{source} is not a valid scenario:\n{describe_validation_error(exc)}") from exc
 
 
-def load_scenario_file(path: Path) -> TransportScenario | CycleScenario:
+def read_json_file(path: Path, what: str) -> object:
+    """A JSON file's document; an unreadable file or bad JSON is a ScenarioFileError saying where."""
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
-        raise ScenarioFileError(f"cannot read scenario file {path}: {exc.strerror}") from exc
+        raise ScenarioFileError(f"cannot read {what} {path}: {exc.strerror}") from exc
     try:
-        document = json.loads(text)
+        return json.loads(text)
     except json.JSONDecodeError as exc:
         raise ScenarioFileError(
             f"{path} is not valid JSON: {exc.msg} at line {exc.lineno}, column {exc.colno}"
         ) from exc
-    return parse_scenario(document, source=str(path))
+
+
+def load_scenario_file(path: Path) -> TransportScenario | CycleScenario:
+    return parse_scenario(read_json_file(path, "scenario file"), source=str(path))

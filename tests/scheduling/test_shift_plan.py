@@ -2,43 +2,19 @@
 
 from __future__ import annotations
 
-import math
-
 import pytest
 
 from api_schemas.plan_request import PlanRequest
+from tests.scheduling.plan_factories import MOUND_SITE, plan_request_document
 from worksite_engine import api
 from worksite_engine.scheduling.cycle_costs import MemoryCycleCostStore
 from worksite_engine.scheduling.instance import PlanInputError
-from worksite_engine.site.synthetic_site import Mound, SyntheticSite
 
-# One mound 3 m high; its west toe at x = 40 - (6 + 3 * 1.5) = 29.5 m, facing east.
-SITE = SyntheticSite(80.0, 60.0, (Mound(40.0, 30.0, 6.0, 3.0),))
-TOE_X_M, TOE_Y_M = 29.5, 30.0
+SITE = MOUND_SITE
 
 
-def request(tonnes: float = 150.0, shift_h: float = 1.0, **shift: float) -> PlanRequest:
-    # The truck 14 m back from the toe and 4 m aside, across the loader's way out (the report's scene).
-    return PlanRequest.model_validate(
-        {
-            "goals": [{"goal_id": "G", "region_id": "C1", "dump_ids": ["T"], "tonnes": tonnes}],
-            "fleet": [{"machine_model": "reference-midsize", "count": 1, "machine_rate_per_h": 90}],
-            "dumps": [
-                {
-                    "dump_id": "T",
-                    "kind": "truck",
-                    "x_m": TOE_X_M - 14.0,
-                    "y_m": TOE_Y_M + 4.0,
-                    "heading_rad": -math.pi / 2,
-                    "truck_count": 3,
-                    "haul_rate_t_per_h": 400,
-                }
-            ],
-            "faces": [{"face_id": "W", "x_m": TOE_X_M, "y_m": TOE_Y_M, "heading_rad": 0.0}],
-            "shift": {"shift_length_h": shift_h, "block_length_h": min(1.0, shift_h), **shift},
-            "options": {"advance_points": 2},
-        }
-    )
+def request(tonnes: float = 150.0, shift_h: float = 1.0) -> PlanRequest:
+    return PlanRequest.model_validate(plan_request_document(tonnes, shift_h))
 
 
 @pytest.fixture(scope="module")

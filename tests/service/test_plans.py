@@ -4,36 +4,18 @@ from __future__ import annotations
 
 import csv
 import io
-import math
 
 import tifffile
 
+from tests.scheduling.plan_factories import MOUND_SITE, plan_request_document
 from tests.service.conftest import Service
-from worksite_engine.site.synthetic_site import Mound, SyntheticSite, esri_ascii_text
+from worksite_engine.site.synthetic_site import SyntheticSite, esri_ascii_text
 
-SITE = SyntheticSite(80.0, 60.0, (Mound(40.0, 30.0, 6.0, 3.0),))
-TOE_X_M, TOE_Y_M = 29.5, 30.0
+SITE = MOUND_SITE
 
 
 def plan_body(tonnes: float = 120.0, machine: str = "reference-midsize") -> dict[str, object]:
-    return {
-        "goals": [{"goal_id": "G", "region_id": "C1", "dump_ids": ["T"], "tonnes": tonnes}],
-        "fleet": [{"machine_model": machine, "count": 1, "machine_rate_per_h": 90}],
-        "dumps": [
-            {
-                "dump_id": "T",
-                "kind": "truck",
-                "x_m": TOE_X_M - 14.0,
-                "y_m": TOE_Y_M + 4.0,
-                "heading_rad": -math.pi / 2,
-                "truck_count": 3,
-                "haul_rate_t_per_h": 400,
-            }
-        ],
-        "faces": [{"face_id": "W", "x_m": TOE_X_M, "y_m": TOE_Y_M, "heading_rad": 0.0}],
-        "shift": {"shift_length_h": 1, "block_length_h": 1},
-        "options": {"advance_points": 2},
-    }
+    return plan_request_document(tonnes, machine=machine)
 
 
 def site_with_surfaces(service: Service) -> int:
