@@ -143,6 +143,10 @@ def test_one_tin_in_utm_metres_and_state_plane_us_feet_gives_one_area_and_volume
     feet_file = _landxml(points_ft, faces, "USSurveyFoot", f'ogcWktCode="{wkt}"')
     feet = parse_terrain("hill_sp.xml", feet_file, site_crs=site)
     assert feet.crs is not None and "Texas South Central" in feet.crs
+    # NAD83 to WGS 84 is a datum shift; the note names PROJ's operation and its accuracy.
+    assert any(
+        note.startswith("PROJ's operation: Inverse of SPCS83 Texas") and "accuracy" in note for note in feet.notes
+    )
     in_metres, in_feet = summarize(metric, datum_m=20.0), summarize(feet, datum_m=20.0)
     assert in_metres.planimetric_area_m2 == pytest.approx(400.0 * 400.0)  # the site's own CRS: unchanged
     _check_same(in_feet, in_metres.planimetric_area_m2, in_metres.volume_above_datum_m3)

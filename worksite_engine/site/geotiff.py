@@ -137,6 +137,7 @@ def parse_geotiff(
     notes.append(source.note)
     if placed.note:
         notes.append(placed.note)
+    notes.extend(source.operation_notes())
     elevation_m = placed.elevation_m * z_factor
     check_grid(elevation_m, placed.cell_size_m, "The GeoTIFF")
     return TerrainSurface(

@@ -85,6 +85,7 @@ def parse_material_geojson(
         raise MaterialMapError("The GeoJSON holds no feature with a soil class.")
     if source.transform is not None:
         geometries = [_transformed(geometry, source.transform) for geometry in geometries]
+        notes.extend(source.operation_notes())
     geometries = _valid(geometries, kept, notes)
     regions: dict[str, BaseGeometry] = {}
     for class_id in SOIL_CLASS_IDS:

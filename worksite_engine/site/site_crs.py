@@ -227,20 +227,27 @@ class SiteTransform:
             return None
         return axis_metres_per_unit(self.source, what=f"The file's CRS {crs_label(self.source)}")[1]
 
+    @cached_property
+    def is_same_crs(self) -> bool:
+        """True when the source is the site's base CRS: no reprojection, only the site's shift and turn."""
+        return bool(self.source.equals(self.site.base_crs, ignore_axis_order=True))
+
     @property
     def is_similarity(self) -> bool:
         """True when source and site differ only by a unit scale and a shift (no reprojection, no rotation)."""
-        return self.site.rotation_deg == 0.0 and self.source.equals(self.site.base_crs, ignore_axis_order=True)
+        return self.site.rotation_deg == 0.0 and self.is_same_crs
 
     def forward(
         self, x: NDArray[np.float64], y: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Source coordinates -> site x, y in metres; refuses points PROJ cannot transform."""
         x_arr, y_arr = np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
-        if self.is_similarity:
+        if self.is_same_crs:
             base_x, base_y = x_arr * self._base_m_per_unit, y_arr * self._base_m_per_unit
         else:
             east, north = self._forward.transform(x_arr, y_arr)
+            # Kept for operation_note: an inverse transform (resampling) would replace the last used operation.
+            self.__dict__["_forward_operation"] = self._forward.get_last_used_operation()
             base_x = np.asarray(east, dtype=np.float64) * self._base_m_per_unit
             base_y = np.asarray(north, dtype=np.float64) * self._base_m_per_unit
         if not (np.isfinite(base_x).all() and np.isfinite(base_y).all()):
@@ -257,10 +264,23 @@ class SiteTransform:
         """Site x, y in metres -> source coordinates (non-finite where PROJ cannot transform)."""
         base_x, base_y = self.site.to_base_m(np.asarray(x_m, dtype=np.float64), np.asarray(y_m, dtype=np.float64))
         base_x, base_y = base_x / self._base_m_per_unit, base_y / self._base_m_per_unit
-        if self.is_similarity:
+        if self.is_same_crs:
             return base_x, base_y
         x, y = self._forward.transform(base_x, base_y, direction="INVERSE")
         return np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
 
     def describe(self) -> str:
         return f"Transformed into the site's {self.site.describe()} with PROJ {pyproj.proj_version_str}."
+
+    def operation_note(self) -> str | None:
+        """The operation PROJ used (once points have been transformed) and its accuracy; None in the same CRS."""
+        if self.is_same_crs:
+            return None
+        operation = self.__dict__.get("_forward_operation")
+        if operation is None:  # no point transformed yet
+            return None
+        accuracy = f"{operation.accuracy:g} m" if operation.accuracy >= 0.0 else "not known"
+        return (
+            f"PROJ's operation: {operation.description} (accuracy {accuracy}; a datum shift's accuracy moves the "
+            "whole upload, not its areas or volumes)."
+        )

@@ -62,6 +62,11 @@ class SourceCrs:
     def label(self) -> str | None:
         return None if self.transform is None else crs_label(self.transform.source)
 
+    def operation_notes(self) -> list[str]:
+        """After placing: which operation PROJ used, and how accurate it is (nothing for site coordinates)."""
+        note = None if self.transform is None else self.transform.operation_note()
+        return [] if note is None else [note]
+
 
 def resolve_source_crs(
     placement: Placement, declared: str | None, *, label: str, default: str | None = None
@@ -195,6 +200,7 @@ def place_terrain(surface: TerrainSurface, source: SourceCrs, label: str) -> Ter
         vertices = np.array(surface.vertices_m)
         x_m, y_m = transform.forward(vertices[:, 0] / file_m_per_unit, vertices[:, 1] / file_m_per_unit)
         vertices[:, 0], vertices[:, 1] = x_m, y_m
+        notes.extend(source.operation_notes())
         return dataclasses.replace(surface, vertices_m=vertices, crs=source.label, notes=tuple(notes))
     assert surface.elevation_m is not None and surface.cell_size_m is not None
     nrows = surface.elevation_m.shape[0]
@@ -209,6 +215,7 @@ def place_terrain(surface: TerrainSurface, source: SourceCrs, label: str) -> Ter
     placed = place_grid(grid, transform, file_m_per_unit, label)
     if placed.note:
         notes.append(placed.note)
+    notes.extend(source.operation_notes())
     return dataclasses.replace(
         surface,
         elevation_m=placed.elevation_m,
