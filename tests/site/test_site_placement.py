@@ -204,3 +204,12 @@ def test_an_ascii_grid_in_the_site_s_own_crs_keeps_its_cells(read_sample: Callab
     turned = summarize(parse_terrain("gully.asc", data, crs="EPSG:26913", site_crs=site))
     assert turned.planimetric_area_m2 == pytest.approx(9_792.0, rel=0.01)
     assert turned.elevation_mean_m == pytest.approx(summary.elevation_mean_m, abs=0.1)
+
+
+def test_an_upload_outside_the_site_crs_s_area_of_use_is_flagged() -> None:
+    # A pad in Texas (UTM 14N) on a site on UTM 32N (6-12 E): placed, with a note saying where it lies.
+    points_m, faces = _grid_tin(3, 10.0, 270_000.0, 3_290_000.0)
+    wrong = parse_terrain("pad.xml", _landxml(points_m, faces, "meter", 'epsgCode="32614"'), site_crs=SiteCrs(32632))
+    assert any("outside the area the site's EPSG:32632" in note for note in wrong.notes)
+    right = parse_terrain("pad.xml", _landxml(points_m, faces, "meter", 'epsgCode="32614"'), site_crs=SiteCrs(32614))
+    assert not any("outside the area" in note for note in right.notes)

@@ -36,6 +36,7 @@ from worksite_engine.site.linear_units import metres_per_unit
 SITE_COORDINATES = "site"
 _PSEUDO_MERCATOR_CODES = (3857, 3785, 900913, 102100, 102113)
 _UNIT_MATCH_RELATIVE = 1.0e-12
+AREA_OF_USE_MARGIN_DEG = 1.0  # sites just past a zone's edge are common (a UTM zone used 50 km beyond it)
 
 
 def parse_crs(text: str, *, what: str, field: str | None = "crs") -> CRS:
@@ -256,6 +257,8 @@ class SiteTransform:
                 f"{crs_label(self.site.base_crs)} (outside the area either CRS covers); check the file's CRS.",
                 field="crs",
             )
+        if base_x.size:
+            self.__dict__["_base_centre_m"] = (float(np.median(base_x)), float(np.median(base_y)))
         return self.site.from_base_m(base_x, base_y)
 
     def inverse(
@@ -271,6 +274,30 @@ class SiteTransform:
 
     def describe(self) -> str:
         return f"Transformed into the site's {self.site.describe()} with PROJ {pyproj.proj_version_str}."
+
+    def area_of_use_note(self) -> str | None:
+        """A warning when the last transformed points lie outside the site CRS's area of use (a wrong CRS?)."""
+        centre = self.__dict__.get("_base_centre_m")
+        area = self.site.base_crs.area_of_use
+        if centre is None or area is None:
+            return None
+        to_lonlat = Transformer.from_crs(self.site.base_crs, self.site.base_crs.geodetic_crs, always_xy=True)
+        factor = self._base_m_per_unit
+        lon, lat = (float(v) for v in to_lonlat.transform(centre[0] / factor, centre[1] / factor))
+        west, south, east, north = area.bounds
+        margin = AREA_OF_USE_MARGIN_DEG
+        in_lat = south - margin <= lat <= north + margin
+        if west <= east:
+            in_lon = west - margin <= lon <= east + margin
+        else:  # the area crosses the antimeridian
+            in_lon = lon >= west - margin or lon <= east + margin
+        if math.isfinite(lon) and math.isfinite(lat) and in_lat and in_lon:
+            return None
+        return (
+            f"The upload lies at {lat:.3f} deg latitude, {lon:.3f} deg longitude, outside the area the site's "
+            f"{crs_label(self.site.base_crs)} is defined for ({west:g} to {east:g} E, {south:g} to {north:g} N): "
+            "check that the file's CRS is the right one."
+        )
 
     def operation_note(self) -> str | None:
         """The operation PROJ used (once points have been transformed) and its accuracy; None in the same CRS."""

@@ -63,9 +63,12 @@ class SourceCrs:
         return None if self.transform is None else crs_label(self.transform.source)
 
     def operation_notes(self) -> list[str]:
-        """After placing: which operation PROJ used, and how accurate it is (nothing for site coordinates)."""
-        note = None if self.transform is None else self.transform.operation_note()
-        return [] if note is None else [note]
+        """After placing: which operation PROJ used and how accurate it is, and whether the upload lies outside
+        the site CRS's area of use (nothing for site coordinates)."""
+        if self.transform is None:
+            return []
+        notes = (self.transform.operation_note(), self.transform.area_of_use_note())
+        return [note for note in notes if note is not None]
 
 
 def resolve_source_crs(
