@@ -36,6 +36,7 @@ from worksite_engine.site.linear_units import metres_per_unit
 SITE_COORDINATES = "site"
 _PSEUDO_MERCATOR_CODES = (3857, 3785, 900913, 102100, 102113)
 _UNIT_MATCH_RELATIVE = 1.0e-12
+AREA_OF_USE_MARGIN_DEG = 1.0  # sites just past a zone's edge are common (a UTM zone used 50 km beyond it)
 
 
 def parse_crs(text: str, *, what: str, field: str | None = "crs") -> CRS:
@@ -227,20 +228,27 @@ class SiteTransform:
             return None
         return axis_metres_per_unit(self.source, what=f"The file's CRS {crs_label(self.source)}")[1]
 
+    @cached_property
+    def is_same_crs(self) -> bool:
+        """True when the source is the site's base CRS: no reprojection, only the site's shift and turn."""
+        return bool(self.source.equals(self.site.base_crs, ignore_axis_order=True))
+
     @property
     def is_similarity(self) -> bool:
         """True when source and site differ only by a unit scale and a shift (no reprojection, no rotation)."""
-        return self.site.rotation_deg == 0.0 and self.source.equals(self.site.base_crs, ignore_axis_order=True)
+        return self.site.rotation_deg == 0.0 and self.is_same_crs
 
     def forward(
         self, x: NDArray[np.float64], y: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Source coordinates -> site x, y in metres; refuses points PROJ cannot transform."""
         x_arr, y_arr = np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
-        if self.is_similarity:
+        if self.is_same_crs:
             base_x, base_y = x_arr * self._base_m_per_unit, y_arr * self._base_m_per_unit
         else:
             east, north = self._forward.transform(x_arr, y_arr)
+            # Kept for operation_note: an inverse transform (resampling) would replace the last used operation.
+            self.__dict__["_forward_operation"] = self._forward.get_last_used_operation()
             base_x = np.asarray(east, dtype=np.float64) * self._base_m_per_unit
             base_y = np.asarray(north, dtype=np.float64) * self._base_m_per_unit
         if not (np.isfinite(base_x).all() and np.isfinite(base_y).all()):
@@ -249,6 +257,8 @@ class SiteTransform:
                 f"{crs_label(self.site.base_crs)} (outside the area either CRS covers); check the file's CRS.",
                 field="crs",
             )
+        if base_x.size:
+            self.__dict__["_base_centre_m"] = (float(np.median(base_x)), float(np.median(base_y)))
         return self.site.from_base_m(base_x, base_y)
 
     def inverse(
@@ -257,10 +267,47 @@ class SiteTransform:
         """Site x, y in metres -> source coordinates (non-finite where PROJ cannot transform)."""
         base_x, base_y = self.site.to_base_m(np.asarray(x_m, dtype=np.float64), np.asarray(y_m, dtype=np.float64))
         base_x, base_y = base_x / self._base_m_per_unit, base_y / self._base_m_per_unit
-        if self.is_similarity:
+        if self.is_same_crs:
             return base_x, base_y
         x, y = self._forward.transform(base_x, base_y, direction="INVERSE")
         return np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
 
     def describe(self) -> str:
         return f"Transformed into the site's {self.site.describe()} with PROJ {pyproj.proj_version_str}."
+
+    def area_of_use_note(self) -> str | None:
+        """A warning when the last transformed points lie outside the site CRS's area of use (a wrong CRS?)."""
+        centre = self.__dict__.get("_base_centre_m")
+        area = self.site.base_crs.area_of_use
+        if centre is None or area is None:
+            return None
+        to_lonlat = Transformer.from_crs(self.site.base_crs, self.site.base_crs.geodetic_crs, always_xy=True)
+        factor = self._base_m_per_unit
+        lon, lat = (float(v) for v in to_lonlat.transform(centre[0] / factor, centre[1] / factor))
+        west, south, east, north = area.bounds
+        margin = AREA_OF_USE_MARGIN_DEG
+        in_lat = south - margin <= lat <= north + margin
+        if west <= east:
+            in_lon = west - margin <= lon <= east + margin
+        else:  # the area crosses the antimeridian
+            in_lon = lon >= west - margin or lon <= east + margin
+        if math.isfinite(lon) and math.isfinite(lat) and in_lat and in_lon:
+            return None
+        return (
+            f"The upload lies at {lat:.3f} deg latitude, {lon:.3f} deg longitude, outside the area the site's "
+            f"{crs_label(self.site.base_crs)} is defined for ({west:g} to {east:g} E, {south:g} to {north:g} N): "
+            "check that the file's CRS is the right one."
+        )
+
+    def operation_note(self) -> str | None:
+        """The operation PROJ used (once points have been transformed) and its accuracy; None in the same CRS."""
+        if self.is_same_crs:
+            return None
+        operation = self.__dict__.get("_forward_operation")
+        if operation is None:  # no point transformed yet
+            return None
+        accuracy = f"{operation.accuracy:g} m" if operation.accuracy >= 0.0 else "not known"
+        return (
+            f"PROJ's operation: {operation.description} (accuracy {accuracy}; a datum shift's accuracy moves the "
+            "whole upload, not its areas or volumes)."
+        )
