@@ -51,3 +51,10 @@ def load_surface(upload_dir: Path, row: SiteFile, site: Site) -> TerrainSurface:
 def load_materials(upload_dir: Path, row: SiteFile, site: Site) -> MaterialMap:
     options = upload_options(row) | {"site_crs": api.site_crs(site.crs)}
     return api.parse_stored_material_map(row.filename, _bytes(upload_dir, row), options)
+
+
+def projected_epsg(site: Site) -> int | None:
+    """The EPSG code an export can name: the site's own CRS, unless it is a local grid turned or moved on one."""
+    crs = api.site_crs(site.crs)
+    local_grid = crs.origin_easting_m or crs.origin_northing_m or crs.rotation_deg
+    return None if local_grid else crs.epsg

@@ -23,8 +23,8 @@ from backend.access import visible_site
 from backend.auth import Caller
 from backend.dependencies import CallerDep, RowId, RunnerDep, SessionDep, SettingsDep, require_write
 from backend.errors import COMMON_ERRORS, WRITE_ERRORS, ServiceError, not_found
-from backend.orm import CycleCostRow, Job, Plan
-from backend.site_surfaces import latest_file, load_materials, load_surface
+from backend.orm import CycleCostRow, Job, Plan, Site
+from backend.site_surfaces import latest_file, load_materials, load_surface, projected_epsg
 from worksite_engine import api
 from worksite_engine.scheduling.plan_exports import (
     cycle_table_csv,
@@ -196,8 +196,11 @@ def _solutions(session: Session, document: PlanDocument, vehicle_id: str | None 
     },
 )
 def get_plan_paths(plan_id: RowId, session: SessionDep, caller: CallerDep) -> Response:
-    document = _document(visible_plan(session, caller, plan_id))
-    collection = paths_geojson(document, _solutions(session, document))
+    plan = visible_plan(session, caller, plan_id)
+    document = _document(plan)
+    site = session.get(Site, plan.site_id)
+    epsg = projected_epsg(site) if site is not None else None
+    collection = paths_geojson(document, _solutions(session, document), f"EPSG:{epsg}" if epsg else None)
     return Response(json.dumps(collection), media_type="application/geo+json")
 
 

@@ -22,7 +22,7 @@ from backend.file_store import FileStore
 from backend.orm import Site
 from backend.routes.site_files import CRS_DESCRIPTION, UPLOAD_ERRORS, _read, _store, file_public
 from backend.settings import Settings
-from backend.site_surfaces import latest_file, load_materials, load_surface
+from backend.site_surfaces import latest_file, load_materials, load_surface, projected_epsg
 from worksite_engine import api
 from worksite_engine.site.cut_fill_export import cut_fill_csv, cut_fill_geotiff
 
@@ -125,16 +125,9 @@ def get_cut_fill(
         )
     if format == "geotiff":
         return Response(
-            cut_fill_geotiff(cut_fill, epsg_code=_projected_epsg(site)),
+            cut_fill_geotiff(cut_fill, epsg_code=projected_epsg(site)),
             media_type="image/tiff",
             headers={"Content-Disposition": f'attachment; filename="{name}.tif"'},
         )
     document["site_id"] = site.id
     return JSONResponse(document)
-
-
-def _projected_epsg(site: Site) -> int | None:
-    """The EPSG code a GeoTIFF can name: the site's own CRS, unless it is a local grid turned or moved on one."""
-    crs = api.site_crs(site.crs)
-    local_grid = crs.origin_easting_m or crs.origin_northing_m or crs.rotation_deg
-    return None if local_grid else crs.epsg
