@@ -44,12 +44,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=3)
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--cache", type=Path, default=None, help="keep the solved cycles here (default: a temp folder)")
     args = parser.parse_args()
     site = planning_site()
     terrain, design = site.terrain(), site.design()
     base = baseline_s()
     with tempfile.TemporaryDirectory() as folder:
-        store = DirectoryCycleCostStore(Path(folder))
+        store = DirectoryCycleCostStore(args.cache or Path(folder))
         started = time.perf_counter()
         with ProcessPoolExecutor(max_workers=args.workers) as executor:
             first = api.plan(planning_request(goal_t=1.0), terrain, design, None, store, executor=executor)
@@ -76,6 +77,13 @@ def main() -> None:
         f"max time error {100 * (check['max_time_error'] or 0):.2f} %, max fuel error "
         f"{100 * (check['max_fuel_error'] or 0):.2f} % (limit 3 %)"
     )
+    worst = sorted(check["points"], key=lambda r: -max(r["time_error"], r["fuel_error"]))[:3]
+    for row in worst:
+        print(
+            f"  {row['candidate_id']} at {row['removed_bank_m3']:,.0f} m3: time {row['direct_cycle_time_s']:.2f} s "
+            f"direct, {row['interpolated_cycle_time_s']:.2f} s interpolated; fuel {row['direct_fuel_g']:.1f} g "
+            f"direct, {row['interpolated_fuel_g']:.1f} g interpolated"
+        )
     plan_times = [r.timings_s.get("allocation_s", 0.0) + r.timings_s.get("sequencing_s", 0.0) for r in runs]
     median = statistics.median(plan_times)
     verdict = "met" if median <= ALLOCATION_TARGET_S else "MISSED"
