@@ -116,6 +116,9 @@ class CycleScenario(StrictModel):
     moisture: Literal["dry", "moist", "wet", "saturated"] = "moist"
     # "fee": the fundamental earthmoving equation for the material; "constant_15kN": the report's simplification.
     resistance: Literal["fee", "constant_15kN"] = "fee"
+    # The ground's rolling resistance coefficient where the loader drives (wet or soft ground rolls
+    # heavier); null: the machine file's, for a compacted site.
+    rolling_resistance: float | None = Field(None, ge=0.005, le=0.3)
     pile: PileSpec
     dump: DumpPose
     start_engine_speed_rad_s: FiniteFloat = 120.0  # eq. 132

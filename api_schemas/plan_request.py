@@ -86,7 +86,11 @@ class ShiftSpec(StrictModel):
 
 
 class WeatherSpec(StrictModel):
-    """The ground's moisture state after the weather: for every soil class, or per class."""
+    """The ground's moisture state after the weather: for every soil class, or per class.
+
+    ``moisture`` also sets the haul ground's rolling resistance (wet 5 %, saturated 10 %, else the
+    machine's 3 %); a class's own state sets its digging forces and densities.
+    """
 
     moisture: MoistureState = "moist"
     moisture_by_class: dict[str, MoistureState] = Field(default_factory=dict)

@@ -80,3 +80,19 @@ def test_candidate_costs_come_from_verified_solves_and_are_not_solved_twice(cut_
     assert advanced.cycle_time_s > first.cycle_time_s
     again = solve_cycle_costs(scenarios, store, lambda group: pytest.fail("solved again"))
     assert again == costs
+
+
+def test_saturated_ground_rolls_heavier_and_the_cycle_burns_more(cut_fill) -> None:
+    (region,) = connected_regions(cut_fill)
+    face = place_face(cut_fill, region, "W", 40.0 - (6.0 + 3.0 * 1.5), 30.0, 0.0)
+    truck = Pose(face.toe.x_m - 14.0, face.toe.y_m + 4.0, -math.pi / 2)
+    dump = DumpPoint("T1", truck, "truck", truck_count=2, haul_rate_t_per_h=200.0)
+    firm, soft = (
+        cycle_scenario(CandidateSpec(face, dump, "reference-midsize", "gravel", "moist", 0.0, ground))
+        for ground in ("moist", "saturated")
+    )
+    assert firm.rolling_resistance is None and soft.rolling_resistance == pytest.approx(0.10)
+    costs = solve_cycle_costs([firm, soft], MemoryCycleCostStore(), solve_cost_group)
+    on_firm, on_soft = costs[cycle_key(firm)], costs[cycle_key(soft)]
+    assert on_firm.ok and on_soft.ok, (on_firm.message, on_soft.message)
+    assert on_soft.fuel_g > 1.05 * on_firm.fuel_g

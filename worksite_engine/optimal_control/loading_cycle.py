@@ -22,6 +22,7 @@ solves the digging phase alone (eq. 79-91): one stationary stage, minimum fuel, 
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import time
@@ -173,9 +174,18 @@ def layout(scenario: CycleScenario, machine: MachineParams, setting: PileSetting
     )
 
 
+def scenario_machine(scenario: CycleScenario) -> MachineParams:
+    """The scenario's machine, on the scenario's ground (its rolling resistance, where it gives one)."""
+    machine = load_machine(scenario.machine)
+    if scenario.rolling_resistance is None:
+        return machine
+    ground = dataclasses.replace(machine.driveline, rolling_resistance_coefficient=scenario.rolling_resistance)
+    return dataclasses.replace(machine, driveline=ground)
+
+
 def check_cycle_scenario(scenario: CycleScenario) -> tuple[MachineParams, PileSetting, CycleLayout]:
     """Refuse, with a sentence, cycles that are impossible before any solve."""
-    machine = load_machine(scenario.machine)
+    machine = scenario_machine(scenario)
     setting = pile_setting(scenario, machine)
     where = layout(scenario, machine, setting)
     rated = machine.mass.rated_payload_kg
@@ -380,7 +390,7 @@ def _problem_key(scenario: CycleScenario) -> str:
     adding payload re-solves the same built problem.
     """
     fixed = scenario.model_dump(
-        mode="json", include={"machine", "material", "moisture", "resistance", "mesh", "solver"}
+        mode="json", include={"machine", "material", "moisture", "resistance", "rolling_resistance", "mesh", "solver"}
     )
     fixed["pile"] = scenario.pile.profile_spec()
     return json.dumps(fixed, sort_keys=True)
@@ -399,7 +409,7 @@ def _cycle_problem(key: str) -> tuple[MultiStageProblem, ControlModel]:
             "dump": {"x_m": 10.0, "y_m": 0.0, "heading_rad": 0.0},
         }
     )
-    machine = load_machine(scenario.machine)
+    machine = scenario_machine(scenario)
     setting = pile_setting(scenario, machine)
     model = loading_cycle_model(machine, setting)
     settings = SolverSettings(

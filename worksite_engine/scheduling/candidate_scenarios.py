@@ -18,6 +18,11 @@ from worksite_engine.vehicle.params import load_machine
 # their bucket's heaped capacity times a typical density (SAE J818); planning at rated is the fleet
 # tools' default, and the optimizer's dig must then fill it.
 PAYLOAD_SHARE_OF_RATED = 1.0
+# The ground's rolling resistance after the weather (Caterpillar Performance Handbook, "rolling
+# resistance factors": a firm roadway flexing slightly under load about 3 %, a rutted dirt road
+# flexing under load about 5 %, soft, muddy, rutted ground 10-20 %). Dry and moist ground is the
+# machine file's compacted site (3 %); wet ruts; saturated is the soft end, taken at its low 10 %.
+GROUND_ROLLING_RESISTANCE: dict[str, float | None] = {"dry": None, "moist": None, "wet": 0.05, "saturated": 0.10}
 
 
 @dataclass(frozen=True)
@@ -30,6 +35,7 @@ class CandidateSpec:
     material_id: str
     moisture: str
     removed_bank_m3: float = 0.0  # how far the face has advanced when this cycle runs
+    ground_moisture: str = "moist"  # the site's ground after the weather (its rolling resistance)
 
     @property
     def candidate_id(self) -> str:
@@ -51,6 +57,7 @@ def cycle_scenario(spec: CandidateSpec, weights: CycleWeights | None = None) -> 
         payload_kg=spec.payload_kg,
         material=spec.material_id,
         moisture=spec.moisture,  # type: ignore[arg-type]  # checked by the plan request's schema
+        rolling_resistance=GROUND_ROLLING_RESISTANCE[spec.ground_moisture],
         pile=PileSpec(
             profile="polyline",
             x_m=toe.x_m,

@@ -184,7 +184,11 @@ def candidate_specs(request: PlanRequest, prepared: PreparedSite) -> list[Candid
                 continue
             for model in models:
                 for removed in advance_volumes_m3(dig.bank_volume_m3, request.options.advance_points):
-                    specs.append(CandidateSpec(face, dump, model, dig.material_id, dig.moisture, removed))
+                    specs.append(
+                        CandidateSpec(
+                            face, dump, model, dig.material_id, dig.moisture, removed, request.weather.moisture
+                        )
+                    )
     return specs
 
 
