@@ -17,12 +17,15 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+from tests.scheduling.plan_factories import MOUND_SITE, plan_request_document
 from tests.service.conftest import Service, reference_scenario
+from worksite_engine.site.synthetic_site import esri_ascii_text
 
 API = "/api/v1"
 TERRAIN_ASC = b"ncols 3\nnrows 3\nxllcorner 0\nyllcorner 0\ncellsize 1\nNODATA_value -9999\n1 2 3\n2 3 4\n3 4 5\n"
 MATERIAL_CSV = b"sand,sand,gravel\nsand,gravel,gravel\nsand,sand,gravel\n"
 MATERIAL_FORM = {"cell_size_m": "1", "origin_x_m": "0", "origin_y_m": "0"}
+MOUND_TERRAIN, MOUND_DESIGN = esri_ascii_text(MOUND_SITE.terrain()), esri_ascii_text(MOUND_SITE.design())
 ERROR_FIELDS = {"detail", "field", "line"}
 # Fields of sites, files, scenarios, jobs and results: none may appear in a refusal.
 RESOURCE_FIELDS = {
@@ -58,6 +61,9 @@ class SiteWorld:
     scenario_id: int
     job_id: int
     file_id: int
+    plan_id: int = 0
+    vehicle_id: str = ""
+    trajectory_key: str = ""
 
 
 @dataclass
@@ -107,6 +113,18 @@ def build_world(service: Service) -> World:
         finished = service.wait_for_job(f"{API}/jobs/{partial[label]['job_id']}")
         assert finished["status"] == "succeeded", finished
         assert service.get(f"{API}/jobs/{finished['id']}/result").status_code == 200
+    for label in ("A", "B"):  # a finished plan on each site (B's cycles are found solved: same inputs)
+        owner, site_id = keys[OWNER[label]], partial[label]["id"]
+        for kind, text in (("terrain", MOUND_TERRAIN), ("design", MOUND_DESIGN)):
+            upload = service.post(f"{API}/sites/{site_id}/{kind}", key=owner, files={"file": (f"{kind}.asc", text)})
+            assert upload.status_code == 201, upload.text
+        plan = service.post(f"{API}/sites/{site_id}/plans", key=owner, json=plan_request_document())
+        assert plan.status_code == 202, plan.text
+        finished = service.wait_for_job(f"{API}/jobs/{plan.json()['job_id']}", timeout_s=300)
+        assert finished["status"] == "succeeded", finished
+        cycle = service.get(f"{API}/plans/{plan.json()['id']}/cycles").json()["data"][0]
+        partial[label].update(plan_id=plan.json()["id"], vehicle_id=cycle["vehicle_id"])
+        partial[label]["trajectory_key"] = cycle["trajectory_key"]
     keys["fleet_a"] = service.make_key("fleet", (partial["A"]["id"],))
     sites = {label: SiteWorld(label=label, **values) for label, values in partial.items()}
     machines = service.get(f"{API}/machines").json()["data"]
@@ -172,6 +190,13 @@ ROUTES: dict[tuple[str, str], list[Rule]] = {
         Rule("create_site", lambda w, s: (f"{API}/sites", {"json": {"name": "created in the access test"}}), ok=201)
     ],
     ("GET", "/api/v1/sites/{site_id}"): [Rule("read", _no_body(API + "/sites/{s.id}"), verify=_verify_site)],
+    # Before the terrain upload below, which replaces the site's latest terrain with a tiny grid.
+    ("POST", "/api/v1/sites/{site_id}/design"): [
+        Rule("write", lambda w, s: (f"{API}/sites/{s.id}/design", {"files": {"file": ("d.asc", MOUND_DESIGN)}}), 201)
+    ],
+    ("POST", "/api/v1/sites/{site_id}/plans"): [
+        Rule("write", lambda w, s: (f"{API}/sites/{s.id}/plans", {"json": plan_request_document()}), 202)
+    ],
     ("POST", "/api/v1/sites/{site_id}/terrain"): [
         Rule("write", lambda w, s: (f"{API}/sites/{s.id}/terrain", {"files": {"file": ("t.asc", TERRAIN_ASC)}}), 201)
     ],
@@ -219,6 +244,18 @@ ROUTES: dict[tuple[str, str], list[Rule]] = {
     ],
     ("GET", "/api/v1/jobs/{job_id}/result/solution.json"): [
         Rule("read", _no_body(API + "/jobs/{s.job_id}/result/solution.json"), verify=_verify_solution)
+    ],
+    ("GET", "/api/v1/sites/{site_id}/cutfill"): [Rule("read", _no_body(API + "/sites/{s.id}/cutfill"))],
+    ("GET", "/api/v1/sites/{site_id}/plans"): [Rule("read", _no_body(API + "/sites/{s.id}/plans"))],
+    ("GET", "/api/v1/plans/{plan_id}"): [Rule("read", _no_body(API + "/plans/{s.plan_id}"))],
+    ("GET", "/api/v1/plans/{plan_id}/vehicles"): [Rule("read", _no_body(API + "/plans/{s.plan_id}/vehicles"))],
+    ("GET", "/api/v1/plans/{plan_id}/cycles"): [Rule("read", _no_body(API + "/plans/{s.plan_id}/cycles"))],
+    ("GET", "/api/v1/plans/{plan_id}/paths"): [Rule("read", _no_body(API + "/plans/{s.plan_id}/paths"))],
+    ("GET", "/api/v1/plans/{plan_id}/trajectories/{key}"): [
+        Rule("read", _no_body(API + "/plans/{s.plan_id}/trajectories/{s.trajectory_key}"))
+    ],
+    ("GET", "/api/v1/plans/{plan_id}/vehicles/{vehicle_id}/trajectory"): [
+        Rule("read", _no_body(API + "/plans/{s.plan_id}/vehicles/{s.vehicle_id}/trajectory"))
     ],
 }
 
@@ -271,6 +308,7 @@ class Checker:
         for site in w.sites.values():
             state[f"files {site.label}"] = w.admin_get(f"{API}/sites/{site.id}/files")["count"]
             state[f"scenarios {site.label}"] = w.admin_get(f"{API}/sites/{site.id}/scenarios")["count"]
+            state[f"plans {site.label}"] = w.admin_get(f"{API}/sites/{site.id}/plans")["count"]
             state[f"job {site.label}"] = w.admin_get(f"{API}/jobs/{site.job_id}")["status"]
         return state
 
