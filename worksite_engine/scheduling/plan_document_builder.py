@@ -48,9 +48,10 @@ from worksite_engine.site.soil_classes import SOIL_CLASS_IDS
 SECONDS_PER_HOUR = 3600.0
 # What the optimizer's fuel figures leave out, stated on every plan (docs/known-limits.md).
 FUEL_NOTE = (
-    "Cycle fuel is the optimizer's plan on its control model. Replayed on the full-order model "
-    "(worksite evaluate-cycle on the report's reference cycle) a plan burns more than the control model "
-    "prices; see docs/known-limits.md for the measured gap. Relocation moves burn fuel that is not counted."
+    "Cycle fuel is the optimizer's plan on its control model. Replayed on the full-order model, the "
+    "report's reference cycle burns 36 % more than planned (78.1 g against 57.3 g, worksite evaluate-cycle): "
+    "lowering and levelling the bucket, the lift's boom weight and the operator's gear shifts are not priced "
+    "(docs/known-limits.md). Relocation moves burn fuel that is not counted."
 )
 
 
