@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The main job: set up, then start the web service on http://127.0.0.1:8000 over SQLite (data in ./data),
-# with the demo site (the report's scene and its reference scenarios) seeded. Prints the URL and an
-# admin API key. Stop it with Ctrl-C. The CLI (`.venv/bin/worksite optimize ...`) works beside it.
+# with two demo sites seeded: the report's scene with its reference scenarios, and a pad with two spoil
+# mounds whose shift plan for three loaders the local workers make at start (about a minute the first
+# time). Prints the URL and an admin API key. Stop it with Ctrl-C. The CLI works beside it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
