@@ -148,7 +148,9 @@ class PolicyOutcome(BaseModel):
 
 
 class PlanDocument(BaseModel):
-    status: Literal["planned", "infeasible"]
+    # planned; infeasible (the goals cannot be met: the sentence says why); failed (the solver did not
+    # reach a plan within its limits: no plan is given as if it were good).
+    status: Literal["planned", "infeasible", "failed"]
     message: str
     name: str
     currency: str

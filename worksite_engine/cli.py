@@ -220,9 +220,9 @@ def _plan(args: argparse.Namespace) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "plan.json").write_text(document.model_dump_json(indent=1), encoding="utf-8")
     print(f"plan       {document.status}: {document.message}")
-    if document.status != "planned":
+    if document.status != "planned":  # infeasible is an answer (exit 0); failed is the solver's (exit 1)
         print(f"wrote {args.out / 'plan.json'}")
-        return EXIT_OK
+        return EXIT_SOLVE_FAILED if document.status == "failed" else EXIT_OK
     (args.out / "plan_cycles.csv").write_text(cycle_table_csv(document), encoding="utf-8")
     solutions = {}
     for key in {c.trajectory_key for c in document.cycles}:

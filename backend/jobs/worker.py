@@ -146,4 +146,5 @@ def execute_plan(session: Session, job: Job, upload_dir: Path | None) -> None:
         return
     plan.document = document.model_dump(mode="json")
     session.commit()
-    job_store.finish(session, job.id, "succeeded", f"{document.status}: {document.message}")
+    final = "failed" if document.status == "failed" else "succeeded"  # infeasible is a result, not a failure
+    job_store.finish(session, job.id, final, f"{document.status}: {document.message}")

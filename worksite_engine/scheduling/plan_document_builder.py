@@ -90,15 +90,17 @@ def build_plan_document(facts: PlanFacts) -> PlanDocument:
     ]
     bank_per_cycle = {c.candidate_id: c.bank_m3_per_cycle for c in instance.candidates}
     totals = _totals(cycles, vehicles, bank_per_cycle) if allocation.ok else None
-    status = "planned" if allocation.ok else "infeasible"
+    status = "planned" if allocation.ok else "infeasible" if allocation.status == "infeasible" else "failed"
     infeasibility = allocation.infeasibility
     if allocation.ok and totals is not None:
         message = (
             f"{totals.cycle_count} cycles move {totals.tonnes:,.0f} t for {totals.cost:,.0f} {request.shift.currency} "
             f"({totals.fuel_l:,.0f} L of diesel, {totals.co2_kg:,.0f} kg CO2)"
         )
+    elif infeasibility is not None:
+        message = infeasibility.sentence
     else:
-        message = infeasibility.sentence if infeasibility is not None else allocation.message
+        message = f"the allocation did not reach a plan: {allocation.message}"
     return PlanDocument(
         status=status,
         message=message,

@@ -131,8 +131,10 @@ def plan_shift(
     allocation = allocate(instance)
     if allocation.ok:
         planned = planned_volumes_m3(instance, allocation)
-        instance = _instance(request, prepared, vehicles, constraints, tables, spec_of, planned)
-        allocation = allocate(instance)
+        repriced = _instance(request, prepared, vehicles, constraints, tables, spec_of, planned)
+        second = allocate(repriced)
+        if second.ok:  # else the first pass's plan stands, priced over whole faces (conservative)
+            instance, allocation = repriced, second
     timings["allocation_s"] = time.perf_counter() - started
 
     timelines: tuple[VehicleTimeline, ...] = ()
