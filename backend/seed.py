@@ -15,7 +15,7 @@ from backend.file_store import FileStore
 from backend.orm import Job, Plan, Scenario, Site, SiteFile
 from worksite_engine import api
 from worksite_engine.errors import WorksiteInputError
-from worksite_engine.site.terrain_surface import TerrainSurface, summarize
+from worksite_engine.site.terrain_surface import TerrainSurface
 
 DEMO_SITE_NAME = "Demo: the report's loading scene"
 SCENARIO_DIR = Path(__file__).resolve().parents[1] / "scenarios"
@@ -75,12 +75,19 @@ def seed_demo_plan_site(session: Session, upload_dir: Path, plan_dir: Path = DEM
     session.flush()
     store = FileStore(upload_dir)
     rows: dict[str, SiteFile] = {}
+    terrain: TerrainSurface | None = None
     for kind, ref in (("terrain", site_file.terrain), ("design", site_file.design)):
         data = (plan_dir / ref.path).read_bytes()
-        options = {"surface_name": ref.surface_name, "cell_size_m": ref.cell_size_m, "linear_unit": ref.linear_unit}
-        options = {k: v for k, v in options.items() if v is not None}
-        surface = api.parse_stored_terrain(ref.path, data, options)
-        summary: dict[str, Any] = api_summary(surface)
+        given = {"surface_name": ref.surface_name, "cell_size_m": ref.cell_size_m, "linear_unit": ref.linear_unit}
+        options: dict[str, Any] = {k: v for k, v in given.items() if v is not None}
+        # The summaries the upload routes would store: the terrain's, and the design's against it.
+        if terrain is None:
+            summary: dict[str, Any] = api.summarize_terrain_upload(
+                ref.path, data, surface_name=ref.surface_name, cell_size_m=ref.cell_size_m, linear_unit=ref.linear_unit
+            )
+            terrain = api.parse_stored_terrain(ref.path, data, options)
+        else:
+            summary = api.summarize_design_upload(ref.path, data, options, terrain)
         summary["upload_options"] = options
         stored_name = store.new_name(site.id, ref.path)
         store.publish(store.stage(stored_name, data), stored_name)
@@ -108,9 +115,3 @@ def seed_demo_plan_site(session: Session, upload_dir: Path, plan_dir: Path = DEM
     session.add(Job(site_id=site.id, scenario_id=None, plan_id=plan.id))
     session.commit()
     return site, plan
-
-
-def api_summary(surface: TerrainSurface) -> dict[str, Any]:
-    summary: dict[str, Any] = summarize(surface).as_dict()
-    summary.update(source_format=surface.source_format, source_linear_unit=surface.source_linear_unit)
-    return summary

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -58,3 +59,32 @@ def projected_epsg(site: Site) -> int | None:
     crs = api.site_crs(site.crs)
     local_grid = crs.origin_easting_m or crs.origin_northing_m or crs.rotation_deg
     return None if local_grid else crs.epsg
+
+
+@dataclass(frozen=True)
+class SiteInputs:
+    """What cut/fill and planning read: the terrain, design and (optional) material uploads, parsed."""
+
+    terrain_row: SiteFile
+    design_row: SiteFile
+    material_row: SiteFile | None
+    terrain: TerrainSurface
+    design: TerrainSurface
+    materials: MaterialMap | None
+
+
+def load_inputs(
+    upload_dir: Path, site: Site, terrain_row: SiteFile, design_row: SiteFile, material_row: SiteFile | None
+) -> SiteInputs:
+    materials = load_materials(upload_dir, material_row, site) if material_row is not None else None
+    terrain, design = load_surface(upload_dir, terrain_row, site), load_surface(upload_dir, design_row, site)
+    return SiteInputs(terrain_row, design_row, material_row, terrain, design, materials)
+
+
+def latest_inputs(session: Session, upload_dir: Path, site: Site, purpose: str) -> SiteInputs:
+    """The site's latest uploads, parsed; 409 naming the one missing and what it is needed for."""
+    terrain_row, design_row = latest_file(session, site.id, "terrain"), latest_file(session, site.id, "design")
+    if terrain_row is None or design_row is None:
+        missing = "terrain" if terrain_row is None else "design surface"
+        raise ServiceError(409, f"site {site.id} has no {missing} yet: upload it {purpose}")
+    return load_inputs(upload_dir, site, terrain_row, design_row, latest_file(session, site.id, "materials"))

@@ -402,24 +402,21 @@ def solve_cost_group(group: list[tuple[str, dict[str, Any]]]) -> list[dict[str, 
 def read_site_surfaces(site: SitePlanFile, folder: Path) -> tuple[TerrainSurface, TerrainSurface, MaterialMap | None]:
     """The terrain, design and material map a site plan file names (paths relative to ``folder``)."""
 
-    def surface(ref: SiteFileRef) -> TerrainSurface:
+    def read(ref: SiteFileRef) -> tuple[str, bytes]:
         path = folder / ref.path
         try:
-            data = path.read_bytes()
+            return path.name, path.read_bytes()
         except OSError as exc:
             raise PlanInputError(f"cannot read {path}: {exc.strerror}") from exc
+
+    def surface(ref: SiteFileRef) -> TerrainSurface:
         return parse_terrain(
-            path.name, data, surface_name=ref.surface_name, cell_size_m=ref.cell_size_m, linear_unit=ref.linear_unit
+            *read(ref), surface_name=ref.surface_name, cell_size_m=ref.cell_size_m, linear_unit=ref.linear_unit
         )
 
     materials = None
     if site.materials is not None:
-        path = folder / site.materials.path
-        try:
-            data = path.read_bytes()
-        except OSError as exc:
-            raise PlanInputError(f"cannot read {path}: {exc.strerror}") from exc
-        materials = parse_material_map(path.name, data, cell_size_m=site.materials.cell_size_m)
+        materials = parse_material_map(*read(site.materials), cell_size_m=site.materials.cell_size_m)
     return surface(site.terrain), surface(site.design), materials
 
 

@@ -48,6 +48,22 @@ def result_row(job_id: int, solution: TransportSolution) -> Result:
     )
 
 
+class ProgressWriter:
+    """The engine's progress listener for one job: writes to its row (throttled) and hears cancellation."""
+
+    def __init__(self, session: Session, job_id: int) -> None:
+        self._session, self._job_id = session, job_id
+        self._last_write = 0.0
+        self.cancelled = False
+
+    def __call__(self, fraction: float, message: str) -> bool:
+        now = time.monotonic()
+        if now - self._last_write >= PROGRESS_WRITE_INTERVAL_S or fraction >= 1.0:
+            self._last_write = now
+            self.cancelled = job_store.record_progress(self._session, self._job_id, fraction, message)
+        return self.cancelled
+
+
 def execute(session: Session, job_id: int, upload_dir: Path | None = None) -> None:
     job = session.get(Job, job_id)
     if job is not None and job.plan_id is not None:
@@ -56,24 +72,14 @@ def execute(session: Session, job_id: int, upload_dir: Path | None = None) -> No
     scenario_row = session.get(Scenario, job.scenario_id) if job is not None else None
     if job is None or scenario_row is None:
         return
-    last_write = 0.0
-    cancelled = False
-
-    def progress(fraction: float, message: str) -> bool:
-        nonlocal last_write, cancelled
-        now = time.monotonic()
-        if now - last_write >= PROGRESS_WRITE_INTERVAL_S or fraction >= 1.0:
-            last_write = now
-            cancelled = job_store.record_progress(session, job_id, fraction, message)
-        return cancelled
-
+    progress = ProgressWriter(session, job_id)
     try:
         scenario = api.validate_scenario(scenario_row.document)
         solution = api.optimize(scenario, progress=progress)
     except WorksiteInputError as exc:
         job_store.finish(session, job_id, "failed", f"the scenario cannot be planned: {exc}")
         return
-    if cancelled:
+    if progress.cancelled:
         job_store.finish(session, job_id, "cancelled", "cancelled while running")
         return
     result = result_row(job_id, solution)
@@ -104,7 +110,7 @@ def execute_plan(session: Session, job: Job, upload_dir: Path | None) -> None:
     from api_schemas.plan_request import PlanRequest
     from backend.cycle_cost_store import DatabaseCycleCostStore
     from backend.settings import Settings
-    from backend.site_surfaces import load_materials, load_surface
+    from backend.site_surfaces import load_inputs
 
     plan = session.get(Plan, job.plan_id)
     site = session.get(Site, job.site_id)
@@ -112,31 +118,21 @@ def execute_plan(session: Session, job: Job, upload_dir: Path | None) -> None:
         job_store.finish(session, job.id, "failed", "the plan was deleted before it ran")
         return
     upload_dir = upload_dir or Settings().upload_dir
-    last_write = 0.0
-    cancelled = False
-
-    def progress(fraction: float, message: str) -> bool:
-        nonlocal last_write, cancelled
-        now = time.monotonic()
-        if now - last_write >= PROGRESS_WRITE_INTERVAL_S or fraction >= 1.0:
-            last_write = now
-            cancelled = job_store.record_progress(session, job.id, fraction, message)
-        return cancelled
-
-    files = {f: session.get(SiteFile, getattr(plan, f)) for f in ("terrain_file_id", "design_file_id")}
+    terrain_row, design_row = session.get(SiteFile, plan.terrain_file_id), session.get(SiteFile, plan.design_file_id)
     material_row = session.get(SiteFile, plan.material_file_id) if plan.material_file_id is not None else None
-    if files["terrain_file_id"] is None or files["design_file_id"] is None:
+    if terrain_row is None or design_row is None:
         job_store.finish(session, job.id, "failed", "the plan's terrain or design file was deleted before it ran")
         return
+    inputs = load_inputs(upload_dir, site, terrain_row, design_row, material_row)
     store = DatabaseCycleCostStore(sessionmaker(bind=session.get_bind(), expire_on_commit=False))
     try:
         document = api.plan(
             PlanRequest.model_validate(plan.request),
-            load_surface(upload_dir, files["terrain_file_id"], site),
-            load_surface(upload_dir, files["design_file_id"], site),
-            load_materials(upload_dir, material_row, site) if material_row is not None else None,
+            inputs.terrain,
+            inputs.design,
+            inputs.materials,
             store,
-            progress=progress,
+            progress=ProgressWriter(session, job.id),
         )
     except PlanCancelledError:
         job_store.finish(session, job.id, "cancelled", "cancelled while running")

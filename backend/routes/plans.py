@@ -24,7 +24,8 @@ from backend.auth import Caller
 from backend.dependencies import CallerDep, RowId, RunnerDep, SessionDep, SettingsDep, require_write
 from backend.errors import COMMON_ERRORS, WRITE_ERRORS, ServiceError, not_found
 from backend.orm import CycleCostRow, Job, Plan, Site
-from backend.site_surfaces import latest_file, load_materials, load_surface, projected_epsg
+from backend.routes.results import download_slug
+from backend.site_surfaces import latest_inputs, projected_epsg
 from worksite_engine import api
 from worksite_engine.scheduling.plan_exports import (
     cycle_table_csv,
@@ -93,25 +94,15 @@ def create_plan(
 ) -> PlanPublic:
     site = visible_site(session, caller, site_id)
     require_write(caller)
-    terrain_row, design_row = latest_file(session, site.id, "terrain"), latest_file(session, site.id, "design")
-    if terrain_row is None or design_row is None:
-        missing = "terrain" if terrain_row is None else "design surface"
-        raise ServiceError(409, f"site {site.id} has no {missing} yet: upload it before asking for a plan")
-    material_row = latest_file(session, site.id, "materials")
-    materials = load_materials(settings.upload_dir, material_row, site) if material_row is not None else None
-    api.check_plan_request(
-        body,
-        load_surface(settings.upload_dir, terrain_row, site),
-        load_surface(settings.upload_dir, design_row, site),
-        materials,
-    )
+    inputs = latest_inputs(session, settings.upload_dir, site, "before asking for a plan")
+    api.check_plan_request(body, inputs.terrain, inputs.design, inputs.materials)
     plan = Plan(
         site_id=site.id,
         name=body.name,
         request=body.model_dump(mode="json"),
-        terrain_file_id=terrain_row.id,
-        design_file_id=design_row.id,
-        material_file_id=material_row.id if material_row is not None else None,
+        terrain_file_id=inputs.terrain_row.id,
+        design_file_id=inputs.design_row.id,
+        material_file_id=inputs.material_row.id if inputs.material_row is not None else None,
     )
     session.add(plan)
     session.flush()
@@ -224,7 +215,9 @@ def get_vehicle_trajectory(
         return Response(
             vehicle_trajectory_csv(columns),
             media_type="text/csv",
-            headers={"Content-Disposition": f'attachment; filename="plan-{plan_id}-vehicle-{_slug(vehicle_id)}.csv"'},
+            headers={
+                "Content-Disposition": f'attachment; filename="plan-{plan_id}-vehicle-{download_slug(vehicle_id)}.csv"'
+            },
         )
     return JSONResponse({"plan_id": plan_id, "vehicle_id": vehicle_id, "columns": columns})
 
@@ -244,7 +237,3 @@ def get_plan_cycle_solution(plan_id: RowId, key: str, session: SessionDep, calle
     if row is None or not row.document.get("solution"):
         raise not_found(f"solved cycle {key}")
     return JSONResponse(row.document["solution"])
-
-
-def _slug(text: str) -> str:
-    return "".join(ch if ch.isalnum() or ch in "-_" else "-" for ch in text)[:60]

@@ -39,7 +39,7 @@ def _trajectory(result: Result, job: Job) -> bytes:
     return result.trajectory_json
 
 
-def _slug(text: str) -> str:
+def download_slug(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9]+", "-", text).strip("-")[:60] or "unnamed"
 
 
@@ -49,7 +49,7 @@ def _download_name(session: Session, job: Job, result: Result, extension: str) -
     when = result.created_at.astimezone(UTC).strftime("%Y%m%dT%H%M%SZ")
     site_name = site.name if site is not None else f"site-{job.site_id}"
     scenario_name = scenario.name if scenario is not None else f"scenario-{job.scenario_id}"
-    return f"{_slug(site_name)}_{_slug(scenario_name)}_{when}.{extension}"
+    return f"{download_slug(site_name)}_{download_slug(scenario_name)}_{when}.{extension}"
 
 
 @router.get("", response_model=ResultPublic, operation_id="get_result")

@@ -12,17 +12,14 @@ from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, File, Form, Query, Response, UploadFile, status
 from fastapi.responses import JSONResponse
-from sqlalchemy.orm import Session
 
 from api_schemas.site_resource import SiteFilePublic
 from backend.access import visible_site
 from backend.dependencies import CallerDep, RowId, SessionDep, SettingsDep, require_write
 from backend.errors import COMMON_ERRORS, ServiceError
 from backend.file_store import FileStore
-from backend.orm import Site
 from backend.routes.site_files import CRS_DESCRIPTION, UPLOAD_ERRORS, _read, _store, file_public
-from backend.settings import Settings
-from backend.site_surfaces import latest_file, load_materials, load_surface, projected_epsg
+from backend.site_surfaces import latest_file, latest_inputs, load_surface, projected_epsg
 from worksite_engine import api
 from worksite_engine.site.cut_fill_export import cut_fill_csv, cut_fill_geotiff
 
@@ -74,18 +71,6 @@ def upload_design(
     return file_public(_store(session, FileStore(settings.upload_dir), site.id, "design", filename, data, summary))
 
 
-def _surfaces(session: Session, settings: Settings, site: Site) -> tuple[Any, Any, Any]:
-    site_id = site.id
-    terrain_row, design_row = latest_file(session, site_id, "terrain"), latest_file(session, site_id, "design")
-    if terrain_row is None or design_row is None:
-        missing = "terrain" if terrain_row is None else "design surface"
-        raise ServiceError(409, f"site {site_id} has no {missing} yet: upload it to compute cut and fill")
-    material_row = latest_file(session, site_id, "materials")
-    materials = load_materials(settings.upload_dir, material_row, site) if material_row is not None else None
-    terrain = load_surface(settings.upload_dir, terrain_row, site)
-    return terrain, load_surface(settings.upload_dir, design_row, site), materials
-
-
 @router.get(
     "/cutfill",
     operation_id="get_cut_fill",
@@ -112,9 +97,9 @@ def get_cut_fill(
     format: Annotated[Literal["json", "csv", "geotiff"], Query()] = "json",
 ) -> Response:
     site = visible_site(session, caller, site_id)
-    terrain, design, materials = _surfaces(session, settings, site)
+    inputs = latest_inputs(session, settings.upload_dir, site, "to compute cut and fill")
     cut_fill, document = api.cut_fill_report(
-        terrain, design, materials, cell_size_m=cell_size_m, tolerance_m=tolerance_m
+        inputs.terrain, inputs.design, inputs.materials, cell_size_m=cell_size_m, tolerance_m=tolerance_m
     )
     name = f"site-{site.id}-cutfill"
     if format == "csv":

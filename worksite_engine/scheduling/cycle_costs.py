@@ -74,9 +74,6 @@ class MemoryCycleCostStore:
     def put(self, cost: CycleCost) -> None:
         self._costs[cost.key] = cost
 
-    def __len__(self) -> int:
-        return len(self._costs)
-
 
 def cycle_key(scenario: CycleScenario) -> str:
     """SHA-256 of what decides a cycle's solution: the scenario less its name, and the cost model's version."""

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from scipy import ndimage
@@ -116,16 +117,22 @@ def propose_face(cut_fill: CutFillGrid, region: EarthworkRegion, face_id: str, d
 
 def uphill_heading_rad(cut_fill: CutFillGrid, region: EarthworkRegion, x_m: float, y_m: float) -> float:
     """Direction of steepest ascent of the smoothed terrain at (x_m, y_m); towards the region's centroid if flat."""
-    ground = np.where(np.isfinite(cut_fill.current_m), cut_fill.current_m, np.nanmean(cut_fill.current_m))
-    smooth = ndimage.gaussian_filter(ground, SLOPE_SMOOTHING_CELLS)
-    d_row, d_col = np.gradient(smooth, cut_fill.grid.cell_size_m)
-    # Rows run north to south, so the northward slope is minus the row gradient.
-    east = float(interpolate_cells(cut_fill.grid, d_col, np.array([x_m]), np.array([y_m]))[0])
-    north = float(-interpolate_cells(cut_fill.grid, d_row, np.array([x_m]), np.array([y_m]))[0])
+    d_east, d_north = _slope_grids(cut_fill)
+    east = float(interpolate_cells(cut_fill.grid, d_east, np.array([x_m]), np.array([y_m]))[0])
+    north = float(interpolate_cells(cut_fill.grid, d_north, np.array([x_m]), np.array([y_m]))[0])
     if math.isfinite(east) and math.isfinite(north) and math.hypot(east, north) > 0.02:  # steeper than 2 %
         return math.atan2(north, east)
     cx, cy = region.centroid_m
     return math.atan2(cy - y_m, cx - x_m)
+
+
+@lru_cache(maxsize=1)  # the site being planned; a larger cache would keep whole grids alive in a worker
+def _slope_grids(cut_fill: CutFillGrid) -> tuple[np.ndarray, np.ndarray]:
+    """The smoothed terrain's east and north slopes per cell, once per cut/fill (every face of a site reads them)."""
+    ground = np.where(np.isfinite(cut_fill.current_m), cut_fill.current_m, np.nanmean(cut_fill.current_m))
+    smooth = ndimage.gaussian_filter(ground, SLOPE_SMOOTHING_CELLS)
+    d_row, d_col = np.gradient(smooth, cut_fill.grid.cell_size_m)
+    return d_col, -d_row  # rows run north to south, so the northward slope is minus the row gradient
 
 
 def _region_span_m(cut_fill: CutFillGrid, region: EarthworkRegion, heading_rad: float) -> tuple[float, float]:

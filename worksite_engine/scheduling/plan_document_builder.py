@@ -9,7 +9,7 @@ rates, so the document's money is what its own rows add up to.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 from api_schemas.plan_document import (
@@ -37,6 +37,7 @@ from worksite_engine.scheduling.instance import (
     PlanInstance,
     Pose,
     Vehicle,
+    cycle_cost,
 )
 from worksite_engine.scheduling.shift_outcome import ShiftSimulationResult
 from worksite_engine.scheduling.site_candidates import AdvanceTable, PreparedSite
@@ -192,7 +193,7 @@ def _cycles_and_vehicles(facts: PlanFacts) -> tuple[list[CycleOut], list[Vehicle
                 tonnes=candidate.payload_kg / 1000.0,
                 cycle_time_s=time_s,
                 fuel_g=fuel_g,
-                cost=_money(vehicle, time_s, fuel_g, facts),
+                cost=cycle_cost(replace(candidate, cycle_time_s=time_s, fuel_g=fuel_g), vehicle, instance.constraints),
                 trajectory_key=_nearest_key(spec_points[candidate.candidate_id], removed),
             )
         )
@@ -250,12 +251,6 @@ def _totals(cycles: list[CycleOut], vehicles: list[VehicleOut], bank_per_cycle: 
         co2_kg=fuel_l * DIESEL_CO2_KG_PER_L,
         machine_hours=sum(v.cycle_hours + v.move_hours for v in vehicles),
     )
-
-
-def _money(vehicle: Vehicle, time_s: float, fuel_g: float, facts: PlanFacts) -> float:
-    litres = fuel_g / 1000.0 / DIESEL_DENSITY_KG_PER_L
-    rates = vehicle.machine_rate_per_h + vehicle.operator_rate_per_h
-    return litres * facts.instance.constraints.fuel_price_per_l + time_s / SECONDS_PER_HOUR * rates
 
 
 def _planned_by_goal(instance: PlanInstance, cycles: list[CycleOut]) -> dict[str, float]:

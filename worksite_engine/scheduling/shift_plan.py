@@ -171,17 +171,14 @@ def plan_shift(
 
 def held_out_specs(specs: list[CandidateSpec]) -> list[CandidateSpec]:
     """Direct solves half-way between advance points, for the first candidate of each face (the check)."""
-    first: dict[str, list[CandidateSpec]] = {}
+    first_of_face: dict[str, str] = {}
     for spec in specs:
-        first.setdefault(spec.face.face_id, [])
-        group = first[spec.face.face_id]
-        if not group or group[0].candidate_id == spec.candidate_id:
-            group.append(spec)
+        first_of_face.setdefault(spec.face.face_id, spec.candidate_id)
     checks = []
-    for group in first.values():
-        volumes = sorted(s.removed_bank_m3 for s in group)
-        for low, high in zip(volumes, volumes[1:], strict=False):
-            checks.append(replace(group[0], removed_bank_m3=0.5 * (low + high)))
+    for candidate_id in first_of_face.values():
+        points = sorted((s for s in specs if s.candidate_id == candidate_id), key=lambda s: s.removed_bank_m3)
+        for low, high in zip(points, points[1:], strict=False):
+            checks.append(replace(low, removed_bank_m3=0.5 * (low.removed_bank_m3 + high.removed_bank_m3)))
     return checks
 
 

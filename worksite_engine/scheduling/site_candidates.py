@@ -14,6 +14,7 @@ The steps, each a function so the service can report progress between them:
 from __future__ import annotations
 
 import math
+from collections import Counter
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
 
@@ -80,19 +81,12 @@ def prepare_site(
                 f"its cut regions are {known}"
             )
     faces = _faces(request, cut_fill, regions, dumps)
-    # Faces sharing a region share its width: each retreats over its part of the region's front.
-    faces = tuple(replace(f, width_m=f.width_m / sum(g.region_id == f.region_id for g in faces)) for f in faces)
+    # Faces sharing a region share its width and its volume: each retreats over its part of the front.
+    sharing = Counter(f.region_id for f in faces)
+    faces = tuple(replace(f, width_m=f.width_m / sharing[f.region_id]) for f in faces)
     codes = soil_class_codes_on(cut_fill.grid, materials)
     dig_faces = tuple(
-        _dig_face(
-            request,
-            face,
-            by_id[face.region_id],
-            codes,
-            cut_fill.grid,
-            sum(f.region_id == face.region_id for f in faces),
-        )
-        for face in faces
+        _dig_face(request, face, by_id[face.region_id], codes, cut_fill.grid, sharing[face.region_id]) for face in faces
     )
     _check_goals_fit_regions(request, regions, dig_faces)
     return PreparedSite(cut_fill, regions, faces, dig_faces, dumps, materials)
