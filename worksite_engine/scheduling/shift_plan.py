@@ -103,13 +103,18 @@ def plan_shift(
     timings["site_s"] = time.perf_counter() - started
 
     started = time.perf_counter()
-    scenarios = [cycle_scenario(s) for s in specs + checks]
+    points = specs + checks
+    scenarios = [cycle_scenario(s) for s in points]
     keys = [cycle_key(s) for s in scenarios]
+    # Solved along each candidate's advance, held-out points in their places: each solve warm-starts
+    # from its neighbour on the face, so one candidate's points follow one branch of local optima
+    # (continuation) and the table interpolates that branch, not a jump between two optima.
+    along_advance = sorted(range(len(points)), key=lambda i: (points[i].candidate_id, points[i].removed_bank_m3))
 
     def on_solved(done: int, total: int) -> None:
         report(SOLVE_SHARE * done / max(total, 1), f"candidate cycles solved: {done} of {total}")
 
-    costs = solve_cycle_costs(scenarios, store, solve_group, executor, on_solved)
+    costs = solve_cycle_costs([scenarios[i] for i in along_advance], store, solve_group, executor, on_solved)
     timings["candidate_costs_s"] = time.perf_counter() - started
     by_index = {i: costs[keys[i]] for i in range(len(specs))}
     tables, left_out = advance_tables(specs, by_index)
