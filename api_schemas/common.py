@@ -30,6 +30,6 @@ GearSelection = Literal["fixed", "search"]
 
 
 class Solver(StrictModel):
-    max_iterations: int = Field(500, ge=1, le=10_000)
+    max_iterations: int = Field(500, ge=1, le=10_000, strict=True)
     tolerance: float = Field(1e-6, gt=0.0, lt=1.0)
     max_wall_time_s: float = Field(60.0, gt=0.0, le=3600.0)

@@ -101,9 +101,9 @@ class CycleBounds(StrictModel):
 
 
 class CycleMesh(StrictModel):
-    transport_intervals_per_stage: int = Field(20, ge=5, le=200)
-    digging_intervals_per_stage: int = Field(12, ge=4, le=200)
-    collocation_degree: int = Field(3, ge=1, le=9)
+    transport_intervals_per_stage: int = Field(20, ge=5, le=200, strict=True)
+    digging_intervals_per_stage: int = Field(12, ge=4, le=200, strict=True)
+    collocation_degree: int = Field(3, ge=1, le=9, strict=True)
 
 
 class CycleScenario(StrictModel):

@@ -8,13 +8,15 @@ from typing import Literal
 from pydantic import BaseModel, Field
 
 from api_schemas.common import StrictModel
+from api_schemas.page import PageFields
 
 JobStatus = Literal["queued", "running", "succeeded", "failed", "cancelled"]
 FINISHED_STATUSES: tuple[JobStatus, ...] = ("succeeded", "failed", "cancelled")
 
 
 class JobCreate(StrictModel):
-    scenario_id: int = Field(ge=1, le=2**31 - 1)
+    # Strict: "2" (a string) is refused, as the document says integer (decision #506).
+    scenario_id: int = Field(ge=1, le=2**31 - 1, strict=True)
 
 
 class JobPublic(BaseModel):
@@ -35,6 +37,5 @@ class JobPublic(BaseModel):
     result_url: str | None
 
 
-class JobsPublic(BaseModel):
+class JobsPublic(PageFields):
     data: list[JobPublic]
-    count: int

@@ -7,6 +7,7 @@ from datetime import datetime
 from pydantic import BaseModel
 
 from api_schemas.job_resource import JobStatus
+from api_schemas.page import PageFields
 from api_schemas.plan_document import CycleOut, PlanDocument, VehicleOut
 
 
@@ -25,9 +26,8 @@ class PlanPublic(BaseModel):
     summary: PlanDocument | None
 
 
-class PlansPublic(BaseModel):
+class PlansPublic(PageFields):
     data: list[PlanPublic]
-    count: int
 
 
 class PlanVehiclesPublic(BaseModel):

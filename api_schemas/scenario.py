@@ -92,8 +92,8 @@ class TransportBounds(StrictModel):
 
 
 class Mesh(StrictModel):
-    intervals_per_stage: int = Field(30, ge=5, le=400)
-    collocation_degree: int = Field(3, ge=1, le=9)
+    intervals_per_stage: int = Field(30, ge=5, le=400, strict=True)
+    collocation_degree: int = Field(3, ge=1, le=9, strict=True)
 
 
 class TransportScenario(StrictModel):

@@ -7,6 +7,8 @@ from typing import Any
 
 from pydantic import BaseModel
 
+from api_schemas.page import PageFields
+
 
 class ScenarioPublic(BaseModel):
     id: int
@@ -17,6 +19,5 @@ class ScenarioPublic(BaseModel):
     created_at: datetime
 
 
-class ScenariosPublic(BaseModel):
+class ScenariosPublic(PageFields):
     data: list[ScenarioPublic]
-    count: int

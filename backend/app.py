@@ -18,6 +18,7 @@ from fastapi_offline import FastAPIOffline
 from sqlalchemy.orm import Session
 
 from api_schemas.http_errors import ErrorPublic
+from backend.allowed_methods import MethodsMiddleware
 from backend.auth import ensure_admin_key
 from backend.database import make_engine, migrate, session_factory
 from backend.errors import install_error_handlers
@@ -93,6 +94,7 @@ def create_app(
     app.state.sessions = sessions
     install_error_handlers(app)
     app.add_middleware(UploadLimitMiddleware, max_bytes=settings.max_upload_bytes)
+    app.add_middleware(MethodsMiddleware)
 
     api = APIRouter(prefix=API_PREFIX)
     for module in (machines, sites, site_files, site_design, scenarios, jobs, results, plans):

@@ -31,6 +31,7 @@ def _serve(args: argparse.Namespace) -> int:
     import uvicorn
 
     from backend.app import create_app
+    from backend.demo_key import DEMO_KEY_FILE, demo_admin_key
     from backend.seed import seed_demo_plan_site, seed_demo_site
 
     settings = _settings(args)
@@ -38,21 +39,28 @@ def _serve(args: argparse.Namespace) -> int:
     engine = make_engine(settings.sqlalchemy_url)
     migrate(engine)
     sessions = session_factory(engine)
+    key_line = None
     with sessions() as session:
-        secret = ensure_admin_key(session)
         if args.demo:
+            # The demo's one key, kept across restarts; on a new database it is also the first key.
+            demo_secret, made = demo_admin_key(session, settings.data_dir)
+            where = settings.data_dir.resolve() / DEMO_KEY_FILE
+            state = "made now" if made else "the same as at the last demo start"
+            key_line = f"admin API key ({state}; kept in {where}): {demo_secret}"
             site, added = seed_demo_site(session)
             print(f"demo site {site.id} ({site.name}): {len(added)} scenario(s) added", file=sys.stderr)
             plan_site, plan = seed_demo_plan_site(session, settings.upload_dir)
             if plan is not None:
                 print(f"demo site {plan_site.id} ({plan_site.name}): plan {plan.id} queued", file=sys.stderr)
-            if secret is None:  # the first key was shown at an earlier start; the demo needs one to print
-                _key, secret = create_key(session, "admin", label="demo start")
+        else:
+            secret = ensure_admin_key(session)
+            if secret is not None:
+                key_line = f"admin API key (shown once; keep it): {secret}"
     engine.dispose()
     url = f"http://{settings.host}:{settings.port}"
     print(f"Worksite Planner at {url} (API docs: {url}/docs; data in {settings.data_dir.resolve()})", flush=True)
-    if secret is not None:
-        print(f"admin API key (shown once; keep it): {secret}", flush=True)
+    if key_line is not None:
+        print(key_line, flush=True)
     uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level="info")
     return engine_cli.EXIT_OK
 

@@ -13,9 +13,11 @@ from typing import Any
 from fastapi import FastAPI, HTTPException, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
+from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from api_schemas.http_errors import ErrorPublic
 from api_schemas.scenario import ScenarioFileError
+from backend.allowed_methods import method_not_allowed
 from worksite_engine.errors import WorksiteInputError
 
 log = logging.getLogger("worksite.service")
@@ -42,19 +44,54 @@ def _location(loc: Sequence[Any]) -> str:
     return ".".join(str(part) for part in loc)
 
 
+# FastAPI's own sentence when a body is not UTF-8 or a multipart form is broken; replaced by ours.
+FASTAPI_UNPARSEABLE_BODY = "There was an error parsing the body"
+UNPARSEABLE_BODY = (
+    "the request body cannot be read: send JSON (UTF-8) with Content-Type: application/json, "
+    "or a well-formed multipart form for uploads; nothing was stored"
+)
+
+
+def _unreadable_body(problems: Sequence[Any]) -> str | None:
+    """The sentence for a body that is not a JSON document at all (a 400, decision #500), else None.
+
+    FastAPI reports such a body as a validation error: ``json_invalid`` for bad JSON, the raw bytes
+    at ``body`` when the content type is not JSON, ``missing`` at ``body`` when there is none.
+    """
+    for problem in problems:
+        loc = tuple(problem.get("loc", ()))
+        if problem.get("type") == "json_invalid":
+            reason = problem.get("ctx", {}).get("error", "it does not parse")
+            return f"the request body is not valid JSON ({reason}); send a JSON object; nothing was stored"
+        if loc == ("body",) and isinstance(problem.get("input"), bytes):
+            return "the request body must be JSON sent with Content-Type: application/json; nothing was stored"
+        if loc == ("body",) and problem.get("type") == "missing":
+            return "the request has no body; send a JSON object with Content-Type: application/json"
+    return None
+
+
 def install_error_handlers(app: FastAPI) -> None:
     @app.exception_handler(ServiceError)
     async def _service_error(_request: Request, exc: ServiceError) -> JSONResponse:
         headers = {"WWW-Authenticate": "Bearer"} if exc.status_code == 401 else None
         return JSONResponse(_body(str(exc.detail), exc.field, exc.line), status_code=exc.status_code, headers=headers)
 
-    @app.exception_handler(HTTPException)
-    async def _http_error(_request: Request, exc: HTTPException) -> JSONResponse:
-        return JSONResponse(_body(str(exc.detail)), status_code=exc.status_code, headers=exc.headers)
+    # Starlette's HTTPException (FastAPI's is a subclass): routing raises it for 404 and 405.
+    @app.exception_handler(StarletteHTTPException)
+    async def _http_error(request: Request, exc: StarletteHTTPException) -> JSONResponse:
+        if exc.status_code == 405:
+            return method_not_allowed(request)
+        detail = str(exc.detail)
+        if exc.status_code == 400 and detail == FASTAPI_UNPARSEABLE_BODY:
+            detail = UNPARSEABLE_BODY
+        return JSONResponse(_body(detail), status_code=exc.status_code, headers=exc.headers)
 
     @app.exception_handler(RequestValidationError)
     async def _validation_error(_request: Request, exc: RequestValidationError) -> JSONResponse:
         problems = exc.errors()
+        unreadable = _unreadable_body(problems)
+        if unreadable is not None:
+            return JSONResponse(_body(unreadable, "body"), status_code=400)
         first = problems[0] if problems else {"loc": (), "msg": "the request is not valid"}
         sentences = [f"{_location(p['loc'])}: {p['msg']}" for p in problems[:10]]
         return JSONResponse(

@@ -1,7 +1,9 @@
 """Refuse request bodies over the configured size with 413, before they are parsed or stored.
 
 Checked twice: against ``Content-Length`` at once, and by counting while the body streams in,
-for clients that send it chunked.
+for clients that send it chunked. Counting raises a 413 ``ServiceError`` from ``receive``:
+FastAPI passes an HTTPException raised while it reads a body on to the error handlers, where any
+other exception would become its generic 400 "error parsing the body" (decision #501).
 """
 
 from __future__ import annotations
@@ -10,9 +12,7 @@ import json
 
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
-
-class _BodyTooLargeError(Exception):
-    pass
+from backend.errors import ServiceError
 
 
 class UploadLimitMiddleware:
@@ -20,19 +20,18 @@ class UploadLimitMiddleware:
         self.app = app
         self.max_bytes = max_bytes
 
-    def _message(self) -> bytes:
+    def _error(self) -> ServiceError:
         limit_mb = self.max_bytes / (1024 * 1024)
-        return json.dumps(
-            {
-                "detail": f"the upload is larger than the service's limit of {limit_mb:g} MB; nothing was stored. "
-                "Decimate or clip the file, or ask the operator to raise WORKSITE_MAX_UPLOAD_MB.",
-                "field": "file",
-                "line": None,
-            }
-        ).encode()
+        return ServiceError(
+            413,
+            f"the upload is larger than the service's limit of {limit_mb:g} MB; nothing was stored. "
+            "Decimate or clip the file, or ask the operator to raise WORKSITE_MAX_UPLOAD_MB.",
+            field="file",
+        )
 
     async def _refuse(self, send: Send) -> None:
-        body = self._message()
+        error = self._error()
+        body = json.dumps({"detail": error.detail, "field": error.field, "line": None}).encode()
         await send(
             {
                 "type": "http.response.start",
@@ -60,7 +59,7 @@ class UploadLimitMiddleware:
             if message["type"] == "http.request":
                 received += len(message.get("body", b""))
                 if received > self.max_bytes:
-                    raise _BodyTooLargeError
+                    raise self._error()
             return message
 
         async def tracking_send(message: Message) -> None:
@@ -71,6 +70,7 @@ class UploadLimitMiddleware:
 
         try:
             await self.app(scope, counting_receive, tracking_send)
-        except _BodyTooLargeError:
-            if not started:
-                await self._refuse(send)
+        except ServiceError as error:  # raised by counting_receive outside a route (no error handler saw it)
+            if error.status_code != 413 or started:
+                raise
+            await self._refuse(send)

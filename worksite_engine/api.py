@@ -62,7 +62,7 @@ from worksite_engine.vehicle.commands import CommandTable
 from worksite_engine.vehicle.driveline import CONVERTER_METHODS
 from worksite_engine.vehicle.machine_assembly import machine_model
 from worksite_engine.vehicle.machine_simulation import MachineTrace, simulate_machine
-from worksite_engine.vehicle.params import MachineParams, available_machines, load_machine
+from worksite_engine.vehicle.params import MachineParams, available_machines, load_machine, require_known_machine
 
 # Time weights (per second, against 1 per gram of fuel) swept by default for the trade-off curve.
 DEFAULT_PARETO_TIME_WEIGHTS: tuple[float, ...] = (2.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0, 500.0)
@@ -103,6 +103,7 @@ def validate_scenario(document: object, source: str = "scenario") -> Scenario:
         scenario = parse_scenario(document, source=source)
     except ScenarioFileError as exc:
         raise ScenarioError(str(exc)) from exc
+    require_known_machine(scenario.machine, field="machine")
     if isinstance(scenario, CycleScenario):
         check_cycle_scenario(scenario)
     else:

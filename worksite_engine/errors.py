@@ -22,7 +22,14 @@ class MachineModelError(WorksiteInputError):
 
 
 class UnknownMachineError(WorksiteInputError):
-    """A scenario names a machine model that has no parameter file."""
+    """A scenario names a machine model that has no parameter file.
+
+    ``field`` is the request field that names it (``machine``, ``fleet.0.machine_model``), when known.
+    """
+
+    def __init__(self, message: str, field: str | None = None) -> None:
+        super().__init__(message)
+        self.field = field
 
 
 class ScenarioError(WorksiteInputError):

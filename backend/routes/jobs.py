@@ -16,6 +16,7 @@ from backend.access import visible_job, visible_scenario, visible_site
 from backend.dependencies import CallerDep, RowId, RowIdQuery, RunnerDep, SessionDep, require_write
 from backend.errors import COMMON_ERRORS, WRITE_ERRORS
 from backend.orm import Job
+from backend.paging import LIST_RESPONSES, PageDep, paged
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
 # How often the event stream looks at the job row.
@@ -89,15 +90,15 @@ def create_job(
     return job_public(job)
 
 
-@router.get("", response_model=JobsPublic, operation_id="list_jobs", responses=COMMON_ERRORS)
-def list_jobs(session: SessionDep, caller: CallerDep, site_id: RowIdQuery = None) -> JobsPublic:
-    query = select(Job).order_by(Job.id)
+@router.get("", response_model=JobsPublic, operation_id="list_jobs", responses=LIST_RESPONSES)
+def list_jobs(session: SessionDep, caller: CallerDep, page: PageDep, site_id: RowIdQuery = None) -> JobsPublic:
+    query = select(Job)
     if site_id is not None:
         query = query.where(Job.site_id == visible_site(session, caller, site_id).id)
     elif caller.site_ids is not None:
         query = query.where(Job.site_id.in_(caller.site_ids))
-    data = [job_public(job) for job in session.scalars(query)]
-    return JobsPublic(data=data, count=len(data))
+    jobs = paged(session, query, Job.id, page)
+    return JobsPublic(**jobs.fields([job_public(job) for job in jobs.rows]))
 
 
 @router.get("/{job_id}", response_model=JobPublic, operation_id="get_job", responses=COMMON_ERRORS)

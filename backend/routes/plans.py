@@ -22,8 +22,10 @@ from api_schemas.plan_resource import PlanCyclesPublic, PlanPublic, PlansPublic,
 from backend.access import visible_site
 from backend.auth import Caller
 from backend.dependencies import CallerDep, RowId, RunnerDep, SessionDep, SettingsDep, require_write
+from backend.downloads import content_disposition
 from backend.errors import COMMON_ERRORS, WRITE_ERRORS, ServiceError, not_found
 from backend.orm import CycleCostRow, Job, Plan, Site
+from backend.paging import LIST_RESPONSES, PageDep, paged
 from backend.routes.results import download_slug
 from backend.site_surfaces import latest_inputs, projected_epsg
 from worksite_engine import api
@@ -113,13 +115,11 @@ def create_plan(
     return plan_public(session, plan)
 
 
-@site_router.get("", response_model=PlansPublic, operation_id="list_plans", responses=COMMON_ERRORS)
-def list_plans(site_id: RowId, session: SessionDep, caller: CallerDep) -> PlansPublic:
+@site_router.get("", response_model=PlansPublic, operation_id="list_plans", responses=LIST_RESPONSES)
+def list_plans(site_id: RowId, session: SessionDep, caller: CallerDep, page: PageDep) -> PlansPublic:
     site = visible_site(session, caller, site_id)
-    data = [
-        plan_public(session, p) for p in session.scalars(select(Plan).where(Plan.site_id == site.id).order_by(Plan.id))
-    ]
-    return PlansPublic(data=data, count=len(data))
+    plans = paged(session, select(Plan).where(Plan.site_id == site.id), Plan.id, page)
+    return PlansPublic(**plans.fields([plan_public(session, plan) for plan in plans.rows]))
 
 
 @router.get("/{plan_id}", response_model=PlanPublic, operation_id="get_plan", responses=COMMON_ERRORS)
@@ -159,7 +159,7 @@ def get_plan_cycles(
         return Response(
             cycle_table_csv(document),
             media_type="text/csv",
-            headers={"Content-Disposition": f'attachment; filename="plan-{plan_id}-cycles.csv"'},
+            headers={"Content-Disposition": content_disposition(f"plan-{plan_id}-cycles.csv")},
         )
     return PlanCyclesPublic(
         plan_id=plan_id,
@@ -216,7 +216,7 @@ def get_vehicle_trajectory(
             vehicle_trajectory_csv(columns),
             media_type="text/csv",
             headers={
-                "Content-Disposition": f'attachment; filename="plan-{plan_id}-vehicle-{download_slug(vehicle_id)}.csv"'
+                "Content-Disposition": content_disposition(f"plan-{plan_id}-vehicle-{download_slug(vehicle_id)}.csv")
             },
         )
     return JSONResponse({"plan_id": plan_id, "vehicle_id": vehicle_id, "columns": columns})

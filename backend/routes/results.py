@@ -19,6 +19,7 @@ from api_schemas.result_resource import ResultPublic, TrajectoryPublic
 from api_schemas.solution import TransportSolution
 from backend.access import visible_job
 from backend.dependencies import CallerDep, RowId, SessionDep
+from backend.downloads import content_disposition
 from backend.errors import COMMON_ERRORS, ServiceError
 from backend.orm import Job, Result, Scenario, Site
 from worksite_engine.trajectory_files import columns_csv
@@ -117,7 +118,7 @@ def download_trajectory_csv(job_id: RowId, session: SessionDep, caller: CallerDe
     return Response(
         columns_csv(columns),
         media_type="text/csv",
-        headers={"Content-Disposition": f'attachment; filename="{name}"'},
+        headers={"Content-Disposition": content_disposition(name)},
     )
 
 
@@ -141,5 +142,5 @@ def download_solution_json(job_id: RowId, session: SessionDep, caller: CallerDep
     return Response(
         json.dumps(document, indent=1),
         media_type="application/json",
-        headers={"Content-Disposition": f'attachment; filename="{name}"'},
+        headers={"Content-Disposition": content_disposition(name)},
     )

@@ -15,6 +15,7 @@ from backend.access import visible_scenario, visible_site
 from backend.dependencies import CallerDep, RowId, SessionDep, require_write
 from backend.errors import COMMON_ERRORS, WRITE_ERRORS
 from backend.orm import Scenario
+from backend.paging import LIST_RESPONSES, PageDep, paged
 from worksite_engine import api
 
 router = APIRouter(tags=["scenarios"])
@@ -48,13 +49,12 @@ def create_scenario(site_id: RowId, body: ScenarioDocument, session: SessionDep,
     "/sites/{site_id}/scenarios",
     response_model=ScenariosPublic,
     operation_id="list_site_scenarios",
-    responses=COMMON_ERRORS,
+    responses=LIST_RESPONSES,
 )
-def list_scenarios(site_id: RowId, session: SessionDep, caller: CallerDep) -> ScenariosPublic:
+def list_scenarios(site_id: RowId, session: SessionDep, caller: CallerDep, page: PageDep) -> ScenariosPublic:
     site = visible_site(session, caller, site_id)
-    rows = session.scalars(select(Scenario).where(Scenario.site_id == site.id).order_by(Scenario.id))
-    data = [scenario_public(row) for row in rows]
-    return ScenariosPublic(data=data, count=len(data))
+    scenarios = paged(session, select(Scenario).where(Scenario.site_id == site.id), Scenario.id, page)
+    return ScenariosPublic(**scenarios.fields([scenario_public(row) for row in scenarios.rows]))
 
 
 @router.get(

@@ -16,6 +16,7 @@ from fastapi.responses import JSONResponse
 from api_schemas.site_resource import SiteFilePublic
 from backend.access import visible_site
 from backend.dependencies import CallerDep, RowId, SessionDep, SettingsDep, require_write
+from backend.downloads import content_disposition
 from backend.errors import COMMON_ERRORS, ServiceError
 from backend.file_store import FileStore
 from backend.routes.site_files import CRS_DESCRIPTION, UPLOAD_ERRORS, _read, _store, file_public
@@ -106,13 +107,13 @@ def get_cut_fill(
         return Response(
             cut_fill_csv(cut_fill),
             media_type="text/csv",
-            headers={"Content-Disposition": f'attachment; filename="{name}.csv"'},
+            headers={"Content-Disposition": content_disposition(f"{name}.csv")},
         )
     if format == "geotiff":
         return Response(
             cut_fill_geotiff(cut_fill, epsg_code=projected_epsg(site)),
             media_type="image/tiff",
-            headers={"Content-Disposition": f'attachment; filename="{name}.tif"'},
+            headers={"Content-Disposition": content_disposition(f"{name}.tif")},
         )
     document["site_id"] = site.id
     return JSONResponse(document)

@@ -20,9 +20,11 @@ from sqlalchemy.orm import Session
 from api_schemas.site_resource import SiteFilePublic, SiteFilesPublic
 from backend.access import visible_site
 from backend.dependencies import CallerDep, RowId, SessionDep, SettingsDep, require_write
+from backend.downloads import content_disposition
 from backend.errors import COMMON_ERRORS, WRITE_ERRORS, ServiceError, not_found
 from backend.file_store import FileStore
 from backend.orm import SiteFile
+from backend.paging import LIST_RESPONSES, PageDep, paged
 from worksite_engine import api
 
 router = APIRouter(prefix="/sites/{site_id}", tags=["site files"])
@@ -206,12 +208,11 @@ def upload_material_map(
     return file_public(_store(session, FileStore(settings.upload_dir), site.id, "materials", filename, data, summary))
 
 
-@router.get("/files", response_model=SiteFilesPublic, operation_id="list_site_files", responses=COMMON_ERRORS)
-def list_site_files(site_id: RowId, session: SessionDep, caller: CallerDep) -> SiteFilesPublic:
+@router.get("/files", response_model=SiteFilesPublic, operation_id="list_site_files", responses=LIST_RESPONSES)
+def list_site_files(site_id: RowId, session: SessionDep, caller: CallerDep, page: PageDep) -> SiteFilesPublic:
     site = visible_site(session, caller, site_id)
-    rows = session.scalars(select(SiteFile).where(SiteFile.site_id == site.id).order_by(SiteFile.id))
-    data = [file_public(row) for row in rows]
-    return SiteFilesPublic(data=data, count=len(data))
+    files = paged(session, select(SiteFile).where(SiteFile.site_id == site.id), SiteFile.id, page)
+    return SiteFilesPublic(**files.fields([file_public(row) for row in files.rows]))
 
 
 def _visible_file(session: Session, site_id: int, file_id: int) -> SiteFile:
@@ -245,4 +246,5 @@ def download_site_file(
     site = visible_site(session, caller, site_id)
     row = _visible_file(session, site.id, file_id)
     path = FileStore(settings.upload_dir).path(row.stored_name)
-    return FileResponse(path, filename=row.filename, media_type="application/octet-stream")
+    headers = {"Content-Disposition": content_disposition(row.filename)}  # never the uploaded path as sent
+    return FileResponse(path, media_type="application/octet-stream", headers=headers)

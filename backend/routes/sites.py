@@ -11,6 +11,7 @@ from backend.access import visible_site
 from backend.dependencies import CallerDep, RowId, SessionDep, require_write
 from backend.errors import COMMON_ERRORS, WRITE_ERRORS
 from backend.orm import Site, SiteFile
+from backend.paging import LIST_RESPONSES, PageDep, paged
 from worksite_engine import api
 
 router = APIRouter(prefix="/sites", tags=["sites"])
@@ -37,13 +38,13 @@ def site_public(session: Session, site: Site) -> SitePublic:
     )
 
 
-@router.get("", response_model=SitesPublic, operation_id="list_sites", responses=COMMON_ERRORS)
-def list_sites(session: SessionDep, caller: CallerDep) -> SitesPublic:
-    query = select(Site).order_by(Site.id)
+@router.get("", response_model=SitesPublic, operation_id="list_sites", responses=LIST_RESPONSES)
+def list_sites(session: SessionDep, caller: CallerDep, page: PageDep) -> SitesPublic:
+    query = select(Site)
     if caller.site_ids is not None:
         query = query.where(Site.id.in_(caller.site_ids))
-    data = [site_public(session, site) for site in session.scalars(query)]
-    return SitesPublic(data=data, count=len(data))
+    sites = paged(session, query, Site.id, page)
+    return SitesPublic(**sites.fields([site_public(session, site) for site in sites.rows]))
 
 
 @router.post(

@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import copy
 import json
+import shutil
 import tempfile
 import time
 from collections.abc import Iterator
@@ -47,13 +48,7 @@ import pytest
 import schemathesis
 from fastapi.testclient import TestClient
 from hypothesis import HealthCheck, settings
-from schemathesis.checks import not_a_server_error
 from schemathesis.python.asgi import ASGIClient
-from schemathesis.specs.openapi.checks import (
-    content_type_conformance,
-    response_schema_conformance,
-    status_code_conformance,
-)
 
 from backend.app import create_app
 from backend.settings import Settings
@@ -71,9 +66,11 @@ MAX_EXAMPLES = 30
 # The INTEGER id columns hold 1..2**31-1 in PostgreSQL (and up to 2**63-1 in SQLite).
 MAX_ROW_ID = 2**31 - 1
 BEYOND_INT64 = 2**63
-CHECKS = [not_a_server_error, status_code_conformance, content_type_conformance, response_schema_conformance]
 SCHEMATHESIS_CONFIG: dict[str, Any] = {
     "seed": 20250101,
+    # Every check Schemathesis has (the CLI's ``--checks all``), among them allow_header_conformance and
+    # unsupported_method (the ``Allow`` of OPTIONS and 405 answers) and negative_data_rejection.
+    "checks": {"enabled": True},
     # Every request carries the admin key: the security scheme is not fuzzed, so no request loses it.
     "generation": {"deterministic": True, "max-examples": MAX_EXAMPLES, "with-security-parameters": False},
     "operations": [
@@ -147,6 +144,8 @@ def _with_request_hints(document: dict[str, Any]) -> dict[str, Any]:
 DOCUMENT = _served_document()
 FUZZED_DOCUMENT = _with_request_hints(DOCUMENT)
 schema = schemathesis.openapi.from_dict(FUZZED_DOCUMENT, config=schemathesis.Config.from_dict(SCHEMATHESIS_CONFIG))
+# The module's service folder, known at import so the probe app below can point at its database.
+FUZZ_FOLDER = Path(tempfile.mkdtemp(prefix="worksite-fuzz-"))
 
 
 def _operations() -> Iterator[tuple[str, str, dict[str, Any]]]:
@@ -185,27 +184,41 @@ def _seed(client: TestClient, headers: dict[str, str]) -> None:
     assert status == "succeeded", client.get("/api/v1/jobs/1", headers=headers).text
 
 
-@pytest.fixture(scope="module")
-def fuzz_target(tmp_path_factory: pytest.TempPathFactory) -> Iterator[FuzzTarget]:
-    folder = tmp_path_factory.mktemp("fuzz")
-    service_settings = Settings(
-        data_dir=folder / "data",
-        database_url=f"sqlite:///{folder / 'fuzz.db'}",
+def _fuzz_settings(run_jobs: bool) -> Settings:
+    return Settings(
+        data_dir=FUZZ_FOLDER / "data",
+        database_url=f"sqlite:///{FUZZ_FOLDER / 'fuzz.db'}",
         workers=1,
         job_poll_interval_s=0.05,
+        run_jobs=run_jobs,
     )
+
+
+# ignored_auth re-sends a request without its key, through the schema's app rather than the test's
+# session. That app is a second service on the fuzz database that only queues (no second job runner,
+# no recovery of the first one's jobs); Schemathesis starts its lifespan at the first such probe.
+PROBE_APP = create_app(_fuzz_settings(run_jobs=False), announce=lambda _key: None)
+schema.app = PROBE_APP
+
+
+@pytest.fixture(scope="module")
+def fuzz_target() -> Iterator[FuzzTarget]:
     keys: list[str] = []
-    app = create_app(service_settings, announce=keys.append)
-    with TestClient(app) as client:
-        headers = {"Authorization": f"Bearer {keys[0]}"}
-        _seed(client, headers)
-        plain = TestClient(app, raise_server_exceptions=False)
-        session = ASGIClient(app)
-        try:
-            yield FuzzTarget(client, plain, session, headers)
-        finally:
-            session.close()
-            plain.close()
+    app = create_app(_fuzz_settings(run_jobs=True), announce=keys.append)
+    try:
+        with TestClient(app) as client:
+            headers = {"Authorization": f"Bearer {keys[0]}"}
+            _seed(client, headers)
+            plain = TestClient(app, raise_server_exceptions=False)
+            session = ASGIClient(app)
+            try:
+                yield FuzzTarget(client, plain, session, headers)
+            finally:
+                session.close()
+                plain.close()
+    finally:
+        PROBE_APP.state.engine.dispose()
+        shutil.rmtree(FUZZ_FOLDER, ignore_errors=True)
 
 
 def test_responses_are_checked_against_the_served_document(fuzz_target: FuzzTarget) -> None:
@@ -255,7 +268,7 @@ def _keep_ids_within_64_bits(case: schemathesis.Case) -> None:
 
 def _call_and_validate(case: schemathesis.Case, target: FuzzTarget) -> None:
     _keep_ids_within_64_bits(case)
-    case.call_and_validate(base_url=BASE_URL, session=target.session, headers=target.headers, checks=CHECKS)
+    case.call_and_validate(base_url=BASE_URL, session=target.session, headers=target.headers)
 
 
 @FUZZ_SETTINGS

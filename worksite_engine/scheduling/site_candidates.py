@@ -32,7 +32,7 @@ from worksite_engine.site.soil_classes import SOIL_CLASS_IDS
 from worksite_engine.site.surface_sampling import CellGrid
 from worksite_engine.site.terrain_surface import TerrainSurface
 from worksite_engine.soil.materials import load_material
-from worksite_engine.vehicle.params import load_machine
+from worksite_engine.vehicle.params import require_known_machine
 
 # Cut regions smaller than this are grading touch-ups, not loader work: 20 m^2 is about two loader
 # footprints (a mid-size loader is 8 m x 2.9 m).
@@ -55,8 +55,8 @@ def prepare_site(
     request: PlanRequest, terrain: TerrainSurface, design: TerrainSurface, materials: MaterialMap | None
 ) -> PreparedSite:
     """Cut/fill, regions, faces and dump points; refuses a request its site cannot carry, with a sentence."""
-    for entry in request.fleet:
-        load_machine(entry.machine_model)  # an unknown model is refused here, naming the known ones
+    for index, entry in enumerate(request.fleet):  # an unknown model is refused here, naming the known ones
+        require_known_machine(entry.machine_model, field=f"fleet.{index}.machine_model")
     options = request.options
     cut_fill = compute_cut_fill(terrain, design, cell_size_m=options.cell_size_m, tolerance_m=options.tolerance_m)
     regions = tuple(r for r in connected_regions(cut_fill, min_area_m2=MIN_REGION_AREA_M2) if r.kind == "cut")

@@ -64,8 +64,8 @@ def parse_material_geojson(
     UnknownSoilClassError
         Features whose class is no soil class, naming the values and feature indexes (0-based).
     MaterialMapError
-        Not JSON (with its line), not a FeatureCollection of polygons, a missing class property,
-        a bad mapping, or classes that overlap.
+        Not JSON (with its line), not a FeatureCollection of polygons, a self-intersecting or
+        otherwise invalid polygon, a missing class property, a bad mapping, or classes that overlap.
     CrsError
         An unknown CRS, or one the site cannot place (see :mod:`.site_placement`).
     """
@@ -86,7 +86,6 @@ def parse_material_geojson(
     if source.transform is not None:
         geometries = [_transformed(geometry, source.transform) for geometry in geometries]
         notes.extend(source.operation_notes())
-    geometries = _valid(geometries, kept, notes)
     regions: dict[str, BaseGeometry] = {}
     for class_id in SOIL_CLASS_IDS:
         members = [geometries[index] for index in kept if classes[index] == class_id]
@@ -148,6 +147,15 @@ def _polygonal(feature: dict[str, Any], index: int) -> BaseGeometry:
     coordinates = shapely.get_coordinates(polygon)
     if polygon.is_empty or not np.isfinite(coordinates).all():
         raise MaterialMapError(f"GeoJSON feature {index}: its {kind} is empty or has non-finite coordinates.")
+    if not polygon.is_valid:
+        # A bowtie's two lobes, or a ring that crosses itself, have no one reading: guessing the zone
+        # (shapely.make_valid) would put soil where the surveyor did not (decision #504).
+        raise MaterialMapError(
+            f"GeoJSON feature {index}: its {kind} outline is not a valid polygon ({shapely.is_valid_reason(polygon)}, "
+            "in the file's coordinates). Redraw it so its edges do not cross and its holes lie inside it; "
+            "nothing was stored.",
+            field="file",
+        )
     return polygon
 
 
@@ -218,21 +226,6 @@ def _declared_crs(document: dict[str, Any]) -> str | None:
     properties = crs.get("properties")
     name = properties.get("name") if isinstance(properties, dict) else None
     return str(name) if name is not None else None
-
-
-def _valid(geometries: list[BaseGeometry], kept: list[int], notes: list[str]) -> list[BaseGeometry]:
-    """Geometries with invalid ones (self-intersecting rings) repaired to their polygonal part."""
-    repaired = []
-    result = list(geometries)
-    for index in kept:
-        if not geometries[index].is_valid:
-            fixed = shapely.make_valid(geometries[index])
-            polygons = [part for part in shapely.get_parts(fixed) if part.geom_type in ("Polygon", "MultiPolygon")]
-            result[index] = shapely.union_all(polygons)
-            repaired.append(index)
-    if repaired:
-        notes.append(f"Repaired self-intersecting outlines of feature(s) {_list(repaired)}.")
-    return result
 
 
 def _check_overlaps(regions: dict[str, BaseGeometry], notes: list[str]) -> None:

@@ -380,10 +380,17 @@ def available_machines() -> list[str]:
     return sorted(p.stem for p in MODELS_DIR.glob("*.toml"))
 
 
+def require_known_machine(model_id: str, field: str | None = None) -> None:
+    """Refuse a model id with no parameter file, naming the known ones and the request ``field`` at fault."""
+    known = available_machines()
+    if model_id not in known:
+        raise UnknownMachineError(
+            f"unknown machine model {model_id!r}; available models are: {', '.join(known)}", field=field
+        )
+
+
 @cache
 def load_machine(model_id: str) -> MachineParams:
     """Load a bundled machine model by id, e.g. ``reference-midsize``."""
-    known = available_machines()
-    if model_id not in known:
-        raise UnknownMachineError(f"unknown machine model {model_id!r}; available models are: {', '.join(known)}")
+    require_known_machine(model_id)
     return load_machine_file(MODELS_DIR / f"{model_id}.toml")
