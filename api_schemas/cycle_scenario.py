@@ -20,6 +20,7 @@ from api_schemas.common import (
     PositiveFloat,
     Solver,
     StrictModel,
+    WireInt,
 )
 
 
@@ -101,9 +102,9 @@ class CycleBounds(StrictModel):
 
 
 class CycleMesh(StrictModel):
-    transport_intervals_per_stage: int = Field(20, ge=5, le=200, strict=True)
-    digging_intervals_per_stage: int = Field(12, ge=4, le=200, strict=True)
-    collocation_degree: int = Field(3, ge=1, le=9, strict=True)
+    transport_intervals_per_stage: WireInt = Field(20, ge=5, le=200)
+    digging_intervals_per_stage: WireInt = Field(12, ge=4, le=200)
+    collocation_degree: WireInt = Field(3, ge=1, le=9)
 
 
 class CycleScenario(StrictModel):
@@ -118,7 +119,7 @@ class CycleScenario(StrictModel):
     resistance: Literal["fee", "constant_15kN"] = "fee"
     # The ground's rolling resistance coefficient where the loader drives (wet or soft ground rolls
     # heavier); null: the machine file's, for a compacted site.
-    rolling_resistance: float | None = Field(None, ge=0.005, le=0.3)
+    rolling_resistance: FiniteFloat | None = Field(None, ge=0.005, le=0.3)
     pile: PileSpec
     dump: DumpPose
     start_engine_speed_rad_s: FiniteFloat = 120.0  # eq. 132

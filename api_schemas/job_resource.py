@@ -7,7 +7,7 @@ from typing import Literal
 
 from pydantic import BaseModel, Field
 
-from api_schemas.common import StrictModel
+from api_schemas.common import StrictModel, WireInt
 from api_schemas.page import PageFields
 
 JobStatus = Literal["queued", "running", "succeeded", "failed", "cancelled"]
@@ -15,8 +15,8 @@ FINISHED_STATUSES: tuple[JobStatus, ...] = ("succeeded", "failed", "cancelled")
 
 
 class JobCreate(StrictModel):
-    # Strict: "2" (a string) is refused, as the document says integer (decision #506).
-    scenario_id: int = Field(ge=1, le=2**31 - 1, strict=True)
+    # "2" (text) is refused: the document says integer (decision #506).
+    scenario_id: WireInt = Field(ge=1, le=2**31 - 1)
 
 
 class JobPublic(BaseModel):

@@ -11,7 +11,7 @@ from typing import Literal
 
 from pydantic import Field, ValidationError, model_validator
 
-from api_schemas.common import NO_NUL_PATTERN, FiniteFloat, NonNegativeFloat, PositiveFloat, StrictModel
+from api_schemas.common import NO_NUL_PATTERN, FiniteFloat, NonNegativeFloat, PositiveFloat, StrictModel, WireInt
 from api_schemas.scenario import ScenarioFileError, describe_validation_error, read_json_file
 
 Identifier = str  # ids are short names a site manager types: "north pad", "T1"
@@ -41,7 +41,7 @@ class DumpPointSpec(StrictModel):
     x_m: FiniteFloat
     y_m: FiniteFloat
     heading_rad: FiniteFloat
-    truck_count: int | None = Field(None, ge=1, le=200, strict=True)  # truck stand: trucks serving it
+    truck_count: WireInt | None = Field(None, ge=1, le=200)  # truck stand: trucks serving it
     # Truck stand: what its trucks carry away per hour not counting loading: count x payload over the
     # time a truck is away (haul, tip, return). Loading time comes on top (docs/model-decisions.md).
     haul_rate_t_per_h: PositiveFloat | None = None
@@ -70,7 +70,7 @@ class FleetEntry(StrictModel):
     """``count`` machines of one model, what an hour of each costs, and where they start the shift."""
 
     machine_model: str = ID_FIELD
-    count: int = Field(ge=1, le=100, strict=True)
+    count: WireInt = Field(ge=1, le=100)
     machine_rate_per_h: NonNegativeFloat  # ownership, maintenance and tyres per engine hour
     operator_rate_per_h: NonNegativeFloat = 0.0  # operator or remote supervision per hour
     start_x_m: FiniteFloat | None = None  # default: the first face
@@ -100,12 +100,12 @@ class PlanOptions(StrictModel):
     cell_size_m: PositiveFloat = 1.0
     tolerance_m: NonNegativeFloat = 0.05
     # Face advance: cycles solved at this many toe positions from untouched to fully dug, interpolated between.
-    advance_points: int = Field(4, ge=2, le=9, strict=True)
+    advance_points: WireInt = Field(4, ge=2, le=9)
     # Soil class of faces the material map does not cover (or of every face, when the site has none).
     default_material: str = "gravel"
     # The shift simulation's seed and cycle-time variation (coefficient of variation).
-    seed: int = Field(1, strict=True)
-    cycle_time_cv: float = Field(0.10, ge=0.0, le=0.5)  # decision #108
+    seed: WireInt = 1
+    cycle_time_cv: FiniteFloat = Field(0.10, ge=0.0, le=0.5)  # decision #108
 
 
 class PlanRequest(StrictModel):

@@ -13,7 +13,16 @@ from typing import Annotated, Literal
 
 from pydantic import Field, TypeAdapter, ValidationError, model_validator
 
-from api_schemas.common import NO_NUL_PATTERN, Bound, FiniteFloat, GearSelection, NonNegativeFloat, Solver, StrictModel
+from api_schemas.common import (
+    NO_NUL_PATTERN,
+    Bound,
+    FiniteFloat,
+    GearSelection,
+    NonNegativeFloat,
+    Solver,
+    StrictModel,
+    WireInt,
+)
 from api_schemas.cycle_scenario import CycleScenario
 
 
@@ -92,8 +101,8 @@ class TransportBounds(StrictModel):
 
 
 class Mesh(StrictModel):
-    intervals_per_stage: int = Field(30, ge=5, le=400, strict=True)
-    collocation_degree: int = Field(3, ge=1, le=9, strict=True)
+    intervals_per_stage: WireInt = Field(30, ge=5, le=400)
+    collocation_degree: WireInt = Field(3, ge=1, le=9)
 
 
 class TransportScenario(StrictModel):

@@ -7,7 +7,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, Field
 
-from api_schemas.common import NO_NUL_PATTERN, FiniteFloat, StrictModel
+from api_schemas.common import NO_NUL_PATTERN, FiniteFloat, StrictModel, WireInt
 from api_schemas.page import PageFields
 
 
@@ -20,9 +20,7 @@ class SiteCrsSpec(StrictModel):
     database (``worksite_engine.api.site_crs``).
     """
 
-    epsg: int = Field(
-        ge=1, le=2_147_483_647, strict=True, description="EPSG code of a projected CRS, e.g. 32632 (UTM 32N)"
-    )
+    epsg: WireInt = Field(ge=1, le=2_147_483_647, description="EPSG code of a projected CRS, e.g. 32632 (UTM 32N)")
     origin_easting_m: FiniteFloat = 0.0
     origin_northing_m: FiniteFloat = 0.0
     rotation_deg: FiniteFloat = Field(0.0, ge=-360.0, le=360.0)

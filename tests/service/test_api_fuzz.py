@@ -66,6 +66,16 @@ MAX_EXAMPLES = 30
 # The INTEGER id columns hold 1..2**31-1 in PostgreSQL (and up to 2**63-1 in SQLite).
 MAX_ROW_ID = 2**31 - 1
 BEYOND_INT64 = 2**63
+SEMANTICALLY_CHECKED_OPERATIONS = (
+    "create_site",
+    "create_scenario",
+    "create_plan",
+    "upload_terrain",
+    "upload_material_map",
+    "upload_design",
+)
+# Schemathesis' default for positive_data_acceptance, and 422 (a 5xx still fails not_a_server_error).
+VALID_OR_REFUSED_WITH_A_SENTENCE = ["2xx", "3xx", "401", "403", "404", "409", "422", "429", "5xx"]
 SCHEMATHESIS_CONFIG: dict[str, Any] = {
     "seed": 20250101,
     # Every check Schemathesis has (the CLI's ``--checks all``), among them allow_header_conformance and
@@ -76,6 +86,17 @@ SCHEMATHESIS_CONFIG: dict[str, Any] = {
     "operations": [
         # The stream ends only when its job does (or after 10 minutes): read the first event, then hang up.
         {"include-operation-id": "stream_job_events", "max-stream-events": 1, "request-timeout": 5},
+        # Their bodies are checked beyond what JSON Schema says: an upload's bytes must parse as its format,
+        # a CRS must be in PROJ's database, a pile's parameters must fit its shape, a fill zone needs a
+        # capacity. A schema-valid body may so still be a documented 422 with the sentence why, which
+        # positive_data_acceptance is told; a 400, 415 or 5xx for one still fails it.
+        *(
+            {
+                "include-operation-id": operation_id,
+                "checks": {"positive_data_acceptance": {"expected-statuses": VALID_OR_REFUSED_WITH_A_SENTENCE}},
+            }
+            for operation_id in SEMANTICALLY_CHECKED_OPERATIONS
+        ),
     ],
 }
 # Request-side hints (see the module docstring), by parameter name and by operation id.
