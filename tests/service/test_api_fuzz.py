@@ -2,9 +2,11 @@
 
 Every operation gets a bounded, reproducible set of generated requests (Schemathesis' examples,
 coverage and fuzzing phases; Hypothesis derandomized), each sent with the first admin key as
-``Authorization: Bearer ...``, and every response is checked: no 5xx, a documented status code,
-a documented content type, and a body (for the event stream: each event) that conforms to the
-documented schema.
+``Authorization: Bearer ...``, and every response is run through every check Schemathesis has
+(the CLI's ``--checks all``): no 5xx, a documented status code, content type, headers and body
+(for the event stream: each event), invalid data refused and valid data accepted, ``Allow`` on
+OPTIONS and 405 answers matching the document, and no operation answering without its key
+(docs/model-decisions.md #508).
 
 The service is built once for the module on an SQLite file in a temporary folder, inside a
 TestClient context, so its lifespan runs (migrations, first admin key, the job runner with one

@@ -358,6 +358,14 @@ def test_head_answers_as_get_without_a_body(contract: Service) -> None:
         assert head.content == b""
         assert head.headers["content-type"] == get.headers["content-type"]
         assert head.headers["content-length"] == get.headers["content-length"] == str(len(get.content))
+    # The event stream of a job that never ends here (nothing runs jobs): HEAD gets its headers and returns.
+    site = _site(contract, "stream")
+    scenario = contract.post(f"/api/v1/sites/{site}/scenarios", json=reference_scenario()).json()
+    job = contract.post("/api/v1/jobs", json={"scenario_id": scenario["id"]}).json()
+    started = time.monotonic()
+    stream = contract.client.head(f"/api/v1/jobs/{job['id']}/events", headers=contract.headers())
+    assert stream.status_code == 200 and stream.content == b"" and time.monotonic() - started < 5.0
+    assert stream.headers["content-type"].startswith("text/event-stream")
     unauthorised = contract.client.head("/api/v1/sites")
     assert unauthorised.status_code == 401 and unauthorised.content == b""
     assert contract.client.head("/api/v1/jobs/1/cancel").status_code == 405  # POST only: no GET to answer as

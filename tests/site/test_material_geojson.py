@@ -141,6 +141,20 @@ def test_overlapping_classes_are_refused() -> None:
         parse_material_geojson(data, placement=Placement(requested_crs="site"))
 
 
+@pytest.mark.parametrize(
+    ("ring", "reason"),
+    [
+        ([[0, 0], [100, 100], [100, 0], [0, 100], [0, 0]], "Self-intersection"),  # a bowtie
+        ([[0, 0], [100, 0], [0, 100], [100, 100], [50, -20], [0, 0]], "Self-intersection"),
+    ],
+)
+def test_an_invalid_polygon_is_refused_not_repaired(ring: list[list[float]], reason: str) -> None:
+    data = _collection([("gravel", _square(200, 0, 10)), ("sand", ring)])
+    with pytest.raises(MaterialMapError, match=rf"feature 1: .*not a valid polygon \({reason}") as caught:
+        parse_material_geojson(data, placement=Placement(requested_crs="site"))
+    assert caught.value.field == "file"
+
+
 def test_pseudo_mercator_polygons_are_transformed_to_ground_metres() -> None:
     # A 1,000 x 1,000 Mercator-metre square at 45 N (y = 5,591,295.9 m) is about 707 x 707 ground metres.
     data = _collection([("sand", _square(1_000_000, 5_591_295.9, 1000))], crs="urn:ogc:def:crs:EPSG::3857")
