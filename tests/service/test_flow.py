@@ -71,7 +71,7 @@ def test_site_to_downloaded_trajectory(service: Service) -> None:
 
     csv_response = service.get(result["csv_url"])
     disposition = csv_response.headers["content-disposition"]
-    assert "West-Bijou-pit_transport-reference_" in disposition and disposition.endswith('.csv"')
+    assert 'filename="West-Bijou-pit_transport-reference_' in disposition and '.csv"; filename*=' in disposition
     rows = list(csv.DictReader(io.StringIO(csv_response.text)))
     assert len(rows) == len(columns["t_s"])
     for name, values in columns.items():
@@ -81,7 +81,7 @@ def test_site_to_downloaded_trajectory(service: Service) -> None:
             np.testing.assert_allclose([float(row[name]) for row in rows], values, rtol=1e-5, atol=1e-9)
 
     json_response = service.get(result["json_url"])
-    assert json_response.headers["content-disposition"].endswith('.json"')
+    assert '.json"; filename*=' in json_response.headers["content-disposition"]
     solution = json_response.json()
     assert solution["fuel_g"] == result["fuel_g"] and solution["trajectory"] == columns
     # The time column's end is the cycle time the summary reports, to the stored 7 significant digits.
