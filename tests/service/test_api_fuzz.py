@@ -2,9 +2,11 @@
 
 Every operation gets a bounded, reproducible set of generated requests (Schemathesis' examples,
 coverage and fuzzing phases; Hypothesis derandomized), each sent with the first admin key as
-``Authorization: Bearer ...``, and every response is checked: no 5xx, a documented status code,
-a documented content type, and a body (for the event stream: each event) that conforms to the
-documented schema.
+``Authorization: Bearer ...``, and every response is run through every check Schemathesis has
+(the CLI's ``--checks all``): no 5xx, a documented status code, content type, headers and body
+(for the event stream: each event), invalid data refused and valid data accepted, ``Allow`` on
+OPTIONS and 405 answers matching the document, and no operation answering without its key
+(docs/model-decisions.md #508).
 
 The service is built once for the module on an SQLite file in a temporary folder, inside a
 TestClient context, so its lifespan runs (migrations, first admin key, the job runner with one
@@ -36,6 +38,7 @@ from __future__ import annotations
 
 import copy
 import json
+import shutil
 import tempfile
 import time
 from collections.abc import Iterator
@@ -47,13 +50,7 @@ import pytest
 import schemathesis
 from fastapi.testclient import TestClient
 from hypothesis import HealthCheck, settings
-from schemathesis.checks import not_a_server_error
 from schemathesis.python.asgi import ASGIClient
-from schemathesis.specs.openapi.checks import (
-    content_type_conformance,
-    response_schema_conformance,
-    status_code_conformance,
-)
 
 from backend.app import create_app
 from backend.settings import Settings
@@ -71,14 +68,37 @@ MAX_EXAMPLES = 30
 # The INTEGER id columns hold 1..2**31-1 in PostgreSQL (and up to 2**63-1 in SQLite).
 MAX_ROW_ID = 2**31 - 1
 BEYOND_INT64 = 2**63
-CHECKS = [not_a_server_error, status_code_conformance, content_type_conformance, response_schema_conformance]
+SEMANTICALLY_CHECKED_OPERATIONS = (
+    "create_site",
+    "create_scenario",
+    "create_plan",
+    "upload_terrain",
+    "upload_material_map",
+    "upload_design",
+)
+# Schemathesis' default for positive_data_acceptance, and 422 (a 5xx still fails not_a_server_error).
+VALID_OR_REFUSED_WITH_A_SENTENCE = ["2xx", "3xx", "401", "403", "404", "409", "422", "429", "5xx"]
 SCHEMATHESIS_CONFIG: dict[str, Any] = {
     "seed": 20250101,
+    # Every check Schemathesis has (the CLI's ``--checks all``), among them allow_header_conformance and
+    # unsupported_method (the ``Allow`` of OPTIONS and 405 answers) and negative_data_rejection.
+    "checks": {"enabled": True},
     # Every request carries the admin key: the security scheme is not fuzzed, so no request loses it.
     "generation": {"deterministic": True, "max-examples": MAX_EXAMPLES, "with-security-parameters": False},
     "operations": [
         # The stream ends only when its job does (or after 10 minutes): read the first event, then hang up.
         {"include-operation-id": "stream_job_events", "max-stream-events": 1, "request-timeout": 5},
+        # Their bodies are checked beyond what JSON Schema says: an upload's bytes must parse as its format,
+        # a CRS must be in PROJ's database, a pile's parameters must fit its shape, a fill zone needs a
+        # capacity. A schema-valid body may so still be a documented 422 with the sentence why, which
+        # positive_data_acceptance is told; a 400, 415 or 5xx for one still fails it.
+        *(
+            {
+                "include-operation-id": operation_id,
+                "checks": {"positive_data_acceptance": {"expected-statuses": VALID_OR_REFUSED_WITH_A_SENTENCE}},
+            }
+            for operation_id in SEMANTICALLY_CHECKED_OPERATIONS
+        ),
     ],
 }
 # Request-side hints (see the module docstring), by parameter name and by operation id.
@@ -147,6 +167,8 @@ def _with_request_hints(document: dict[str, Any]) -> dict[str, Any]:
 DOCUMENT = _served_document()
 FUZZED_DOCUMENT = _with_request_hints(DOCUMENT)
 schema = schemathesis.openapi.from_dict(FUZZED_DOCUMENT, config=schemathesis.Config.from_dict(SCHEMATHESIS_CONFIG))
+# The module's service folder, known at import so the probe app below can point at its database.
+FUZZ_FOLDER = Path(tempfile.mkdtemp(prefix="worksite-fuzz-"))
 
 
 def _operations() -> Iterator[tuple[str, str, dict[str, Any]]]:
@@ -185,27 +207,41 @@ def _seed(client: TestClient, headers: dict[str, str]) -> None:
     assert status == "succeeded", client.get("/api/v1/jobs/1", headers=headers).text
 
 
-@pytest.fixture(scope="module")
-def fuzz_target(tmp_path_factory: pytest.TempPathFactory) -> Iterator[FuzzTarget]:
-    folder = tmp_path_factory.mktemp("fuzz")
-    service_settings = Settings(
-        data_dir=folder / "data",
-        database_url=f"sqlite:///{folder / 'fuzz.db'}",
+def _fuzz_settings(run_jobs: bool) -> Settings:
+    return Settings(
+        data_dir=FUZZ_FOLDER / "data",
+        database_url=f"sqlite:///{FUZZ_FOLDER / 'fuzz.db'}",
         workers=1,
         job_poll_interval_s=0.05,
+        run_jobs=run_jobs,
     )
+
+
+# ignored_auth re-sends a request without its key, through the schema's app rather than the test's
+# session. That app is a second service on the fuzz database that only queues (no second job runner,
+# no recovery of the first one's jobs); Schemathesis starts its lifespan at the first such probe.
+PROBE_APP = create_app(_fuzz_settings(run_jobs=False), announce=lambda _key: None)
+schema.app = PROBE_APP
+
+
+@pytest.fixture(scope="module")
+def fuzz_target() -> Iterator[FuzzTarget]:
     keys: list[str] = []
-    app = create_app(service_settings, announce=keys.append)
-    with TestClient(app) as client:
-        headers = {"Authorization": f"Bearer {keys[0]}"}
-        _seed(client, headers)
-        plain = TestClient(app, raise_server_exceptions=False)
-        session = ASGIClient(app)
-        try:
-            yield FuzzTarget(client, plain, session, headers)
-        finally:
-            session.close()
-            plain.close()
+    app = create_app(_fuzz_settings(run_jobs=True), announce=keys.append)
+    try:
+        with TestClient(app) as client:
+            headers = {"Authorization": f"Bearer {keys[0]}"}
+            _seed(client, headers)
+            plain = TestClient(app, raise_server_exceptions=False)
+            session = ASGIClient(app)
+            try:
+                yield FuzzTarget(client, plain, session, headers)
+            finally:
+                session.close()
+                plain.close()
+    finally:
+        PROBE_APP.state.engine.dispose()
+        shutil.rmtree(FUZZ_FOLDER, ignore_errors=True)
 
 
 def test_responses_are_checked_against_the_served_document(fuzz_target: FuzzTarget) -> None:
@@ -255,7 +291,7 @@ def _keep_ids_within_64_bits(case: schemathesis.Case) -> None:
 
 def _call_and_validate(case: schemathesis.Case, target: FuzzTarget) -> None:
     _keep_ids_within_64_bits(case)
-    case.call_and_validate(base_url=BASE_URL, session=target.session, headers=target.headers, checks=CHECKS)
+    case.call_and_validate(base_url=BASE_URL, session=target.session, headers=target.headers)
 
 
 @FUZZ_SETTINGS
