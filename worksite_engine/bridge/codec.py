@@ -1,0 +1,160 @@
+"""Encode and decode the bridge's frames through cantools and the repository's DBC.
+
+Scaling and range checks are the DBC's: a value outside a signal's range raises
+:class:`SignalRangeError` naming the signal, never a silently clipped frame. Each frame's
+integrity field is filled and checked here:
+
+- plan-transfer frames (manifest, command, ack, nack, result) end in a CRC-8 (SAE J1850) over
+  bytes 0-6 and both addresses, so a frame meant for another node or altered on the way is dropped;
+- a plan chunk's CRC-8 also covers the transfer's session tag, so a late chunk of another transfer is dropped;
+- live setpoints and the position/attitude telemetry carry J1939-71's 4-bit rolling counter and checksum.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+import cantools
+from cantools.database.can import Database, Message
+from cantools.database.errors import DecodeError, EncodeError
+
+from worksite_engine.bridge.errors import FrameError, SignalRangeError
+from worksite_engine.bridge.frames import CanFrame
+from worksite_engine.bridge.j1939 import GLOBAL_ADDRESS, crc8_j1850, j1939_checksum, pgn_of, with_addresses
+
+DBC_PATH = Path(__file__).with_name("worksite.dbc")
+
+PLAN_TRANSFER = "PlanTransfer"
+PLAN_CHUNK = "PlanChunk"
+# PlanTransfer's multiplexer values (the DBC's Function value table).
+MANIFEST_1, MANIFEST_2, MANIFEST_3, MANIFEST_4 = 0x10, 0x11, 0x12, 0x13
+SETPOINT_POSE, SETPOINT_ATTITUDE, SETPOINT_DRIVE = 0x20, 0x21, 0x22
+COMMAND = 0x30
+ACK, NACK, RESULT = 0x40, 0x41, 0x42
+_CRC_FUNCTIONS = {
+    MANIFEST_1: "M1Crc8",
+    MANIFEST_2: "M2Crc8",
+    MANIFEST_3: "M3Crc8",
+    MANIFEST_4: "M4Crc8",
+    COMMAND: "CmdCrc8",
+    ACK: "AckCrc8",
+    NACK: "NackCrc8",
+    RESULT: "ResCrc8",
+}
+# Frames with a J1939 counter and checksum: multiplexer value (or None) -> the signals' name prefix.
+_COUNTED: dict[tuple[str, int | None], str] = {
+    (PLAN_TRANSFER, SETPOINT_POSE): "Pose",
+    (PLAN_TRANSFER, SETPOINT_ATTITUDE): "Att",
+    (PLAN_TRANSFER, SETPOINT_DRIVE): "Drv",
+    ("SitePosition", None): "Pos",
+    ("SiteAttitude", None): "Attitude",
+}
+
+
+@dataclass(frozen=True)
+class Decoded:
+    name: str
+    signals: dict[str, float]
+    source: int
+    destination: int  # 0xFF for broadcast PGNs
+    timestamp_s: float
+
+    @property
+    def function(self) -> int | None:
+        value = self.signals.get("Function")
+        return None if value is None else int(value)
+
+
+@lru_cache(maxsize=1)
+def database() -> Database:
+    """The bridge's DBC, loaded once (strict: overlapping signals are an error)."""
+    loaded = cantools.database.load_file(DBC_PATH, strict=True)
+    assert isinstance(loaded, Database)
+    return loaded
+
+
+@lru_cache(maxsize=1)
+def _by_pgn() -> dict[int, Message]:
+    return {pgn_of(message.frame_id): message for message in database().messages}
+
+
+def _counted_prefix(name: str, function: int | None) -> str | None:
+    return _COUNTED.get((name, function)) or _COUNTED.get((name, None))
+
+
+def _check_bytes(data: bytearray, source: int, destination: int, data_id: int, name: str) -> bytes:
+    if name == PLAN_CHUNK:
+        return bytes(data[0:2]) + bytes(data[3:8]) + bytes((data_id & 0xFF, source, destination))
+    return bytes(data[0:7]) + bytes((source, destination))
+
+
+def encode(
+    name: str,
+    signals: Mapping[str, float],
+    source: int,
+    destination: int = GLOBAL_ADDRESS,
+    data_id: int = 0,
+) -> CanFrame:
+    """One frame of DBC message ``name`` from ``source`` to ``destination``, integrity field filled in.
+
+    ``data_id`` is the plan chunk's session tag (ignored by other messages). A rolling counter
+    is the caller's (``<prefix>Counter``); the checksum and CRCs are computed here.
+    """
+    message = database().get_message_by_name(name)
+    function = int(signals["Function"]) if "Function" in signals else None
+    values = dict(signals)
+    crc_signal = _CRC_FUNCTIONS.get(function) if function is not None else None
+    if crc_signal is not None:
+        values[crc_signal] = 0
+    if name == PLAN_CHUNK:
+        values["ChunkCrc8"] = 0
+    prefix = _counted_prefix(name, function)
+    if prefix is not None:
+        values[f"{prefix}Checksum"] = 0
+    try:
+        data = bytearray(message.encode(values, strict=True, scaling=True))
+    except (EncodeError, KeyError, ValueError) as exc:
+        raise SignalRangeError(f"cannot encode {name}: {exc}") from exc
+    arbitration_id = with_addresses(message.frame_id, source, destination)
+    if crc_signal is not None:
+        data[7] = crc8_j1850(_check_bytes(data, source, destination, data_id, name))
+    elif name == PLAN_CHUNK:
+        data[2] = crc8_j1850(_check_bytes(data, source, destination, data_id, name))
+    elif prefix is not None:
+        counter = data[7] & 0x0F
+        data[7] = counter | (j1939_checksum(bytes(data[:7]), counter, arbitration_id) << 4)
+    return CanFrame(arbitration_id, bytes(data))
+
+
+def decode(frame: CanFrame, data_id: int = 0) -> Decoded:
+    """Decode a frame and verify its CRC or checksum; :class:`FrameError` if it is not ours or fails."""
+    message = _by_pgn().get(pgn_of(frame.arbitration_id))
+    if message is None:
+        raise FrameError(f"PGN 0x{pgn_of(frame.arbitration_id):05X} is not in the bridge's DBC")
+    if len(frame.data) != message.length:
+        raise FrameError(f"{message.name} has {len(frame.data)} bytes, the DBC says {message.length}")
+    try:
+        raw = message.decode(frame.data, decode_choices=False, scaling=True)
+    except (DecodeError, KeyError, ValueError) as exc:
+        raise FrameError(f"cannot decode {message.name}: {exc}") from exc
+    assert isinstance(raw, dict)
+    signals = {key: float(value) for key, value in raw.items()}  # type: ignore[arg-type]  # no choices: numbers
+    source = frame.arbitration_id & 0xFF
+    pdu_format = (frame.arbitration_id >> 16) & 0xFF
+    destination = (frame.arbitration_id >> 8) & 0xFF if pdu_format < 240 else GLOBAL_ADDRESS
+    data = bytearray(frame.data)
+    function = int(signals["Function"]) if "Function" in signals else None
+    crc_signal = _CRC_FUNCTIONS.get(function) if function is not None else None
+    prefix = _counted_prefix(message.name, function)
+    if crc_signal is not None or message.name == PLAN_CHUNK:
+        position = 2 if message.name == PLAN_CHUNK else 7
+        if data[position] != crc8_j1850(_check_bytes(data, source, destination, data_id, message.name)):
+            raise FrameError(f"{message.name} from 0x{source:02X} fails its CRC-8")
+    elif prefix is not None:
+        counter = data[7] & 0x0F
+        if data[7] >> 4 != j1939_checksum(bytes(data[:7]), counter, frame.arbitration_id):
+            raise FrameError(f"{message.name} from 0x{source:02X} fails its checksum")
+    return Decoded(message.name, signals, source, destination, frame.timestamp_s)

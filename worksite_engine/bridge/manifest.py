@@ -1,0 +1,121 @@
+"""A plan's manifest: what the vehicle checks before it runs a plan.
+
+The MAC is HMAC-SHA256 under the vehicle's own key over the manifest's fields and the payload,
+truncated to 64 bits (decision #306): a forged or altered plan fails it, and a plan made for one
+vehicle fails on another.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import hmac
+import struct
+import zlib
+from dataclasses import dataclass
+
+from worksite_engine.bridge import codec
+from worksite_engine.bridge.frames import CanFrame
+
+CHUNK_SIZE_B = 5  # the PlanChunk frame's 40-bit data field
+MAC_BYTES = 8
+_MAC_FIELDS = struct.Struct("<IIHBI")
+
+
+@dataclass(frozen=True)
+class Manifest:
+    plan_id: int
+    sequence: int
+    chunk_count: int
+    chunk_size_b: int
+    payload_crc32: int
+    mac: int  # the first 8 bytes of the HMAC, big-endian
+
+    @property
+    def session_tag(self) -> int:
+        return session_tag(self.plan_id, self.sequence)
+
+
+def session_tag(plan_id: int, sequence: int) -> int:
+    """8 bits naming one transfer, mixed into every chunk's CRC; the same for a resumed transfer."""
+    return zlib.crc32(struct.pack("<II", plan_id, sequence)) & 0xFF
+
+
+def padded(payload: bytes, chunk_size_b: int = CHUNK_SIZE_B) -> bytes:
+    """The payload padded with zeros to whole chunks (its own header says where the setpoints end)."""
+    return payload + bytes(-len(payload) % chunk_size_b)
+
+
+def plan_mac(
+    key: bytes, plan_id: int, sequence: int, chunk_count: int, chunk_size_b: int, crc32: int, body: bytes
+) -> int:
+    fields = _MAC_FIELDS.pack(plan_id, sequence, chunk_count, chunk_size_b, crc32)
+    return int.from_bytes(hmac.new(key, fields + body, hashlib.sha256).digest()[:MAC_BYTES], "big")
+
+
+def build_manifest(plan_id: int, sequence: int, payload: bytes, key: bytes) -> tuple[Manifest, bytes]:
+    """The manifest and the padded payload it describes."""
+    body = padded(payload)
+    count = len(body) // CHUNK_SIZE_B
+    crc = zlib.crc32(body)
+    return Manifest(
+        plan_id, sequence, count, CHUNK_SIZE_B, crc, plan_mac(key, plan_id, sequence, count, CHUNK_SIZE_B, crc, body)
+    ), body
+
+
+def verify(manifest: Manifest, body: bytes, key: bytes) -> str | None:
+    """None if the body matches the manifest under ``key``; otherwise which check failed ("crc" or "mac")."""
+    if zlib.crc32(body) != manifest.payload_crc32:
+        return "crc"
+    expected = plan_mac(
+        key,
+        manifest.plan_id,
+        manifest.sequence,
+        manifest.chunk_count,
+        manifest.chunk_size_b,
+        manifest.payload_crc32,
+        body,
+    )
+    return None if hmac.compare_digest(expected.to_bytes(8, "big"), manifest.mac.to_bytes(8, "big")) else "mac"
+
+
+def manifest_frames(manifest: Manifest, source: int, destination: int) -> list[CanFrame]:
+    parts: list[dict[str, float]] = [
+        {"Function": codec.MANIFEST_1, "M1PlanId": manifest.plan_id, "M1ChunkCount": manifest.chunk_count},
+        {
+            "Function": codec.MANIFEST_2,
+            "M2Sequence": manifest.sequence,
+            "M2ChunkSize": manifest.chunk_size_b,
+            "M2SessionTag": manifest.session_tag,
+        },
+        {"Function": codec.MANIFEST_3, "M3PayloadCrc32": manifest.payload_crc32, "M3MacHigh": manifest.mac >> 48},
+        {"Function": codec.MANIFEST_4, "M4MacLow": manifest.mac & ((1 << 48) - 1)},
+    ]
+    return [codec.encode(codec.PLAN_TRANSFER, values, source, destination) for values in parts]
+
+
+class ManifestAssembler:
+    """Collects the four manifest frames (in any order, duplicates harmless) into a manifest."""
+
+    def __init__(self) -> None:
+        self._parts: dict[int, dict[str, float]] = {}
+
+    def add(self, function: int, signals: dict[str, float]) -> Manifest | None:
+        self._parts[function] = signals
+        if len(self._parts) < 4:
+            return None
+        m1, m2, m3, m4 = (
+            self._parts[f] for f in (codec.MANIFEST_1, codec.MANIFEST_2, codec.MANIFEST_3, codec.MANIFEST_4)
+        )
+        manifest = Manifest(
+            int(m1["M1PlanId"]),
+            int(m2["M2Sequence"]),
+            int(m1["M1ChunkCount"]),
+            int(m2["M2ChunkSize"]),
+            int(m3["M3PayloadCrc32"]),
+            (int(m3["M3MacHigh"]) << 48) | int(m4["M4MacLow"]),
+        )
+        if manifest.session_tag != int(m2["M2SessionTag"]):
+            # Parts of two manifests (a late frame of an earlier one): keep collecting.
+            return None
+        self._parts.clear()
+        return manifest

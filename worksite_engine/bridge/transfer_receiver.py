@@ -1,0 +1,202 @@
+"""The vehicle's side of a plan transfer: grant windows, ack, nack gaps, verify, refuse what is not sound.
+
+Nothing corrupt is accepted: a plan runs only when its reassembled body matches the manifest's
+CRC-32 and its MAC under this vehicle's key, its plan id has never been accepted before and its
+sequence number is above the one the vehicle runs. :class:`ReceiverMemory` is what must survive a
+restart of the vehicle for those last two checks to hold; the vehicle process stores it on disk.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from worksite_engine.bridge import codec
+from worksite_engine.bridge.errors import FrameError
+from worksite_engine.bridge.frames import CanFrame
+from worksite_engine.bridge.manifest import CHUNK_SIZE_B, Manifest, ManifestAssembler, verify
+from worksite_engine.bridge.transfer_codes import ResultCode
+
+# Chunks granted per Ack. 16 x 5 B at 250 kbit/s is ~10 ms of bus: small enough that one lost window costs
+# little, large enough that acks are 1/16 of the traffic (decision #308).
+DEFAULT_WINDOW = 16
+MAX_CHUNKS = 16_384  # 80 kB: a cycle plan at 10 Hz is ~6 kB; more is a manifest error, not a plan
+REMEMBERED_PLAN_IDS = 4096
+
+
+@dataclass
+class ReceiverMemory:
+    """What a vehicle remembers across restarts: replay and staleness protection."""
+
+    last_sequence: int = -1
+    accepted_plan_ids: list[int] = field(default_factory=list)
+    current_plan_id: int | None = None
+    current_mac: int | None = None
+
+    def remember(self, manifest: Manifest) -> None:
+        self.last_sequence = manifest.sequence
+        self.accepted_plan_ids = [*self.accepted_plan_ids, manifest.plan_id][-REMEMBERED_PLAN_IDS:]
+        self.current_plan_id = manifest.plan_id
+        self.current_mac = manifest.mac
+
+
+@dataclass
+class _Session:
+    manifest: Manifest
+    chunks: dict[int, bytes] = field(default_factory=dict)
+    next_chunk: int = 0  # cumulative
+    granted_end: int = 0
+    highest_seen: int = -1
+    last_progress_s: float = 0.0
+    quiet_acks: int = 0
+
+
+AcceptedPlan = Callable[[Manifest, bytes], None]
+
+
+class PlanReceiver:
+    def __init__(
+        self,
+        address: int,
+        key: bytes,
+        memory: ReceiverMemory,
+        on_accepted: AcceptedPlan,
+        window: int = DEFAULT_WINDOW,
+        idle_ack_s: float = 0.1,
+        max_idle_acks: int = 20,
+    ):
+        self.address = address
+        self.key = key
+        self.memory = memory
+        self.on_accepted = on_accepted
+        self.window = window
+        self.idle_ack_s = idle_ack_s
+        self.max_idle_acks = max_idle_acks
+        self.rejections: list[tuple[int, ResultCode]] = []  # (plan id, code), for logs and tests
+        self._assemblers: dict[int, ManifestAssembler] = {}
+        self._session: _Session | None = None
+        self._peer = 0
+        self._results: dict[tuple[int, int], ResultCode] = {}  # (session tag, mac) -> final answer
+
+    def _frame(self, signals: dict[str, float], peer: int) -> CanFrame:
+        return codec.encode(codec.PLAN_TRANSFER, signals, self.address, peer)
+
+    def _ack(self, session: _Session, now_s: float) -> CanFrame:
+        session.granted_end = min(session.next_chunk + self.window, session.manifest.chunk_count)
+        session.last_progress_s = now_s
+        return self._frame(
+            {
+                "Function": codec.ACK,
+                "AckSessionTag": session.manifest.session_tag,
+                "AckNextChunk": session.next_chunk,
+                "AckWindow": self.window,
+            },
+            self._peer,
+        )
+
+    def _result(self, manifest: Manifest, code: ResultCode, peer: int) -> CanFrame:
+        if code != ResultCode.BAD_CRC:  # a damaged transfer may be sent again; every other answer is final
+            self._results[(manifest.session_tag, manifest.mac)] = code
+        if code != ResultCode.ACCEPTED:
+            self.rejections.append((manifest.plan_id, code))
+        return self._frame(
+            {
+                "Function": codec.RESULT,
+                "ResSessionTag": manifest.session_tag,
+                "ResCode": int(code),
+                "ResPlanId": manifest.plan_id,
+            },
+            peer,
+        )
+
+    def on_frame(self, frame: CanFrame, now_s: float) -> list[CanFrame]:
+        pgn_format = (frame.arbitration_id >> 16) & 0xFF
+        if pgn_format != 0xEF or (frame.arbitration_id >> 8) & 0xFF != self.address:
+            return []
+        session = self._session
+        if (frame.arbitration_id >> 24) & 0x1:  # data page 1: a chunk
+            return [] if session is None else self._on_chunk(session, frame, now_s)
+        try:
+            decoded = codec.decode(frame)
+        except FrameError:
+            return []
+        function = decoded.function
+        if function not in (codec.MANIFEST_1, codec.MANIFEST_2, codec.MANIFEST_3, codec.MANIFEST_4):
+            return []
+        assembler = self._assemblers.setdefault(decoded.source, ManifestAssembler())
+        manifest = assembler.add(int(function), decoded.signals)
+        return [] if manifest is None else self._on_manifest(manifest, decoded.source, now_s)
+
+    def _on_manifest(self, manifest: Manifest, peer: int, now_s: float) -> list[CanFrame]:
+        known = self._results.get((manifest.session_tag, manifest.mac))
+        if known is not None:
+            return [self._result(manifest, known, peer)]  # the answer was lost: say it again
+        if manifest.plan_id == self.memory.current_plan_id and manifest.mac == self.memory.current_mac:
+            return [self._result(manifest, ResultCode.ACCEPTED, peer)]  # delivered before a restart
+        if manifest.plan_id in self.memory.accepted_plan_ids:
+            return [self._result(manifest, ResultCode.REPLAYED_PLAN, peer)]
+        if manifest.sequence <= self.memory.last_sequence:
+            return [self._result(manifest, ResultCode.STALE_SEQUENCE, peer)]
+        if manifest.chunk_size_b != CHUNK_SIZE_B or not 1 <= manifest.chunk_count <= MAX_CHUNKS:
+            return [self._result(manifest, ResultCode.BAD_MANIFEST, peer)]
+        self._peer = peer
+        session = self._session
+        if session is None or session.manifest != manifest:
+            session = self._session = _Session(manifest)  # a new transfer replaces an unfinished one
+        session.quiet_acks = 0
+        return [self._ack(session, now_s)]  # resume: the Ack names our progress
+
+    def _on_chunk(self, session: _Session, frame: CanFrame, now_s: float) -> list[CanFrame]:
+        try:
+            decoded = codec.decode(frame, data_id=session.manifest.session_tag)
+        except FrameError:
+            return []  # altered, or a chunk of another transfer
+        index = int(decoded.signals["ChunkIndex"])
+        if index >= session.manifest.chunk_count or index in session.chunks or index < session.next_chunk:
+            return []
+        session.chunks[index] = int(decoded.signals["ChunkData"]).to_bytes(CHUNK_SIZE_B, "little")
+        out: list[CanFrame] = []
+        if index > session.highest_seen + 1:
+            first = max(session.highest_seen + 1, session.next_chunk)
+            out.append(
+                self._frame(
+                    {
+                        "Function": codec.NACK,
+                        "NackSessionTag": session.manifest.session_tag,
+                        "NackFirstMissing": first,
+                        "NackMissingCount": min(index - first, 255),
+                    },
+                    self._peer,
+                )
+            )
+        session.highest_seen = max(session.highest_seen, index)
+        while session.next_chunk in session.chunks:
+            session.next_chunk += 1
+            session.last_progress_s = now_s
+            session.quiet_acks = 0
+        if session.next_chunk == session.manifest.chunk_count:
+            return out + [self._finish(session)]
+        if session.next_chunk >= session.granted_end:
+            out.append(self._ack(session, now_s))
+        return out
+
+    def _finish(self, session: _Session) -> CanFrame:
+        manifest = session.manifest
+        body = b"".join(session.chunks[k] for k in range(manifest.chunk_count))
+        self._session = None
+        failed = verify(manifest, body, self.key)
+        if failed is not None:
+            return self._result(manifest, ResultCode.BAD_CRC if failed == "crc" else ResultCode.BAD_MAC, self._peer)
+        self.memory.remember(manifest)
+        self.on_accepted(manifest, body)
+        return self._result(manifest, ResultCode.ACCEPTED, self._peer)
+
+    def on_tick(self, now_s: float) -> list[CanFrame]:
+        """Re-announce our progress when chunks stop coming (lost window tail or lost Ack)."""
+        session = self._session
+        if session is None or session.quiet_acks >= self.max_idle_acks:
+            return []
+        if now_s - session.last_progress_s < self.idle_ack_s:
+            return []
+        session.quiet_acks += 1
+        return [self._ack(session, now_s)]
