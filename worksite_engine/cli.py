@@ -16,6 +16,7 @@ from api_schemas.evaluation import load_evaluation_file
 from api_schemas.scenario import ScenarioFileError
 from api_schemas.solution import ParetoCurve, TransportSolution
 from worksite_engine import api
+from worksite_engine.bridge.vehicle_command import add_vehicle_parser
 from worksite_engine.errors import WorksiteInputError
 from worksite_engine.trajectory_files import write_pareto, write_simulation, write_solution
 from worksite_engine.vehicle.commands import load_command_file
@@ -302,6 +303,7 @@ def build_parser(more_commands: CommandAdder | None = None) -> argparse.Argument
     plan.set_defaults(run=_plan)
     machines = commands.add_parser("machines", help="list the machine models")
     machines.set_defaults(run=_machines)
+    add_vehicle_parser(commands)
     if more_commands is not None:
         more_commands(commands)
     return parser

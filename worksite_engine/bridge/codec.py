@@ -13,6 +13,7 @@ integrity field is filled and checked here:
 from __future__ import annotations
 
 from collections.abc import Mapping
+from copy import deepcopy
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -158,3 +159,27 @@ def decode(frame: CanFrame, data_id: int = 0) -> Decoded:
         if data[7] >> 4 != j1939_checksum(bytes(data[:7]), counter, frame.arbitration_id):
             raise FrameError(f"{message.name} from 0x{source:02X} fails its checksum")
     return Decoded(message.name, signals, source, destination, frame.timestamp_s)
+
+
+def site_dbc(vehicle_addresses: list[int], gateway_address: int) -> str:
+    """The DBC with one copy of each message per real address pair, for tools that match identifiers exactly.
+
+    ``cantools decode`` compares whole identifiers (or masked ones, which cannot tell a PDU1 destination from a
+    PDU2 group extension), so a log from vehicle 0x05 decodes against this file and not against the template.
+    """
+    template = database()
+    site = cantools.database.can.Database(
+        messages=[], nodes=template.nodes, buses=template.buses, version=template.version, dbc_specifics=template.dbc
+    )
+    for vehicle in vehicle_addresses:
+        for message in template.messages:
+            routes = [(gateway_address, vehicle)] if message.senders == ["Gateway"] else [(vehicle, GLOBAL_ADDRESS)]
+            if message.name == PLAN_TRANSFER:
+                routes.append((vehicle, gateway_address))  # acks, nacks and results come back on the same PGN
+            for source, destination in routes:
+                copy = deepcopy(message)
+                copy.frame_id = with_addresses(message.frame_id, source, destination)
+                copy.name = f"{message.name}_{source:02X}_{destination:02X}"
+                site.messages.append(copy)
+    site.refresh()
+    return str(site.as_dbc_string())

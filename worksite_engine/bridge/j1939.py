@@ -7,6 +7,8 @@ PDU1 formats (PF < 240) are destination-specific: PS is the destination address.
 from __future__ import annotations
 
 GLOBAL_ADDRESS = 0xFF
+# J1939-11/-14: 250 kbit/s is the heavy-equipment default (500 kbit/s for -14 networks).
+DEFAULT_BITRATE_BIT_S = 250_000
 # Default addresses. 0x80 lies in J1939's self-configurable range (128-247); vehicles use their id (1-127),
 # which keeps them clear of the preassigned engine/transmission addresses' meaning on a shared bus only by
 # convention: a real deployment sets both in settings (decision #303).

@@ -1,0 +1,89 @@
+"""CAN bridge payloads that cross a process boundary: the vehicle's state file, vehicles, deliveries, telemetry."""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Literal
+
+from pydantic import BaseModel, Field
+
+from api_schemas.common import NO_NUL_PATTERN, StrictModel
+
+DeliveryStatus = Literal["queued", "sending", "delivered", "failed"]
+FINISHED_DELIVERY_STATUSES: tuple[DeliveryStatus, ...] = ("delivered", "failed")
+
+
+class VehicleStateFile(StrictModel):
+    """What ``worksite vehicle`` keeps on disk so replay and staleness checks survive a restart."""
+
+    format: Literal["worksite-vehicle-state/1"] = "worksite-vehicle-state/1"
+    last_sequence: int = Field(default=-1, ge=-1, le=2**32 - 1)
+    accepted_plan_ids: list[int] = []
+    current_plan_id: int | None = None
+    current_mac: int | None = None
+
+
+class VehicleCreate(StrictModel):
+    site_id: int = Field(ge=1, le=2**31 - 1)
+    name: str = Field(min_length=1, max_length=200, pattern=NO_NUL_PATTERN)
+    # The vehicle's J1939 source address on the gateway's bus (1-127, see docs/can-bridge.md).
+    can_address: int = Field(ge=1, le=127)
+    machine: str = Field(default="reference-midsize", max_length=100, pattern=NO_NUL_PATTERN)
+
+
+class TelemetryValues(BaseModel):
+    """A vehicle's telemetry as its frames carry it (CCVS1's speed is a magnitude)."""
+
+    x_m: float
+    y_m: float
+    heading_rad: float
+    lift_cylinder_m: float
+    bucket_angle_rad: float
+    engine_speed_rad_s: float
+    speed_m_s: float
+    fuel_rate_l_h: float
+    plan_id: int
+    progress_percent: float
+    state: str
+    sample_index: int
+
+
+class VehicleTelemetry(TelemetryValues):
+    received_at: datetime
+
+
+class VehiclePublic(BaseModel):
+    id: int
+    site_id: int
+    name: str
+    can_address: int
+    machine: str
+    telemetry: VehicleTelemetry | None
+    url: str
+
+
+class VehiclesPublic(BaseModel):
+    data: list[VehiclePublic]
+    count: int
+
+
+class DeliveryCreate(StrictModel):
+    vehicle_id: int = Field(ge=1, le=2**31 - 1)
+
+
+class DeliveryPublic(BaseModel):
+    id: int
+    job_id: int
+    vehicle_id: int
+    status: DeliveryStatus
+    plan_id: int  # the id on the bus (manifest), not a shift plan's
+    sequence: int
+    chunks_acked: int
+    chunks_total: int
+    attempts: int
+    retransmitted_chunks: int
+    reason: str
+    created_at: datetime
+    started_at: datetime | None
+    finished_at: datetime | None
+    url: str

@@ -1,0 +1,62 @@
+"""Real python-can buses for the bridge tests: virtual (in-process) and udp_multicast (between processes)."""
+
+from __future__ import annotations
+
+import itertools
+import os
+import subprocess
+import sys
+import threading
+import uuid
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+from tests.bridge.transfer_harness import KEY, VEHICLE
+from worksite_engine.bridge.bus.link import CanLink
+from worksite_engine.bridge.bus.settings import BusSettings
+from worksite_engine.bridge.bus.vehicle_process import VehicleNode
+from worksite_engine.bridge.faults import FaultSettings
+
+REPO = Path(__file__).resolve().parents[2]
+_groups = itertools.count(1)
+
+
+def virtual_settings() -> BusSettings:
+    return BusSettings("virtual", f"test-{uuid.uuid4().hex[:8]}")
+
+
+def multicast_settings() -> BusSettings:
+    # A group of its own per test run, so parallel runs never hear each other (239/8 is site-local).
+    return BusSettings("udp_multicast", f"239.{os.getpid() % 250}.{next(_groups) % 250}.{(os.getpid() >> 8) % 250 + 1}")
+
+
+def write_key(folder: Path) -> Path:
+    path = folder / "vehicle.key"
+    path.write_text(KEY.hex() + "\n")
+    return path
+
+
+@contextmanager
+def vehicle_thread(
+    settings: BusSettings, state_path: Path, faults: FaultSettings | None = None, stream_timeout_s: float = 0.3
+) -> Iterator[VehicleNode]:
+    link = CanLink(settings, faults=faults)
+    node = VehicleNode(link, VEHICLE, KEY, state_path, stream_timeout_s=stream_timeout_s)
+    thread = threading.Thread(target=node.run, daemon=True)
+    thread.start()
+    try:
+        yield node
+    finally:
+        node.stop()
+        thread.join(5)
+        link.close()
+
+
+def start_vehicle_process(settings: BusSettings, key_file: Path, *extra: str) -> subprocess.Popen[str]:
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    return subprocess.Popen(
+        [sys.executable, "-m", "backend.cli", "vehicle", "--bus", settings.label, "--vehicle-id", str(VEHICLE),
+         "--key-file", str(key_file), *extra],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip

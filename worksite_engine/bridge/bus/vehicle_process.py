@@ -1,0 +1,178 @@
+"""``worksite vehicle``: a stand-in for a machine on the bus.
+
+It receives and acks plans (refusing what fails the manifest's checks), follows a live setpoint
+stream under its watchdog, "drives" an accepted plan through its setpoints at the plan's rate, and
+sends telemetry at 10 Hz. Its replay memory lives in a state file beside its key.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+from api_schemas.can_bridge import VehicleStateFile
+from worksite_engine.bridge import codec
+from worksite_engine.bridge.bus.link import CanLink
+from worksite_engine.bridge.errors import FrameError, KeyFileError
+from worksite_engine.bridge.frames import CanFrame
+from worksite_engine.bridge.j1939 import GATEWAY_ADDRESS
+from worksite_engine.bridge.manifest import Manifest
+from worksite_engine.bridge.setpoints import Setpoint, decode_payload, reconstruct
+from worksite_engine.bridge.streaming import DEFAULT_STREAM_TIMEOUT_S, StreamWatchdog
+from worksite_engine.bridge.telemetry import TELEMETRY_RATE_HZ, Telemetry, telemetry_frames
+from worksite_engine.bridge.transfer_receiver import PlanReceiver, ReceiverMemory
+from worksite_engine.vehicle.params import load_machine
+
+MIN_KEY_BYTES = 16  # HMAC keys shorter than 128 bits are refused (NIST SP 800-107 r1, section 5.2)
+
+
+def read_key(path: Path) -> bytes:
+    """A key file holds the vehicle's key as hex (one line); the service writes the same format."""
+    try:
+        text = path.read_text().strip()
+    except OSError as exc:
+        raise KeyFileError(f"cannot read the key file {path}: {exc.strerror}") from exc
+    try:
+        key = bytes.fromhex(text)
+    except ValueError as exc:
+        raise KeyFileError(f"the key file {path} must hold the key as hexadecimal digits") from exc
+    if len(key) < MIN_KEY_BYTES:
+        raise KeyFileError(f"the key in {path} has {len(key)} bytes; use at least {MIN_KEY_BYTES} (32 hex digits)")
+    return key
+
+
+def load_memory(path: Path) -> ReceiverMemory:
+    if not path.exists():
+        return ReceiverMemory()
+    state = VehicleStateFile.model_validate_json(path.read_text())
+    return ReceiverMemory(state.last_sequence, list(state.accepted_plan_ids), state.current_plan_id, state.current_mac)
+
+
+def save_memory(path: Path, memory: ReceiverMemory) -> None:
+    """Written to a temporary file and renamed, so a kill mid-write leaves the old state, never half a file."""
+    state = VehicleStateFile(**asdict(memory))
+    temporary = path.with_suffix(path.suffix + ".tmp")
+    temporary.write_text(state.model_dump_json())
+    os.replace(temporary, path)
+
+
+class VehicleNode:
+    def __init__(
+        self,
+        link: CanLink,
+        address: int,
+        key: bytes,
+        state_path: Path,
+        gateway_address: int = GATEWAY_ADDRESS,
+        stream_timeout_s: float = DEFAULT_STREAM_TIMEOUT_S,
+        machine: str = "reference-midsize",
+    ):
+        self.link = link
+        self.address = address
+        self.gateway_address = gateway_address
+        self.state_path = state_path
+        self.memory = load_memory(state_path)
+        self.receiver = PlanReceiver(address, key, self.memory, self._accepted)
+        # Stopped, the engine falls to the machine's low idle (its parameter file).
+        self.low_idle_rad_s = load_machine(machine).engine.low_idle_speed_rad_s
+        self.watchdog = StreamWatchdog(stream_timeout_s, self.low_idle_rad_s)
+        self.plan: tuple[Manifest, int, list[Setpoint]] | None = None
+        self._plan_started_s = 0.0
+        self._next_telemetry_s = 0.0
+        self._counter = 0
+        self.state = "idle"
+        self.running = False
+
+    def _accepted(self, manifest: Manifest, body: bytes) -> None:
+        save_memory(self.state_path, self.memory)
+        rate_hz, setpoints = decode_payload(body, self.gateway_address, self.address)
+        self.plan = (manifest, rate_hz, setpoints)
+        self._plan_started_s = time.monotonic()
+        self.state = "driving"
+
+    def _on_frame(self, frame: CanFrame, now_s: float) -> None:
+        self.link.send_all(self.receiver.on_frame(frame, now_s))
+        if (frame.arbitration_id >> 16) & 0x1FF != 0xEF or (frame.arbitration_id >> 8) & 0xFF != self.address:
+            return
+        try:
+            decoded = codec.decode(frame)
+        except FrameError:
+            return
+        if decoded.function == codec.COMMAND and int(decoded.signals["CmdCode"]) == 2:
+            self.state = "stopped"
+            self.plan = None
+        elif self.watchdog.on_setpoint_frame(decoded, now_s) is not None:
+            self.state = "streaming"
+
+    def _telemetry(self, now_s: float) -> Telemetry:
+        plan_id, percent, index = self.memory.current_plan_id or 0, 0.0, 0
+        point: Setpoint | None = None
+        if self.state == "streaming":
+            if self.watchdog.check(now_s):
+                self.state = "stopped_stream_timeout"
+            point = self.watchdog.latest
+        if self.state == "stopped_stream_timeout":
+            point = self.watchdog.safe_setpoint()
+        elif self.plan is not None and self.state in ("driving", "done"):
+            manifest, rate_hz, setpoints = self.plan
+            elapsed_s = now_s - self._plan_started_s
+            index = min(int(elapsed_s * rate_hz), len(setpoints) - 1)
+            values = reconstruct(setpoints, rate_hz, [elapsed_s])
+            point = Setpoint(index, *(float(values[name][0]) for name in values))
+            percent = 100.0 * index / max(len(setpoints) - 1, 1)
+            plan_id = manifest.plan_id
+            if index == len(setpoints) - 1:
+                self.state = "done"
+                point = Setpoint(
+                    index,
+                    point.x_m,
+                    point.y_m,
+                    point.heading_rad,
+                    point.lift_cylinder_m,
+                    point.bucket_angle_rad,
+                    self.low_idle_rad_s,
+                    0.0,
+                )
+        if point is None:
+            point = Setpoint(0, 0.0, 0.0, 0.0, 0.0, 0.0, self.low_idle_rad_s, 0.0)
+        return Telemetry(
+            x_m=point.x_m,
+            y_m=point.y_m,
+            heading_rad=point.heading_rad,
+            lift_cylinder_m=max(point.lift_cylinder_m, 0.0),
+            bucket_angle_rad=point.bucket_angle_rad,
+            engine_speed_rad_s=point.engine_speed_rad_s,
+            speed_m_s=point.speed_m_s,
+            fuel_rate_l_h=0.0,
+            plan_id=plan_id,
+            progress_percent=round(percent, 1),
+            state=self.state,
+            sample_index=index,
+        )
+
+    def step(self, poll_s: float = 0.002) -> None:
+        frame = self.link.recv(poll_s)
+        now_s = time.monotonic()
+        if frame is not None:
+            self._on_frame(frame, now_s)
+        self.link.send_all(self.receiver.on_tick(now_s))
+        if now_s >= self._next_telemetry_s:
+            self._next_telemetry_s = now_s + 1.0 / TELEMETRY_RATE_HZ
+            self.link.send_all(telemetry_frames(self._telemetry(now_s), self.address, self._counter))
+            self._counter = (self._counter + 1) & 0x0F
+
+    def run(self, duration_s: float | None = None) -> None:
+        end_s = None if duration_s is None else time.monotonic() + duration_s
+        self.running = True
+        while self.running and (end_s is None or time.monotonic() < end_s):
+            self.step()
+
+    def stop(self) -> None:
+        self.running = False
+
+
+def status_line(node: VehicleNode) -> str:
+    return json.dumps({"address": node.address, "state": node.state, "last_sequence": node.memory.last_sequence})
