@@ -17,9 +17,9 @@ from worksite_engine.bridge.frames import CanFrame
 from worksite_engine.bridge.manifest import CHUNK_SIZE_B, Manifest, ManifestAssembler, verify
 from worksite_engine.bridge.transfer_codes import ResultCode
 
-# Chunks granted per Ack. 16 x 5 B at 250 kbit/s is ~10 ms of bus: small enough that one lost window costs
-# little, large enough that acks are 1/16 of the traffic (decision #308).
-DEFAULT_WINDOW = 16
+# Chunks granted per Ack: 32 chunks at 250 kbit/s are ~20 ms of bus. A new Ack goes out each half window,
+# so the sender never waits for credit and one lost Ack costs nothing (decision #308).
+DEFAULT_WINDOW = 32
 MAX_CHUNKS = 16_384  # 80 kB: a cycle plan at 10 Hz is ~6 kB; more is a manifest error, not a plan
 REMEMBERED_PLAN_IDS = 4096
 
@@ -62,7 +62,8 @@ class PlanReceiver:
         memory: ReceiverMemory,
         on_accepted: AcceptedPlan,
         window: int = DEFAULT_WINDOW,
-        idle_ack_s: float = 0.1,
+        # Quiet time before asking again: ~75 frame times at 250 kbit/s (decision #309).
+        idle_ack_s: float = 0.05,
         max_idle_acks: int = 20,
     ):
         self.address = address
@@ -157,18 +158,7 @@ class PlanReceiver:
         session.chunks[index] = int(decoded.signals["ChunkData"]).to_bytes(CHUNK_SIZE_B, "little")
         out: list[CanFrame] = []
         if index > session.highest_seen + 1:
-            first = max(session.highest_seen + 1, session.next_chunk)
-            out.append(
-                self._frame(
-                    {
-                        "Function": codec.NACK,
-                        "NackSessionTag": session.manifest.session_tag,
-                        "NackFirstMissing": first,
-                        "NackMissingCount": min(index - first, 255),
-                    },
-                    self._peer,
-                )
-            )
+            out.append(self._nack(session, max(session.highest_seen + 1, session.next_chunk), index))
         session.highest_seen = max(session.highest_seen, index)
         while session.next_chunk in session.chunks:
             session.next_chunk += 1
@@ -176,9 +166,20 @@ class PlanReceiver:
             session.quiet_acks = 0
         if session.next_chunk == session.manifest.chunk_count:
             return out + [self._finish(session)]
-        if session.next_chunk >= session.granted_end:
-            out.append(self._ack(session, now_s))
+        if session.next_chunk >= session.granted_end - self.window // 2:
+            out.append(self._ack(session, now_s))  # new credit before the sender runs dry
         return out
+
+    def _nack(self, session: _Session, first: int, end: int) -> CanFrame:
+        return self._frame(
+            {
+                "Function": codec.NACK,
+                "NackSessionTag": session.manifest.session_tag,
+                "NackFirstMissing": first,
+                "NackMissingCount": min(end - first, 255),
+            },
+            self._peer,
+        )
 
     def _finish(self, session: _Session) -> CanFrame:
         manifest = session.manifest
@@ -192,11 +193,23 @@ class PlanReceiver:
         return self._result(manifest, ResultCode.ACCEPTED, self._peer)
 
     def on_tick(self, now_s: float) -> list[CanFrame]:
-        """Re-announce our progress when chunks stop coming (lost window tail or lost Ack)."""
+        """When chunks stop coming, ask again for each missing run of the granted window, and renew the credit.
+
+        The wait doubles with each quiet repeat, so a vehicle whose gateway has gone does not keep the bus busy.
+        """
         session = self._session
         if session is None or session.quiet_acks >= self.max_idle_acks:
             return []
-        if now_s - session.last_progress_s < self.idle_ack_s:
+        if now_s - session.last_progress_s < self.idle_ack_s * 2 ** min(session.quiet_acks, 4):
             return []
         session.quiet_acks += 1
-        return [self._ack(session, now_s)]
+        session.last_progress_s = now_s
+        missing = [k for k in range(session.next_chunk, session.granted_end) if k not in session.chunks]
+        runs: list[list[int]] = []
+        for k in missing:
+            if runs and runs[-1][1] == k:
+                runs[-1][1] = k + 1
+            else:
+                runs.append([k, k + 1])
+        # The nacks are the credit too: an Ack before them would have the sender send a run it then sends again.
+        return [self._nack(session, first, end) for first, end in runs[:4]] or [self._ack(session, now_s)]

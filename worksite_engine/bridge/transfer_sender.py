@@ -5,8 +5,9 @@ take the time in seconds and return the frames to send. Flow control follows J19
 connection mode in spirit (the receiver grants a window, as CTS does) with a 16-bit chunk index:
 
 - Ack(next, window): cumulative, every chunk below ``next`` has arrived; send up to ``next + window``.
-  An Ack that does not move ``next`` while chunks are outstanding means they were lost: go back to ``next``.
-- Nack(first, count): those chunks are missing; resend them now.
+  The vehicle acks each half window, so credit arrives before the sender runs out of it.
+- Nack(first, count): those chunks are missing (a gap, or the vehicle heard nothing for a while); resend them
+  now. Retransmission is selective: only what a nack names goes again.
 - A timeout without progress resends the manifest, which is also the resume handshake: the vehicle
   answers with an Ack at its own progress, so a transfer continues from the last acked chunk after a
   link loss or a gateway restart. Timeouts back off exponentially; after ``max_attempts`` of them in a
@@ -124,9 +125,14 @@ class PlanSender:
             return self._on_ack(int(signals["AckNextChunk"]), int(signals["AckWindow"]), now_s)
         if function == codec.NACK and int(signals["NackSessionTag"]) == tag:
             first = int(signals["NackFirstMissing"])
-            last = min(first + int(signals["NackMissingCount"]), self._next_to_send)
+            end = min(first + int(signals["NackMissingCount"]), self.manifest.chunk_count)
             self._deadline_s = now_s + self._timeout_s
-            return [self._chunk(k) for k in range(max(first, self.acked_chunks), last)]
+            resent = [self._chunk(k) for k in range(max(first, self.acked_chunks), end)]
+            self._window_end = max(self._window_end, end)  # asked for: within the vehicle's credit
+            if first > self._next_to_send:
+                return resent  # a resumed transfer's nack before its ack: send what was asked, no more
+            self._next_to_send = max(self._next_to_send, end)
+            return resent + self._fill_window()
         if (
             function == codec.RESULT
             and int(signals["ResSessionTag"]) == tag
@@ -158,12 +164,10 @@ class PlanSender:
         self._handshake = False
         if next_chunk > self.acked_chunks or next_chunk + window > self._window_end:
             self._progress(now_s)
-        if next_chunk == self.acked_chunks and self._next_to_send > next_chunk:
-            # No progress with chunks outstanding: they were lost; go back.
-            self._next_to_send = next_chunk
+        # Lost chunks are named by the vehicle's nacks; an ack only moves the base and the credit.
         self.acked_chunks = next_chunk
         self._next_to_send = max(self._next_to_send, next_chunk)
-        self._window_end = next_chunk + window
+        self._window_end = max(self._window_end, next_chunk + window)
         return self._fill_window()
 
     def on_tick(self, now_s: float) -> list[CanFrame]:
@@ -179,5 +183,4 @@ class PlanSender:
             return []
         self.attempts += 1
         self._timeout_s = min(self._timeout_s * self.config.backoff, self.config.max_timeout_s)
-        self._next_to_send = self.acked_chunks  # whatever was unacked goes again once the vehicle answers
-        return self._manifest(now_s)
+        return self._manifest(now_s)  # the vehicle's answer (ack, nacks) says what to send again
