@@ -62,6 +62,11 @@ class VehiclePublic(BaseModel):
     url: str
 
 
+class VehicleCreated(VehiclePublic):
+    # The vehicle's HMAC key, hex: shown only in this answer. Put it in the vehicle's --key-file.
+    key_hex: str
+
+
 class VehiclesPublic(BaseModel):
     data: list[VehiclePublic]
     count: int
@@ -87,3 +92,8 @@ class DeliveryPublic(BaseModel):
     started_at: datetime | None
     finished_at: datetime | None
     url: str
+
+
+class DeliveriesPublic(BaseModel):
+    data: list[DeliveryPublic]
+    count: int

@@ -7,6 +7,7 @@ from sqlalchemy.orm import Session
 from backend.auth import Caller
 from backend.errors import not_found
 from backend.orm import Job, Scenario, Site
+from backend.vehicle_orm import Delivery, Vehicle
 
 
 def visible_site(session: Session, caller: Caller, site_id: int) -> Site:
@@ -28,3 +29,17 @@ def visible_job(session: Session, caller: Caller, job_id: int) -> Job:
     if job is None or not caller.sees(job.site_id):
         raise not_found(f"job {job_id}")
     return job
+
+
+def visible_vehicle(session: Session, caller: Caller, vehicle_id: int) -> Vehicle:
+    vehicle = session.get(Vehicle, vehicle_id)
+    if vehicle is None or not caller.sees(vehicle.site_id):
+        raise not_found(f"vehicle {vehicle_id}")
+    return vehicle
+
+
+def visible_delivery(session: Session, caller: Caller, delivery_id: int) -> Delivery:
+    delivery = session.get(Delivery, delivery_id)
+    if delivery is None or not caller.sees(delivery.site_id):
+        raise not_found(f"delivery {delivery_id}")
+    return delivery

@@ -24,7 +24,18 @@ from backend.errors import install_error_handlers
 from backend.jobs import job_store
 from backend.jobs.local_pool import DatabaseQueue, LocalProcessPool
 from backend.jobs.runner import JobRunner
-from backend.routes import jobs, machines, plans, results, scenarios, site_design, site_files, sites
+from backend.routes import (
+    deliveries,
+    jobs,
+    machines,
+    plans,
+    results,
+    scenarios,
+    site_design,
+    site_files,
+    sites,
+    vehicles,
+)
 from backend.settings import Settings
 from backend.upload_limit import UploadLimitMiddleware
 
@@ -95,7 +106,7 @@ def create_app(
     app.add_middleware(UploadLimitMiddleware, max_bytes=settings.max_upload_bytes)
 
     api = APIRouter(prefix=API_PREFIX)
-    for module in (machines, sites, site_files, site_design, scenarios, jobs, results, plans):
+    for module in (machines, sites, site_files, site_design, scenarios, jobs, results, plans, vehicles, deliveries):
         api.include_router(module.router)
     api.include_router(plans.site_router)
     app.include_router(api)

@@ -89,6 +89,12 @@ def _worker(args: argparse.Namespace) -> int:
     return engine_cli.EXIT_OK
 
 
+def _gateway(args: argparse.Namespace) -> int:
+    from backend.gateway import run_gateway  # imports python-can: only for this command
+
+    return run_gateway(_settings(args))
+
+
 def _create_key(args: argparse.Namespace) -> int:
     settings = _settings(args)
     settings.data_dir.mkdir(parents=True, exist_ok=True)
@@ -122,6 +128,8 @@ def add_service_commands(commands: Any) -> None:
     create.add_argument("--site", type=int, action="append", default=[], help="site id the key may see (repeatable)")
     create.add_argument("--label", default="", help="a note saying whose key this is")
     create.set_defaults(run=_create_key)
+    gateway = commands.add_parser("gateway", help="send queued plan deliveries over CAN (settings: WORKSITE_CAN_*)")
+    gateway.set_defaults(run=_gateway)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -33,6 +33,14 @@ class Settings(BaseSettings):
     job_max_attempts: int = Field(default=2, ge=1, le=10)
     host: str = "127.0.0.1"
     port: int = Field(default=8000, ge=1, le=65535)
+    # The CAN bus ``worksite gateway`` opens (docs/can-bridge.md): a python-can interface and channel.
+    can_interface: str = "virtual"
+    can_channel: str = "worksite"
+    can_bitrate_bit_s: int = Field(default=250_000, ge=10_000, le=1_000_000)  # J1939-11's 250 kbit/s
+    can_gateway_address: int = Field(default=0x80, ge=0, le=253)
+    can_setpoint_rate_hz: int = Field(default=10, ge=1, le=100)  # the vehicles' setpoint rate (issue 17)
+    # Empty: no log. Otherwise a candump .log of every frame the gateway sends and receives.
+    can_log_path: Path | None = None
 
     @field_validator("database_url")
     @classmethod

@@ -515,3 +515,15 @@ def simulate(machine_id: str, commands: CommandTable, order: str = "full", conve
         )
     machine = load_machine(machine_id)
     return simulate_machine(machine_model(machine, order, converter), commands)  # type: ignore[arg-type]
+
+
+def vehicle_plan_payload(
+    trajectory: Mapping[str, Sequence[float] | Sequence[str]], gateway_address: int, vehicle_address: int, rate_hz: int
+) -> bytes:
+    """A trajectory as the CAN bridge sends it to a vehicle: setpoints at ``rate_hz``, quantized by the DBC.
+
+    Raises :class:`~worksite_engine.bridge.errors.SignalRangeError` (an input error) when a value does not fit.
+    """
+    from worksite_engine.bridge.setpoints import encode_payload, resample
+
+    return encode_payload(resample(trajectory, rate_hz), rate_hz, gateway_address, vehicle_address)

@@ -56,7 +56,10 @@ def resample(
         raise SignalRangeError(f"a setpoint rate of {rate_hz} Hz is outside 1-100 Hz")
     missing = [name for name in ("t_s", *SETPOINT_COLUMNS) if name not in trajectory]
     if missing:
-        raise SignalRangeError(f"the trajectory has no {', '.join(missing)} column(s) to send")
+        raise SignalRangeError(
+            f"the trajectory has no {', '.join(missing)} column(s) to send; a vehicle needs every setpoint "
+            "(a transport-only solution carries no bucket angle: send a loading-cycle job)"
+        )
     t_s = np.asarray(trajectory["t_s"], dtype=float)
     count = int(math.floor(t_s[-1] * rate_hz + 1e-9)) + 1
     grid_s = np.arange(count) / rate_hz

@@ -6,16 +6,25 @@ import time
 from collections.abc import Callable
 
 from worksite_engine.bridge.bus.link import CanLink
+from worksite_engine.bridge.frames import CanFrame
 from worksite_engine.bridge.transfer_sender import PlanSender
 
 ProgressCallback = Callable[[PlanSender], None]
+FrameCallback = Callable[[CanFrame], None]
 PROGRESS_EVERY_S = 0.25  # how often the caller hears chunks acked (the service writes it to the database)
 
 
 def deliver(
-    link: CanLink, sender: PlanSender, on_progress: ProgressCallback | None = None, poll_s: float = 0.001
+    link: CanLink,
+    sender: PlanSender,
+    on_progress: ProgressCallback | None = None,
+    on_frame: FrameCallback | None = None,
+    poll_s: float = 0.001,
 ) -> PlanSender:
-    """Run the transfer to its end (delivered or failed); the sender's own timeouts bound how long that takes."""
+    """Run the transfer to its end (delivered or failed); the sender's own timeouts bound how long that takes.
+
+    ``on_frame`` hears every frame received meanwhile (the gateway keeps reading telemetry).
+    """
     link.send_all(sender.start(time.monotonic()))
     next_report_s = 0.0
     while not sender.done:
@@ -23,6 +32,8 @@ def deliver(
         now_s = time.monotonic()
         if frame is not None:
             link.send_all(sender.on_frame(frame, now_s))
+            if on_frame is not None:
+                on_frame(frame)
         link.send_all(sender.on_tick(now_s))
         if on_progress is not None and now_s >= next_report_s:
             next_report_s = now_s + PROGRESS_EVERY_S

@@ -1,0 +1,157 @@
+"""``/api/v1/vehicles``: the machines on a site's CAN bus, their keys, and their telemetry (latest, or SSE)."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import secrets
+from collections.abc import AsyncIterator
+
+from fastapi import APIRouter, Request, Response, status
+from fastapi.responses import StreamingResponse
+from sqlalchemy import select
+from starlette.concurrency import run_in_threadpool
+
+from api_schemas.can_bridge import VehicleCreate, VehicleCreated, VehiclePublic, VehiclesPublic, VehicleTelemetry
+from backend.access import visible_site, visible_vehicle
+from backend.dependencies import CallerDep, RowId, RowIdQuery, SessionDep, require_write
+from backend.errors import COMMON_ERRORS, WRITE_ERRORS, ServiceError
+from backend.vehicle_orm import Vehicle
+from worksite_engine.api import machines
+
+router = APIRouter(prefix="/vehicles", tags=["vehicles"])
+KEY_BYTES = 32  # HMAC-SHA256's own block of security: a 256-bit key
+TELEMETRY_POLL_S = 0.25  # the gateway writes telemetry at most every 0.5 s; poll twice as often
+TELEMETRY_STREAM_MAX_S = 600.0  # then the stream ends; the page reconnects
+TELEMETRY_EVENT_SCHEMA = {
+    "type": "object",
+    "required": ["event", "data"],
+    "properties": {
+        "event": {"const": "telemetry"},
+        "data": {
+            "type": "string",
+            "contentMediaType": "application/json",
+            "contentSchema": {"$ref": "#/components/schemas/VehicleTelemetry"},
+        },
+    },
+}
+
+
+def telemetry_of(vehicle: Vehicle) -> VehicleTelemetry | None:
+    if vehicle.telemetry is None or vehicle.telemetry_at is None:
+        return None
+    return VehicleTelemetry(**vehicle.telemetry, received_at=vehicle.telemetry_at)
+
+
+def vehicle_public(vehicle: Vehicle) -> VehiclePublic:
+    return VehiclePublic(
+        id=vehicle.id,
+        site_id=vehicle.site_id,
+        name=vehicle.name,
+        can_address=vehicle.can_address,
+        machine=vehicle.machine,
+        telemetry=telemetry_of(vehicle),
+        url=f"/api/v1/vehicles/{vehicle.id}",
+    )
+
+
+@router.post(
+    "",
+    response_model=VehicleCreated,
+    status_code=status.HTTP_201_CREATED,
+    operation_id="create_vehicle",
+    responses={**WRITE_ERRORS, 409: {"description": "the CAN address is taken"}},
+)
+def create_vehicle(body: VehicleCreate, response: Response, session: SessionDep, caller: CallerDep) -> VehicleCreated:
+    site = visible_site(session, caller, body.site_id)
+    require_write(caller)
+    if body.machine not in {machine.model_id for machine in machines()}:
+        raise ServiceError(
+            422, f"machine model {body.machine!r} is not known; GET /api/v1/machines lists them", "machine"
+        )
+    taken = session.scalar(select(Vehicle).where(Vehicle.can_address == body.can_address))
+    if taken is not None:
+        raise ServiceError(
+            409, f"CAN address {body.can_address} is already vehicle {taken.id}'s; give this one another (1-127)"
+        )
+    key_hex = secrets.token_hex(KEY_BYTES)
+    vehicle = Vehicle(
+        site_id=site.id, name=body.name, can_address=body.can_address, machine=body.machine, key_hex=key_hex
+    )
+    session.add(vehicle)
+    session.commit()
+    response.headers["Location"] = f"/api/v1/vehicles/{vehicle.id}"
+    return VehicleCreated(**vehicle_public(vehicle).model_dump(), key_hex=key_hex)
+
+
+@router.get("", response_model=VehiclesPublic, operation_id="list_vehicles", responses=COMMON_ERRORS)
+def list_vehicles(session: SessionDep, caller: CallerDep, site_id: RowIdQuery = None) -> VehiclesPublic:
+    query = select(Vehicle).order_by(Vehicle.id)
+    if site_id is not None:
+        visible_site(session, caller, site_id)
+        query = query.where(Vehicle.site_id == site_id)
+    if caller.site_ids is not None:
+        query = query.where(Vehicle.site_id.in_(caller.site_ids))
+    rows = [vehicle_public(v) for v in session.scalars(query)]
+    return VehiclesPublic(data=rows, count=len(rows))
+
+
+@router.get("/{vehicle_id}", response_model=VehiclePublic, operation_id="get_vehicle", responses=COMMON_ERRORS)
+def get_vehicle(vehicle_id: RowId, session: SessionDep, caller: CallerDep) -> VehiclePublic:
+    return vehicle_public(visible_vehicle(session, caller, vehicle_id))
+
+
+@router.get(
+    "/{vehicle_id}/telemetry",
+    response_model=VehicleTelemetry,
+    operation_id="get_vehicle_telemetry",
+    responses=COMMON_ERRORS,
+)
+def get_vehicle_telemetry(vehicle_id: RowId, session: SessionDep, caller: CallerDep) -> VehicleTelemetry:
+    vehicle = visible_vehicle(session, caller, vehicle_id)
+    telemetry = telemetry_of(vehicle)
+    if telemetry is None:
+        raise ServiceError(404, f"vehicle {vehicle_id} has sent no telemetry yet; is it on the gateway's bus?")
+    return telemetry
+
+
+@router.get(
+    "/{vehicle_id}/telemetry/events",
+    operation_id="stream_vehicle_telemetry",
+    response_class=StreamingResponse,
+    responses={
+        **COMMON_ERRORS,
+        200: {
+            "description": "Server-Sent Events: a `telemetry` event (a VehicleTelemetry) whenever it changes",
+            "content": {"text/event-stream": {"schema": TELEMETRY_EVENT_SCHEMA}},
+        },
+    },
+)
+def stream_vehicle_telemetry(
+    vehicle_id: RowId, request: Request, session: SessionDep, caller: CallerDep
+) -> StreamingResponse:
+    visible_vehicle(session, caller, vehicle_id)  # 404 before the stream starts
+    session.close()
+    sessions = request.app.state.sessions
+
+    def snapshot() -> tuple[bool, VehicleTelemetry | None]:
+        with sessions() as fresh:
+            vehicle = fresh.get(Vehicle, vehicle_id)
+            return vehicle is not None, telemetry_of(vehicle) if vehicle is not None else None
+
+    async def events() -> AsyncIterator[str]:
+        last = None
+        waited = 0.0
+        while waited < TELEMETRY_STREAM_MAX_S:
+            exists, telemetry = await run_in_threadpool(snapshot)
+            if not exists or await request.is_disconnected():
+                break
+            text = telemetry.model_dump_json() if telemetry is not None else None
+            if text is not None and text != last:
+                last = text
+                yield f"event: telemetry\ndata: {text}\n\n"
+            await asyncio.sleep(TELEMETRY_POLL_S)
+            waited += TELEMETRY_POLL_S
+        yield f"event: end\ndata: {json.dumps({'vehicle_id': vehicle_id})}\n\n"
+
+    return StreamingResponse(events(), media_type="text/event-stream", headers={"Cache-Control": "no-cache"})

@@ -1,0 +1,145 @@
+"""A job's trajectory delivered to a vehicle end to end: the API, ``worksite gateway`` and ``worksite vehicle``
+as separate processes on a real udp_multicast bus, on SQLite and PostgreSQL."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from tests.bridge.bus_helpers import multicast_settings
+from tests.service.conftest import REPO, SCENARIO_DIR, Service, reference_scenario
+
+VEHICLE_ADDRESS = 0x05
+
+
+def _process(args: list[str], env: dict[str, str]) -> subprocess.Popen[str]:
+    return subprocess.Popen(
+        [sys.executable, "-m", "backend.cli", *args],
+        env={**os.environ, "PYTHONPATH": str(REPO), **env},
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def _stop(process: subprocess.Popen[str]) -> None:
+    process.terminate()
+    try:
+        process.wait(10)
+    except subprocess.TimeoutExpired:
+        process.kill()
+
+
+def _wait(service: Service, url: str, done: Any, timeout_s: float = 60.0) -> dict[str, Any]:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        body = service.get(url).json()
+        if done(body):
+            return dict(body)
+        time.sleep(0.05)
+    raise AssertionError(f"{url} did not get there in {timeout_s} s: {body}")
+
+
+@pytest.fixture
+def cycle_job(service: Service) -> dict[str, Any]:
+    site = service.post("/api/v1/sites", json={"name": "bridge"}).json()
+    document = json.loads((SCENARIO_DIR / "cycle_reference.json").read_text())
+    scenario = service.post(f"/api/v1/sites/{site['id']}/scenarios", json=document).json()
+    job_url = service.post("/api/v1/jobs", json={"scenario_id": scenario["id"]}).headers["location"]
+    job = service.wait_for_job(job_url)
+    assert job["status"] == "succeeded", job["message"]
+    return job
+
+
+@pytest.fixture
+def bus(service: Service, tmp_path: Path) -> Iterator[dict[str, str]]:
+    settings = multicast_settings()
+    env = {
+        "WORKSITE_DATA_DIR": str(service.settings.data_dir),
+        "WORKSITE_DATABASE_URL": service.settings.database_url,
+        "WORKSITE_CAN_INTERFACE": settings.interface,
+        "WORKSITE_CAN_CHANNEL": settings.channel,
+        "WORKSITE_CAN_LOG_PATH": str(tmp_path / "gateway.log"),
+    }
+    yield env
+
+
+def test_a_plan_reaches_the_vehicle_process_and_survives_a_gateway_restart(
+    service: Service, cycle_job: dict[str, Any], bus: dict[str, str], tmp_path: Path
+) -> None:
+    created = service.post(
+        "/api/v1/vehicles", json={"site_id": cycle_job["site_id"], "name": "loader 5", "can_address": VEHICLE_ADDRESS}
+    )
+    assert created.status_code == 201, created.text
+    vehicle = created.json()
+    key_file = tmp_path / "loader5.key"
+    key_file.write_text(vehicle["key_hex"])
+    assert "key_hex" not in service.get(vehicle["url"]).json()  # shown once
+    channel = f"{bus['WORKSITE_CAN_INTERFACE']}:{bus['WORKSITE_CAN_CHANNEL']}"
+    machine = _process(["vehicle", "--bus", channel, "--vehicle-id", "5", "--key-file", str(key_file)], {})
+    gateway = _process(["gateway"], bus)
+    try:
+        response = service.post(f"{cycle_job['url']}/result/deliveries", json={"vehicle_id": vehicle["id"]})
+        assert response.status_code == 202, response.text
+        delivery = response.json()
+        assert delivery["status"] == "queued" and delivery["sequence"] == 1
+        # The gateway is stopped in the middle of the transfer and started again: the transfer resumes.
+        sending = _wait(service, delivery["url"], lambda d: d["status"] != "queued" and d["chunks_acked"] > 100)
+        assert sending["status"] == "sending" and sending["chunks_total"] > sending["chunks_acked"]
+        gateway.kill()
+        gateway.wait()
+        gateway = _process(["gateway"], bus)
+        done = _wait(service, delivery["url"], lambda d: d["status"] in ("delivered", "failed"))
+        assert done["status"] == "delivered", done["reason"]
+        assert done["chunks_acked"] == done["chunks_total"] and done["attempts"] == 2
+        telemetry = _wait(
+            service, f"{vehicle['url']}/telemetry", lambda t: t.get("plan_id") == delivery["id"], timeout_s=10
+        )
+        assert telemetry["state"] in ("driving", "done")
+        listed = service.get("/api/v1/vehicles").json()
+        assert listed["count"] == 1 and listed["data"][0]["telemetry"]["plan_id"] == delivery["id"]
+        with service.client.stream("GET", f"{vehicle['url']}/telemetry/events", headers=service.headers()) as events:
+            first = next(line for line in events.iter_lines() if line.startswith("data:"))
+        assert json.loads(first.removeprefix("data: "))["plan_id"] == delivery["id"]
+    finally:
+        _stop(gateway)
+        _stop(machine)
+    log = Path(bus["WORKSITE_CAN_LOG_PATH"])
+    assert log.stat().st_size > 0 and "#" in log.read_text().splitlines()[0]
+
+
+def test_delivery_refusals_store_nothing(service: Service) -> None:
+    # A transport solution: quick to solve, and its trajectory has no bucket angle to send.
+    site_id = service.post("/api/v1/sites", json={"name": "refusals"}).json()["id"]
+    scenario = service.post(f"/api/v1/sites/{site_id}/scenarios", json=reference_scenario()).json()
+    job_url = service.post("/api/v1/jobs", json={"scenario_id": scenario["id"]}).headers["location"]
+    cycle_job = service.wait_for_job(job_url)
+    vehicle = service.post("/api/v1/vehicles", json={"site_id": site_id, "name": "a", "can_address": 9}).json()
+    taken = service.post("/api/v1/vehicles", json={"site_id": site_id, "name": "b", "can_address": 9})
+    assert taken.status_code == 409 and "already vehicle" in taken.json()["detail"]
+    other_site = service.post("/api/v1/sites", json={"name": "elsewhere"}).json()
+    outsider = service.make_key("site_manager", (other_site["id"],))
+    fleet = service.make_key("fleet", (site_id,))
+    url = f"{cycle_job['url']}/result/deliveries"
+    assert service.get(vehicle["url"], key=outsider).status_code == 404
+    assert service.post(url, key=outsider, json={"vehicle_id": vehicle["id"]}).status_code == 404
+    assert service.post(url, key=fleet, json={"vehicle_id": vehicle["id"]}).status_code == 403
+    assert service.get(vehicle["url"], key=fleet).status_code == 200
+    assert service.get("/api/v1/vehicles", key=outsider).json()["count"] == 0
+    stranger = service.post(
+        "/api/v1/vehicles", json={"site_id": other_site["id"], "name": "c", "can_address": 10}
+    ).json()
+    wrong_site = service.post(url, json={"vehicle_id": stranger["id"]})
+    assert wrong_site.status_code == 409 and "works on site" in wrong_site.json()["detail"]
+    no_bucket = service.post(url, json={"vehicle_id": vehicle["id"]})
+    assert no_bucket.status_code == 422 and "bucket_angle_rad" in no_bucket.json()["detail"]
+    assert service.get(f"{vehicle['url']}/telemetry").status_code == 404
+    assert service.get(url).json()["count"] == 0
