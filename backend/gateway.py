@@ -13,6 +13,7 @@ import signal
 import threading
 import time
 from datetime import datetime
+from pathlib import Path
 
 from sqlalchemy import select
 from sqlalchemy.orm import Session, sessionmaker
@@ -133,6 +134,13 @@ class Gateway:
         session.commit()
 
 
+def write_site_dbc(sessions: sessionmaker[Session], path: Path, gateway_address: int) -> None:
+    """Beside the log, the DBC with every vehicle's real addresses: ``cantools decode site.dbc < gateway.log``."""
+    with sessions() as session:
+        addresses = list(session.scalars(select(Vehicle.can_address).order_by(Vehicle.can_address)))
+    path.write_text(codec.site_dbc(addresses, gateway_address))
+
+
 def bus_settings(settings: Settings) -> BusSettings:
     return parse_bus(f"{settings.can_interface}:{settings.can_channel}", settings.can_bitrate_bit_s)
 
@@ -140,8 +148,11 @@ def bus_settings(settings: Settings) -> BusSettings:
 def run_gateway(settings: Settings) -> int:
     engine = make_engine(settings.sqlalchemy_url)
     migrate(engine)
+    sessions = session_factory(engine)
+    if settings.can_log_path is not None:
+        write_site_dbc(sessions, settings.can_log_path.with_suffix(".dbc"), settings.can_gateway_address)
     with CanLink(bus_settings(settings), log_path=settings.can_log_path) as link:
-        gateway = Gateway(session_factory(engine), link, settings.can_gateway_address)
+        gateway = Gateway(sessions, link, settings.can_gateway_address)
         signal.signal(signal.SIGTERM, lambda *_: gateway.stop_event.set())
         signal.signal(signal.SIGINT, lambda *_: gateway.stop_event.set())
         print(f"worksite gateway: address 0x{settings.can_gateway_address:02X} on {link.settings.label}", flush=True)

@@ -113,7 +113,14 @@ def test_a_plan_reaches_the_vehicle_process_and_survives_a_gateway_restart(
         _stop(gateway)
         _stop(machine)
     log = Path(bus["WORKSITE_CAN_LOG_PATH"])
-    assert log.stat().st_size > 0 and "#" in log.read_text().splitlines()[0]
+    decoded = subprocess.run(
+        [sys.executable, "-m", "cantools", "decode", str(log.with_suffix(".dbc"))],
+        stdin=log.open(),
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    assert "PlanTransfer_80_05(" in decoded and "SitePosition_05_FF(" in decoded and "Unknown frame" not in decoded
 
 
 def test_delivery_refusals_store_nothing(service: Service) -> None:

@@ -11,6 +11,7 @@ from worksite_engine.bridge.errors import BusSettingsError
 from worksite_engine.bridge.j1939 import DEFAULT_BITRATE_BIT_S
 
 # Interfaces tests and the benchmark use, and the real ones the docs describe; python-can knows more.
+UNPACED_INTERFACES = ("virtual", "udp_multicast", "socketcand")
 KNOWN_INTERFACES = ("virtual", "udp_multicast", "socketcan", "kvaser", "pcan", "slcan", "socketcand")
 
 
@@ -19,7 +20,8 @@ class BusSettings:
     interface: str
     channel: str
     bitrate_bit_s: int = DEFAULT_BITRATE_BIT_S
-    # A wire (kvaser, pcan, socketcan) paces itself; virtual and udp_multicast do not, so we pace to the bitrate.
+    # A wire (kvaser, pcan, socketcan) paces itself by arbitration; virtual and udp_multicast have no wire and
+    # lose bursts (33-39 % unpaced, issue 17), so the link paces them to the bitrate.
     pace: bool = True
 
     @property
@@ -38,7 +40,7 @@ def parse_bus(spec: str, bitrate_bit_s: int = DEFAULT_BITRATE_BIT_S) -> BusSetti
         )
     if not 10_000 <= bitrate_bit_s <= 1_000_000:
         raise BusSettingsError(f"a bitrate of {bitrate_bit_s} bit/s is outside classic CAN's 10 kbit/s to 1 Mbit/s")
-    return BusSettings(interface, channel, bitrate_bit_s)
+    return BusSettings(interface, channel, bitrate_bit_s, pace=interface in UNPACED_INTERFACES)
 
 
 def open_bus(settings: BusSettings) -> can.BusABC:
