@@ -6,8 +6,9 @@ import asyncio
 import json
 import secrets
 from collections.abc import AsyncIterator
+from typing import Annotated
 
-from fastapi import APIRouter, Request, Response, status
+from fastapi import APIRouter, Query, Request, Response, status
 from fastapi.responses import StreamingResponse
 from sqlalchemy import select
 from starlette.concurrency import run_in_threadpool
@@ -23,17 +24,30 @@ router = APIRouter(prefix="/vehicles", tags=["vehicles"])
 KEY_BYTES = 32  # HMAC-SHA256's own block of security: a 256-bit key
 TELEMETRY_POLL_S = 0.25  # the gateway writes telemetry at most every 0.5 s; poll twice as often
 TELEMETRY_STREAM_MAX_S = 600.0  # then the stream ends; the page reconnects
-TELEMETRY_EVENT_SCHEMA = {
-    "type": "object",
-    "required": ["event", "data"],
-    "properties": {
-        "event": {"const": "telemetry"},
-        "data": {
-            "type": "string",
-            "contentMediaType": "application/json",
-            "contentSchema": {"$ref": "#/components/schemas/VehicleTelemetry"},
+
+
+def _event(event: str, data_schema: dict[str, object]) -> dict[str, object]:
+    return {
+        "type": "object",
+        "required": ["event", "data"],
+        "properties": {
+            "event": {"const": event},
+            "data": {"type": "string", "contentMediaType": "application/json", "contentSchema": data_schema},
         },
-    },
+    }
+
+
+_VEHICLE_ID: dict[str, object] = {
+    "type": "object",
+    "required": ["vehicle_id"],
+    "properties": {"vehicle_id": {"type": "integer"}},
+}
+TELEMETRY_EVENT_SCHEMA = {
+    "oneOf": [
+        _event("telemetry", {"$ref": "#/components/schemas/VehicleTelemetry"}),
+        _event("waiting", _VEHICLE_ID),
+        _event("end", _VEHICLE_ID),
+    ]
 }
 
 
@@ -122,13 +136,18 @@ def get_vehicle_telemetry(vehicle_id: RowId, session: SessionDep, caller: Caller
     responses={
         **COMMON_ERRORS,
         200: {
-            "description": "Server-Sent Events: a `telemetry` event (a VehicleTelemetry) whenever it changes",
+            "description": "Server-Sent Events: a `telemetry` event (a VehicleTelemetry) whenever it changes; "
+            "`waiting` first if the vehicle has sent none yet; `end` when the stream closes",
             "content": {"text/event-stream": {"schema": TELEMETRY_EVENT_SCHEMA}},
         },
     },
 )
 def stream_vehicle_telemetry(
-    vehicle_id: RowId, request: Request, session: SessionDep, caller: CallerDep
+    vehicle_id: RowId,
+    request: Request,
+    session: SessionDep,
+    caller: CallerDep,
+    max_events: Annotated[int | None, Query(ge=1, le=100_000, description="close after this many")] = None,
 ) -> StreamingResponse:
     visible_vehicle(session, caller, vehicle_id)  # 404 before the stream starts
     session.close()
@@ -142,6 +161,10 @@ def stream_vehicle_telemetry(
     async def events() -> AsyncIterator[str]:
         last = None
         waited = 0.0
+        ids = json.dumps({"vehicle_id": vehicle_id})
+        sent = 0
+        if (await run_in_threadpool(snapshot))[1] is None:
+            yield f"event: waiting\ndata: {ids}\n\n"
         while waited < TELEMETRY_STREAM_MAX_S:
             exists, telemetry = await run_in_threadpool(snapshot)
             if not exists or await request.is_disconnected():
@@ -149,9 +172,12 @@ def stream_vehicle_telemetry(
             text = telemetry.model_dump_json() if telemetry is not None else None
             if text is not None and text != last:
                 last = text
+                sent += 1
                 yield f"event: telemetry\ndata: {text}\n\n"
+                if max_events is not None and sent >= max_events:
+                    break
             await asyncio.sleep(TELEMETRY_POLL_S)
             waited += TELEMETRY_POLL_S
-        yield f"event: end\ndata: {json.dumps({'vehicle_id': vehicle_id})}\n\n"
+        yield f"event: end\ndata: {ids}\n\n"
 
     return StreamingResponse(events(), media_type="text/event-stream", headers={"Cache-Control": "no-cache"})

@@ -12,13 +12,16 @@ rule fails ``test_the_access_table_covers_every_route``.
 
 from __future__ import annotations
 
+import itertools
+import json
 import secrets
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from datetime import UTC, datetime
 from typing import Any
 
 from tests.scheduling.plan_factories import MOUND_SITE, plan_request_document
-from tests.service.conftest import Service, reference_scenario
+from tests.service.conftest import SCENARIO_DIR, Service, reference_scenario
 from worksite_engine.site.synthetic_site import esri_ascii_text
 
 API = "/api/v1"
@@ -50,6 +53,20 @@ RESOURCE_FIELDS = {
     "message",
 }
 KEYS = ("admin", "manager_a", "manager_b", "fleet_a")
+CAN_ADDRESSES = itertools.count(20)  # each vehicle the test makes needs an address of its own
+TELEMETRY = {
+    "x_m": 1.0,
+    "y_m": 2.0,
+    "heading_rad": 0.5,
+    "lift_cylinder_m": 0.4,
+    "bucket_angle_rad": 0.1,
+    "engine_speed_rad_s": 150.0,
+    "speed_m_s": 1.5,
+    "fuel_rate_l_h": 0.0,
+    "progress_percent": 10.0,
+    "state": "driving",
+    "sample_index": 3,
+}
 OWNER = {"A": "manager_a", "B": "manager_b"}
 
 
@@ -64,6 +81,10 @@ class SiteWorld:
     plan_id: int = 0
     vehicle_id: str = ""
     trajectory_key: str = ""
+    # The CAN bridge's: a loading-cycle job (deliverable), a vehicle on the site's bus, a delivery to it.
+    cycle_job_id: int = 0
+    bus_vehicle_id: int = 0
+    delivery_id: int = 0
 
 
 @dataclass
@@ -125,6 +146,7 @@ def build_world(service: Service) -> World:
         cycle = service.get(f"{API}/plans/{plan.json()['id']}/cycles").json()["data"][0]
         partial[label].update(plan_id=plan.json()["id"], vehicle_id=cycle["vehicle_id"])
         partial[label]["trajectory_key"] = cycle["trajectory_key"]
+    add_bridge_world(service, keys, partial)
     keys["fleet_a"] = service.make_key("fleet", (partial["A"]["id"],))
     sites = {label: SiteWorld(label=label, **values) for label, values in partial.items()}
     machines = service.get(f"{API}/machines").json()["data"]
@@ -136,6 +158,40 @@ def build_world(service: Service) -> World:
         "fleet_a": {sites["A"].id},
     }
     return world
+
+
+def add_bridge_world(service: Service, keys: dict[str, str], partial: dict[str, dict[str, Any]]) -> None:
+    """Per site: a finished loading-cycle job, a vehicle with telemetry (as the gateway writes it), a delivery."""
+    from backend.vehicle_orm import Vehicle
+
+    cycle = json.loads((SCENARIO_DIR / "cycle_reference.json").read_text())
+    for label in ("A", "B"):
+        owner, site_id = keys[OWNER[label]], partial[label]["id"]
+        scenario = service.post(f"{API}/sites/{site_id}/scenarios", key=owner, json=cycle).json()
+        partial[label]["cycle_job_id"] = service.post(
+            f"{API}/jobs", key=owner, json={"scenario_id": scenario["id"]}
+        ).json()["id"]
+    for label in ("A", "B"):
+        owner, site_id = keys[OWNER[label]], partial[label]["id"]
+        assert service.wait_for_job(f"{API}/jobs/{partial[label]['cycle_job_id']}")["status"] == "succeeded"
+        body = {"site_id": site_id, "name": f"loader {label}", "can_address": next(CAN_ADDRESSES)}
+        vehicle = service.post(f"{API}/vehicles", key=owner, json=body)
+        assert vehicle.status_code == 201, vehicle.text
+        partial[label]["bus_vehicle_id"] = vehicle.json()["id"]
+        with service.client.app.state.sessions() as session:  # type: ignore[attr-defined]
+            row = session.get(Vehicle, vehicle.json()["id"])
+            row.telemetry, row.telemetry_at = dict(TELEMETRY, plan_id=site_id), datetime.now(UTC)
+            session.commit()
+        url = f"{API}/jobs/{partial[label]['cycle_job_id']}/result/deliveries"
+        delivery = service.post(url, key=owner, json={"vehicle_id": vehicle.json()["id"]})
+        assert delivery.status_code == 202, delivery.text
+        partial[label]["delivery_id"] = delivery.json()["id"]
+
+
+def _new_vehicle(_w: World, s: SiteWorld) -> Request:
+    return f"{API}/vehicles", {
+        "json": {"site_id": s.id, "name": "made in the access test", "can_address": next(CAN_ADDRESSES)}
+    }
 
 
 # -- the access table --------------------------------------------------------------------------
@@ -175,6 +231,14 @@ def _verify_solution(_w: World, _s: SiteWorld, response: Any) -> None:
 
 def _verify_events(_w: World, s: SiteWorld, response: Any) -> None:
     assert "event: job" in response.text and "event: end" in response.text and f'"site_id":{s.id}' in response.text
+
+
+def _verify_telemetry(_w: World, s: SiteWorld, response: Any) -> None:
+    assert response.json()["plan_id"] == s.id  # the world marks each site's telemetry with its site id
+
+
+def _verify_telemetry_events(_w: World, s: SiteWorld, response: Any) -> None:
+    assert "event: telemetry" in response.text and f'"plan_id":{s.id},' in response.text
 
 
 def _verify_site(_w: World, s: SiteWorld, response: Any) -> None:
@@ -257,6 +321,33 @@ ROUTES: dict[tuple[str, str], list[Rule]] = {
     ("GET", "/api/v1/plans/{plan_id}/vehicles/{vehicle_id}/trajectory"): [
         Rule("read", _no_body(API + "/plans/{s.plan_id}/vehicles/{s.vehicle_id}/trajectory"))
     ],
+    ("POST", "/api/v1/vehicles"): [Rule("write", _new_vehicle, 201)],
+    ("GET", "/api/v1/vehicles"): [
+        Rule("list", _no_body(f"{API}/vehicles")),
+        Rule("read", lambda w, s: (f"{API}/vehicles", {"params": {"site_id": s.id}})),
+    ],
+    ("GET", "/api/v1/vehicles/{vehicle_id}"): [Rule("read", _no_body(API + "/vehicles/{s.bus_vehicle_id}"))],
+    ("GET", "/api/v1/vehicles/{vehicle_id}/telemetry"): [
+        Rule("read", _no_body(API + "/vehicles/{s.bus_vehicle_id}/telemetry"), verify=_verify_telemetry)
+    ],
+    ("GET", "/api/v1/vehicles/{vehicle_id}/telemetry/events"): [
+        Rule(
+            "read",
+            _no_body(API + "/vehicles/{s.bus_vehicle_id}/telemetry/events?max_events=1"),
+            verify=_verify_telemetry_events,
+        )
+    ],
+    ("POST", "/api/v1/jobs/{job_id}/result/deliveries"): [
+        Rule(
+            "write",
+            lambda w, s: (f"{API}/jobs/{s.cycle_job_id}/result/deliveries", {"json": {"vehicle_id": s.bus_vehicle_id}}),
+            202,
+        )
+    ],
+    ("GET", "/api/v1/jobs/{job_id}/result/deliveries"): [
+        Rule("read", _no_body(API + "/jobs/{s.cycle_job_id}/result/deliveries"))
+    ],
+    ("GET", "/api/v1/deliveries/{delivery_id}"): [Rule("read", _no_body(API + "/deliveries/{s.delivery_id}"))],
 }
 
 

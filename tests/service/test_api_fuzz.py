@@ -79,6 +79,8 @@ SCHEMATHESIS_CONFIG: dict[str, Any] = {
     "operations": [
         # The stream ends only when its job does (or after 10 minutes): read the first event, then hang up.
         {"include-operation-id": "stream_job_events", "max-stream-events": 1, "request-timeout": 5},
+        # A vehicle's stream runs until it is closed: read its first event (waiting or telemetry), then hang up.
+        {"include-operation-id": "stream_vehicle_telemetry", "max-stream-events": 1, "request-timeout": 5},
     ],
 }
 # Request-side hints (see the module docstring), by parameter name and by operation id.
@@ -89,6 +91,7 @@ PATH_EXAMPLES: dict[str, Any] = {
     "job_id": 1,
     "machine_id": "reference-midsize",
     "plan_id": 1,
+    "delivery_id": 1,
     "vehicle_id": "reference-midsize-1",
     "key": "0" * 64,
 }
