@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+from typing import Any, TypeVar
+
+from sqlalchemy import Select
 from sqlalchemy.orm import Session
 
 from backend.auth import Caller
 from backend.errors import not_found
 from backend.orm import Job, Scenario, Site
 from backend.vehicle_orm import Delivery, Vehicle
+
+T = TypeVar("T", bound=Any)
 
 
 def visible_site(session: Session, caller: Caller, site_id: int) -> Site:
@@ -43,3 +48,14 @@ def visible_delivery(session: Session, caller: Caller, delivery_id: int) -> Deli
     if delivery is None or not caller.sees(delivery.site_id):
         raise not_found(f"delivery {delivery_id}")
     return delivery
+
+
+def visible_rows(
+    session: Session, caller: Caller, query: Select[T], site_column: Any, site_id: int | None
+) -> Select[T]:
+    """A listing limited to one site the caller sees (404 otherwise), or to every site it sees."""
+    if site_id is not None:
+        return query.where(site_column == visible_site(session, caller, site_id).id)
+    if caller.site_ids is not None:
+        return query.where(site_column.in_(caller.site_ids))
+    return query

@@ -14,7 +14,7 @@ from sqlalchemy import select
 from starlette.concurrency import run_in_threadpool
 
 from api_schemas.can_bridge import VehicleCreate, VehicleCreated, VehiclePublic, VehiclesPublic, VehicleTelemetry
-from backend.access import visible_site, visible_vehicle
+from backend.access import visible_rows, visible_site, visible_vehicle
 from backend.dependencies import CallerDep, RowId, RowIdQuery, SessionDep, require_write
 from backend.errors import COMMON_ERRORS, WRITE_ERRORS, ServiceError
 from backend.vehicle_orm import Vehicle
@@ -100,12 +100,7 @@ def create_vehicle(body: VehicleCreate, response: Response, session: SessionDep,
 
 @router.get("", response_model=VehiclesPublic, operation_id="list_vehicles", responses=COMMON_ERRORS)
 def list_vehicles(session: SessionDep, caller: CallerDep, site_id: RowIdQuery = None) -> VehiclesPublic:
-    query = select(Vehicle).order_by(Vehicle.id)
-    if site_id is not None:
-        visible_site(session, caller, site_id)
-        query = query.where(Vehicle.site_id == site_id)
-    if caller.site_ids is not None:
-        query = query.where(Vehicle.site_id.in_(caller.site_ids))
+    query = visible_rows(session, caller, select(Vehicle).order_by(Vehicle.id), Vehicle.site_id, site_id)
     rows = [vehicle_public(v) for v in session.scalars(query)]
     return VehiclesPublic(data=rows, count=len(rows))
 
