@@ -163,3 +163,15 @@ def test_the_vehicle_command_refuses_a_bad_key_file(tmp_path: Path) -> None:
     process = start_vehicle_process(virtual_settings(), bad)
     _, err = process.communicate(timeout=30)
     assert process.returncode == 2 and "use at least 16" in err and "Traceback" not in err
+
+
+def test_a_forged_and_a_replayed_plan_are_refused_over_a_bus(tmp_path: Path) -> None:
+    settings = virtual_settings()
+    with vehicle_thread(settings, tmp_path / "state.json") as vehicle:
+        with CanLink(settings) as gateway:
+            forged = deliver(gateway, new_sender(plan_id=31, sequence=1, key=b"someone else's key, 32 bytes...."))
+            assert deliver(gateway, new_sender(plan_id=32, sequence=2)).state == "delivered"
+            replayed = deliver(gateway, new_sender(plan_id=32, sequence=3))
+    assert forged.state == "failed" and "not made with this vehicle's key" in forged.reason
+    assert replayed.state == "failed" and "replay" in replayed.reason
+    assert vehicle.plan is not None and vehicle.plan[0].plan_id == 32

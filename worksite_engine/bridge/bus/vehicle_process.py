@@ -7,7 +7,6 @@ sends telemetry at 10 Hz. Its replay memory lives in a state file beside its key
 
 from __future__ import annotations
 
-import json
 import os
 import time
 from dataclasses import asdict
@@ -173,6 +172,3 @@ class VehicleNode:
     def stop(self) -> None:
         self.running = False
 
-
-def status_line(node: VehicleNode) -> str:
-    return json.dumps({"address": node.address, "state": node.state, "last_sequence": node.memory.last_sequence})
