@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import os
 import time
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from pathlib import Path
 
 from api_schemas.can_bridge import VehicleStateFile
@@ -125,16 +125,7 @@ class VehicleNode:
             plan_id = manifest.plan_id
             if index == len(setpoints) - 1:
                 self.state = "done"
-                point = Setpoint(
-                    index,
-                    point.x_m,
-                    point.y_m,
-                    point.heading_rad,
-                    point.lift_cylinder_m,
-                    point.bucket_angle_rad,
-                    self.low_idle_rad_s,
-                    0.0,
-                )
+                point = replace(point, engine_speed_rad_s=self.low_idle_rad_s, speed_m_s=0.0)  # at rest at the end
         if point is None:
             point = Setpoint(0, 0.0, 0.0, 0.0, 0.0, 0.0, self.low_idle_rad_s, 0.0)
         return Telemetry(
@@ -171,4 +162,3 @@ class VehicleNode:
 
     def stop(self) -> None:
         self.running = False
-
