@@ -7,6 +7,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from tests.bridge.bus_helpers import (
@@ -67,7 +68,7 @@ def test_a_plan_crosses_a_virtual_bus_and_telemetry_comes_back(tmp_path: Path, f
             heard = _listen(gateway, 0.5)
     assert vehicle.plan is not None and vehicle.plan[0].plan_id == 11
     telemetry = heard.latest(VEHICLE)
-    assert telemetry is not None and telemetry.plan_id == 11 and telemetry.state in ("driving", "done")
+    assert telemetry is not None and telemetry.plan_id == 11 and telemetry.state in ("preparing", "driving")
     # The vehicle drives the plan from its start: it is where the plan is.
     assert abs(telemetry.x_m - reference_trajectory()["x_m"][0]) < 1.0
     assert (tmp_path / "state.json").exists()
@@ -175,3 +176,23 @@ def test_a_forged_and_a_replayed_plan_are_refused_over_a_bus(tmp_path: Path) -> 
     assert forged.state == "failed" and "not made with this vehicle's key" in forged.reason
     assert replayed.state == "failed" and "replay" in replayed.reason
     assert vehicle.plan is not None and vehicle.plan[0].plan_id == 32
+
+
+def test_the_vehicle_drives_the_plan_on_the_reduced_order_model(tmp_path: Path) -> None:
+    settings = virtual_settings()
+    with vehicle_thread(settings, tmp_path / "state.json") as vehicle:
+        with CanLink(settings) as gateway:
+            assert deliver(gateway, new_sender(plan_id=41, sequence=1)).state == "delivered"
+            deadline = time.monotonic() + 90.0
+            while vehicle.state == "preparing" and time.monotonic() < deadline:
+                time.sleep(0.1)
+            assert vehicle.state == "driving", vehicle.drive_error
+            time.sleep(3.0)
+            heard = _listen(gateway, 0.5)
+    telemetry = heard.latest(VEHICLE)
+    assert telemetry is not None and telemetry.state == "driving" and telemetry.progress_percent > 5.0
+    # The simulated machine: it burns fuel, its engine runs above low idle, and it is near the plan.
+    assert telemetry.fuel_rate_l_h > 1.0 and telemetry.engine_speed_rad_s > vehicle.low_idle_rad_s - 5.0
+    trajectory = reference_trajectory()
+    planned_x = np.interp(telemetry.sample_index / 10, trajectory["t_s"], trajectory["x_m"])
+    assert abs(telemetry.x_m - planned_x) < 1.5

@@ -103,7 +103,7 @@ def test_a_plan_reaches_the_vehicle_process_and_survives_a_gateway_restart(
         telemetry = _wait(
             service, f"{vehicle['url']}/telemetry", lambda t: t.get("plan_id") == delivery["id"], timeout_s=10
         )
-        assert telemetry["state"] in ("driving", "done")
+        assert telemetry["state"] in ("preparing", "driving", "done")
         listed = service.get("/api/v1/vehicles").json()
         assert listed["count"] == 1 and listed["data"][0]["telemetry"]["plan_id"] == delivery["id"]
         with service.client.stream("GET", f"{vehicle['url']}/telemetry/events", headers=service.headers()) as events:

@@ -14,7 +14,7 @@ TELEMETRY_RATE_HZ = 10  # issue 17
 KM_H_PER_M_S = 3.6
 TELEMETRY_MESSAGES = ("EEC1", "CCVS1", "LFE1", "SitePosition", "SiteAttitude", "PlanProgress")
 # ProgState values (the DBC's value table).
-STATES = ("idle", "receiving", "driving", "done", "stopped_stream_timeout", "streaming", "stopped")
+STATES = ("idle", "receiving", "driving", "done", "stopped_stream_timeout", "streaming", "stopped", "preparing")
 
 
 Telemetry = TelemetryValues

@@ -1,13 +1,16 @@
 """``worksite vehicle``: a stand-in for a machine on the bus.
 
 It receives and acks plans (refusing what fails the manifest's checks), follows a live setpoint
-stream under its watchdog, "drives" an accepted plan through its setpoints at the plan's rate, and
-sends telemetry at 10 Hz. Its replay memory lives in a state file beside its key.
+stream under its watchdog, and drives an accepted plan on the reduced-order model
+(:mod:`~worksite_engine.bridge.plan_drive`): it simulates the whole plan first (state ``preparing``, a
+few seconds, in a thread so the bus keeps being served), then plays the simulated machine back in
+time as its telemetry, at 10 Hz. Its replay memory lives in a state file beside its key.
 """
 
 from __future__ import annotations
 
 import os
+import threading
 import time
 from dataclasses import asdict, replace
 from pathlib import Path
@@ -19,11 +22,15 @@ from worksite_engine.bridge.errors import FrameError, KeyFileError
 from worksite_engine.bridge.frames import CanFrame
 from worksite_engine.bridge.j1939 import GATEWAY_ADDRESS
 from worksite_engine.bridge.manifest import Manifest
-from worksite_engine.bridge.setpoints import Setpoint, decode_payload, reconstruct
+from worksite_engine.bridge.plan_drive import drive_plan, trace_sample
+from worksite_engine.bridge.setpoints import Setpoint, decode_payload
 from worksite_engine.bridge.streaming import DEFAULT_STREAM_TIMEOUT_S, StreamWatchdog
 from worksite_engine.bridge.telemetry import TELEMETRY_RATE_HZ, Telemetry, telemetry_frames
 from worksite_engine.bridge.transfer_receiver import PlanReceiver, ReceiverMemory
+from worksite_engine.errors import WorksiteInputError
+from worksite_engine.vehicle.machine_simulation import MachineTrace
 from worksite_engine.vehicle.params import load_machine
+from worksite_engine.vehicle.simulation import SimulationError
 
 MIN_KEY_BYTES = 16  # HMAC keys shorter than 128 bits are refused (NIST SP 800-107 r1, section 5.2)
 
@@ -76,9 +83,12 @@ class VehicleNode:
         self.memory = load_memory(state_path)
         self.receiver = PlanReceiver(address, key, self.memory, self._accepted)
         # Stopped, the engine falls to the machine's low idle (its parameter file).
-        self.low_idle_rad_s = load_machine(machine).engine.low_idle_speed_rad_s
+        self.machine = load_machine(machine)
+        self.low_idle_rad_s = self.machine.engine.low_idle_speed_rad_s
         self.watchdog = StreamWatchdog(stream_timeout_s, self.low_idle_rad_s)
         self.plan: tuple[Manifest, int, list[Setpoint]] | None = None
+        self.trace: MachineTrace | None = None
+        self.drive_error = ""
         self._plan_started_s = 0.0
         self._next_telemetry_s = 0.0
         self._counter = 0
@@ -89,8 +99,21 @@ class VehicleNode:
         save_memory(self.state_path, self.memory)
         rate_hz, setpoints = decode_payload(body, self.gateway_address, self.address)
         self.plan = (manifest, rate_hz, setpoints)
-        self._plan_started_s = time.monotonic()
-        self.state = "driving"
+        self.trace = None
+        self.state = "preparing"
+        threading.Thread(target=self._simulate, args=(manifest.plan_id, rate_hz, setpoints), daemon=True).start()
+
+    def _simulate(self, plan_id: int, rate_hz: int, setpoints: list[Setpoint]) -> None:
+        try:
+            trace = drive_plan(self.machine, setpoints, rate_hz)
+        except (SimulationError, WorksiteInputError) as exc:
+            self.drive_error = f"plan {plan_id} could not be driven on the reduced-order model: {exc}"
+            self.state = "stopped"
+            return
+        if self.plan is not None and self.plan[0].plan_id == plan_id:
+            self.trace = trace
+            self._plan_started_s = time.monotonic()
+            self.state = "driving"
 
     def _on_frame(self, frame: CanFrame, now_s: float) -> None:
         self.link.send_all(self.receiver.on_frame(frame, now_s))
@@ -107,7 +130,7 @@ class VehicleNode:
             self.state = "streaming"
 
     def _telemetry(self, now_s: float) -> Telemetry:
-        plan_id, percent, index = self.memory.current_plan_id or 0, 0.0, 0
+        plan_id, percent, index, fuel_rate_l_h = self.memory.current_plan_id or 0, 0.0, 0, 0.0
         point: Setpoint | None = None
         if self.state == "streaming":
             if self.watchdog.check(now_s):
@@ -115,17 +138,20 @@ class VehicleNode:
             point = self.watchdog.latest
         if self.state == "stopped_stream_timeout":
             point = self.watchdog.safe_setpoint()
-        elif self.plan is not None and self.state in ("driving", "done"):
+        elif self.plan is not None and self.state in ("preparing", "driving", "done"):
             manifest, rate_hz, setpoints = self.plan
-            elapsed_s = now_s - self._plan_started_s
-            index = min(int(elapsed_s * rate_hz), len(setpoints) - 1)
-            values = reconstruct(setpoints, rate_hz, [elapsed_s])
-            point = Setpoint(index, *(float(values[name][0]) for name in values))
-            percent = 100.0 * index / max(len(setpoints) - 1, 1)
             plan_id = manifest.plan_id
-            if index == len(setpoints) - 1:
-                self.state = "done"
-                point = replace(point, engine_speed_rad_s=self.low_idle_rad_s, speed_m_s=0.0)  # at rest at the end
+            if self.state == "preparing" or self.trace is None:
+                point = replace(setpoints[0], speed_m_s=0.0, engine_speed_rad_s=self.low_idle_rad_s)
+            else:
+                elapsed_s = now_s - self._plan_started_s
+                index = min(int(elapsed_s * rate_hz), len(setpoints) - 1)
+                percent = 100.0 * index / max(len(setpoints) - 1, 1)
+                simulated = trace_sample(self.trace, self.machine, elapsed_s)
+                fuel_rate_l_h = simulated.pop("fuel_rate_l_h")
+                point = Setpoint(index, **simulated)
+                if elapsed_s >= float(self.trace.t_s[-1]):
+                    self.state = "done"
         if point is None:
             point = Setpoint(0, 0.0, 0.0, 0.0, 0.0, 0.0, self.low_idle_rad_s, 0.0)
         return Telemetry(
@@ -136,7 +162,7 @@ class VehicleNode:
             bucket_angle_rad=point.bucket_angle_rad,
             engine_speed_rad_s=point.engine_speed_rad_s,
             speed_m_s=point.speed_m_s,
-            fuel_rate_l_h=0.0,
+            fuel_rate_l_h=max(fuel_rate_l_h, 0.0),
             plan_id=plan_id,
             progress_percent=round(percent, 1),
             state=self.state,
