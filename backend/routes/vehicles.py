@@ -17,6 +17,7 @@ from api_schemas.can_bridge import VehicleCreate, VehicleCreated, VehiclePublic,
 from backend.access import visible_rows, visible_site, visible_vehicle
 from backend.dependencies import CallerDep, RowId, RowIdQuery, SessionDep, require_write
 from backend.errors import COMMON_ERRORS, WRITE_ERRORS, ServiceError
+from backend.routes.jobs import _event_schema as event_schema  # one SSE schema helper, the jobs router's
 from backend.vehicle_orm import Vehicle
 from worksite_engine.api import machines
 
@@ -24,19 +25,6 @@ router = APIRouter(prefix="/vehicles", tags=["vehicles"])
 KEY_BYTES = 32  # HMAC-SHA256's own block of security: a 256-bit key
 TELEMETRY_POLL_S = 0.25  # the gateway writes telemetry at most every 0.5 s; poll twice as often
 TELEMETRY_STREAM_MAX_S = 600.0  # then the stream ends; the page reconnects
-
-
-def _event(event: str, data_schema: dict[str, object]) -> dict[str, object]:
-    return {
-        "type": "object",
-        "required": ["event", "data"],
-        "properties": {
-            "event": {"const": event},
-            "data": {"type": "string", "contentMediaType": "application/json", "contentSchema": data_schema},
-        },
-    }
-
-
 _VEHICLE_ID: dict[str, object] = {
     "type": "object",
     "required": ["vehicle_id"],
@@ -44,9 +32,9 @@ _VEHICLE_ID: dict[str, object] = {
 }
 TELEMETRY_EVENT_SCHEMA = {
     "oneOf": [
-        _event("telemetry", {"$ref": "#/components/schemas/VehicleTelemetry"}),
-        _event("waiting", _VEHICLE_ID),
-        _event("end", _VEHICLE_ID),
+        event_schema("telemetry", {"$ref": "#/components/schemas/VehicleTelemetry"}),
+        event_schema("waiting", _VEHICLE_ID),
+        event_schema("end", _VEHICLE_ID),
     ]
 }
 
