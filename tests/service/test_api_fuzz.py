@@ -99,6 +99,8 @@ SCHEMATHESIS_CONFIG: dict[str, Any] = {
             }
             for operation_id in SEMANTICALLY_CHECKED_OPERATIONS
         ),
+        # A vehicle's stream runs until it is closed: read its first event (waiting or telemetry), then hang up.
+        {"include-operation-id": "stream_vehicle_telemetry", "max-stream-events": 1, "request-timeout": 5},
     ],
 }
 # Request-side hints (see the module docstring), by parameter name and by operation id.
@@ -109,6 +111,7 @@ PATH_EXAMPLES: dict[str, Any] = {
     "job_id": 1,
     "machine_id": "reference-midsize",
     "plan_id": 1,
+    "delivery_id": 1,
     "vehicle_id": "reference-midsize-1",
     "key": "0" * 64,
 }
