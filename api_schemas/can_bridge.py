@@ -7,7 +7,8 @@ from typing import Literal
 
 from pydantic import BaseModel, Field
 
-from api_schemas.common import NO_NUL_PATTERN, StrictModel
+from api_schemas.common import NO_NUL_PATTERN, StrictModel, WireInt
+from api_schemas.page import PageFields
 
 DeliveryStatus = Literal["queued", "sending", "delivered", "failed"]
 FINISHED_DELIVERY_STATUSES: tuple[DeliveryStatus, ...] = ("delivered", "failed")
@@ -24,10 +25,10 @@ class VehicleStateFile(StrictModel):
 
 
 class VehicleCreate(StrictModel):
-    site_id: int = Field(ge=1, le=2**31 - 1)
+    site_id: WireInt = Field(ge=1, le=2**31 - 1)
     name: str = Field(min_length=1, max_length=200, pattern=NO_NUL_PATTERN)
     # The vehicle's J1939 source address on the gateway's bus (1-127, see docs/can-bridge.md).
-    can_address: int = Field(ge=1, le=127)
+    can_address: WireInt = Field(ge=1, le=127)
     machine: str = Field(default="reference-midsize", max_length=100, pattern=NO_NUL_PATTERN)
 
 
@@ -67,13 +68,12 @@ class VehicleCreated(VehiclePublic):
     key_hex: str
 
 
-class VehiclesPublic(BaseModel):
+class VehiclesPublic(PageFields):
     data: list[VehiclePublic]
-    count: int
 
 
 class DeliveryCreate(StrictModel):
-    vehicle_id: int = Field(ge=1, le=2**31 - 1)
+    vehicle_id: WireInt = Field(ge=1, le=2**31 - 1)
 
 
 class DeliveryPublic(BaseModel):
@@ -94,6 +94,5 @@ class DeliveryPublic(BaseModel):
     url: str
 
 
-class DeliveriesPublic(BaseModel):
+class DeliveriesPublic(PageFields):
     data: list[DeliveryPublic]
-    count: int

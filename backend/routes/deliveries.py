@@ -17,8 +17,10 @@ from backend.access import visible_delivery, visible_job, visible_vehicle
 from backend.dependencies import CallerDep, RowId, SessionDep, SettingsDep, require_write
 from backend.errors import COMMON_ERRORS, WRITE_ERRORS, ServiceError
 from backend.orm import Result
+from backend.paging import LIST_RESPONSES, PageDep, paged
 from backend.vehicle_orm import Delivery
 from worksite_engine import api
+from worksite_engine.errors import WorksiteInputError
 
 router = APIRouter(tags=["deliveries"])
 
@@ -69,9 +71,12 @@ def create_delivery(
     if result is None or result.trajectory_json is None:
         raise ServiceError(409, f"job {job.id} has no trajectory to send (it is {job.status}: {job.message})")
     columns = json.loads(result.trajectory_json)["columns"]
-    payload = api.vehicle_plan_payload(
-        columns, settings.can_gateway_address, vehicle.can_address, settings.can_setpoint_rate_hz
-    )  # a value outside the DBC's ranges is a 422 naming the signal
+    try:
+        payload = api.vehicle_plan_payload(
+            columns, settings.can_gateway_address, vehicle.can_address, settings.can_setpoint_rate_hz
+        )
+    except WorksiteInputError as exc:  # the job's trajectory, not the request, is what cannot be sent
+        raise ServiceError(409, f"job {job.id}'s trajectory cannot be sent: {exc}") from exc
     delivery = Delivery(
         job_id=job.id, vehicle_id=vehicle.id, site_id=job.site_id, sequence=vehicle.next_sequence, payload=payload
     )
@@ -86,15 +91,12 @@ def create_delivery(
     "/jobs/{job_id}/result/deliveries",
     response_model=DeliveriesPublic,
     operation_id="list_deliveries",
-    responses=COMMON_ERRORS,
+    responses=LIST_RESPONSES,
 )
-def list_deliveries(job_id: RowId, session: SessionDep, caller: CallerDep) -> DeliveriesPublic:
+def list_deliveries(job_id: RowId, session: SessionDep, caller: CallerDep, page: PageDep) -> DeliveriesPublic:
     job = visible_job(session, caller, job_id)
-    rows = [
-        delivery_public(d)
-        for d in session.scalars(select(Delivery).where(Delivery.job_id == job.id).order_by(Delivery.id))
-    ]
-    return DeliveriesPublic(data=rows, count=len(rows))
+    deliveries = paged(session, select(Delivery).where(Delivery.job_id == job.id), Delivery.id, page)
+    return DeliveriesPublic(**deliveries.fields([delivery_public(d) for d in deliveries.rows]))
 
 
 @router.get(

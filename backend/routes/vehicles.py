@@ -17,6 +17,7 @@ from api_schemas.can_bridge import VehicleCreate, VehicleCreated, VehiclePublic,
 from backend.access import visible_rows, visible_site, visible_vehicle
 from backend.dependencies import CallerDep, RowId, RowIdQuery, SessionDep, require_write
 from backend.errors import COMMON_ERRORS, WRITE_ERRORS, ServiceError
+from backend.paging import LIST_RESPONSES, PageDep, paged
 from backend.routes.jobs import _event_schema as event_schema  # one SSE schema helper, the jobs router's
 from backend.vehicle_orm import Vehicle
 from worksite_engine.api import machines
@@ -86,11 +87,11 @@ def create_vehicle(body: VehicleCreate, response: Response, session: SessionDep,
     return VehicleCreated(**vehicle_public(vehicle).model_dump(), key_hex=key_hex)
 
 
-@router.get("", response_model=VehiclesPublic, operation_id="list_vehicles", responses=COMMON_ERRORS)
-def list_vehicles(session: SessionDep, caller: CallerDep, site_id: RowIdQuery = None) -> VehiclesPublic:
-    query = visible_rows(session, caller, select(Vehicle).order_by(Vehicle.id), Vehicle.site_id, site_id)
-    rows = [vehicle_public(v) for v in session.scalars(query)]
-    return VehiclesPublic(data=rows, count=len(rows))
+@router.get("", response_model=VehiclesPublic, operation_id="list_vehicles", responses=LIST_RESPONSES)
+def list_vehicles(session: SessionDep, caller: CallerDep, page: PageDep, site_id: RowIdQuery = None) -> VehiclesPublic:
+    query = visible_rows(session, caller, select(Vehicle), Vehicle.site_id, site_id)
+    vehicles = paged(session, query, Vehicle.id, page)
+    return VehiclesPublic(**vehicles.fields([vehicle_public(v) for v in vehicles.rows]))
 
 
 @router.get("/{vehicle_id}", response_model=VehiclePublic, operation_id="get_vehicle", responses=COMMON_ERRORS)

@@ -75,6 +75,7 @@ SEMANTICALLY_CHECKED_OPERATIONS = (
     "upload_terrain",
     "upload_material_map",
     "upload_design",
+    "create_vehicle",  # its machine must be one of GET /machines
 )
 # Schemathesis' default for positive_data_acceptance, and 422 (a 5xx still fails not_a_server_error).
 VALID_OR_REFUSED_WITH_A_SENTENCE = ["2xx", "3xx", "401", "403", "404", "409", "422", "429", "5xx"]

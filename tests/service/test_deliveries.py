@@ -147,6 +147,6 @@ def test_delivery_refusals_store_nothing(service: Service) -> None:
     wrong_site = service.post(url, json={"vehicle_id": stranger["id"]})
     assert wrong_site.status_code == 409 and "works on site" in wrong_site.json()["detail"]
     no_bucket = service.post(url, json={"vehicle_id": vehicle["id"]})
-    assert no_bucket.status_code == 422 and "bucket_angle_rad" in no_bucket.json()["detail"]
+    assert no_bucket.status_code == 409 and "bucket_angle_rad" in no_bucket.json()["detail"]
     assert service.get(f"{vehicle['url']}/telemetry").status_code == 404
     assert service.get(url).json()["count"] == 0

@@ -465,7 +465,15 @@ def test_every_list_route_pages_with_next_and_link(contract: Service) -> None:
 
 def test_the_document_states_the_paging_of_every_list_route(contract: Service) -> None:
     document = _document(contract)
-    listed = ["list_sites", "list_jobs", "list_site_scenarios", "list_site_files", "list_plans"]
+    listed = [
+        "list_sites",
+        "list_jobs",
+        "list_site_scenarios",
+        "list_site_files",
+        "list_plans",
+        "list_vehicles",
+        "list_deliveries",
+    ]
     found = []
     for operations in document["paths"].values():
         for operation in operations.values():
