@@ -19,12 +19,24 @@ from sqlalchemy.orm import Session
 
 from api_schemas.http_errors import ErrorPublic
 from backend.auth import ensure_admin_key
+from backend.dashboard import mount_dashboard
 from backend.database import make_engine, migrate, session_factory
 from backend.errors import install_error_handlers
 from backend.jobs import job_store
 from backend.jobs.local_pool import DatabaseQueue, LocalProcessPool
 from backend.jobs.runner import JobRunner
-from backend.routes import jobs, machines, plans, results, scenarios, site_design, site_files, sites
+from backend.routes import (
+    caller,
+    jobs,
+    machines,
+    plans,
+    results,
+    scenarios,
+    site_design,
+    site_files,
+    site_rasters,
+    sites,
+)
 from backend.settings import Settings
 from backend.upload_limit import UploadLimitMiddleware
 
@@ -95,7 +107,7 @@ def create_app(
     app.add_middleware(UploadLimitMiddleware, max_bytes=settings.max_upload_bytes)
 
     api = APIRouter(prefix=API_PREFIX)
-    for module in (machines, sites, site_files, site_design, scenarios, jobs, results, plans):
+    for module in (caller, machines, sites, site_files, site_rasters, site_design, scenarios, jobs, results, plans):
         api.include_router(module.router)
     api.include_router(plans.site_router)
     app.include_router(api)
@@ -105,6 +117,7 @@ def create_app(
         """Liveness: answers without a key."""
         return {"status": "ok"}
 
+    mount_dashboard(app, settings.dashboard_dir)  # last: it answers every GET the API does not
     return app
 
 

@@ -31,6 +31,8 @@ class Settings(BaseSettings):
     # A job found running at start (the service stopped under it) is queued again this many times,
     # then failed with the reason.
     job_max_attempts: int = Field(default=2, ge=1, le=10)
+    # The dashboard's build (``frontend/dist`` of this checkout, which an editable install runs from).
+    dashboard_dir: Path = Path(__file__).resolve().parent.parent / "frontend" / "dist"
     host: str = "127.0.0.1"
     port: int = Field(default=8000, ge=1, le=65535)
 

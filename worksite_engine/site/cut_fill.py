@@ -249,14 +249,8 @@ def heatmap_document(cut_fill: CutFillGrid) -> dict[str, Any]:
     depth = cut_fill.depth_m
     finite = np.abs(depth[np.isfinite(depth)])
     limit = max(float(np.percentile(finite, 98)) if finite.size else 0.0, cut_fill.tolerance_m, 1e-3)
-    grid = cut_fill.grid
     return {
-        "x0_m": grid.x0_m,
-        "y0_m": grid.y0_m,
-        "cell_size_m": grid.cell_size_m,
-        "row_count": grid.row_count,
-        "column_count": grid.column_count,
-        "row_order": "north_first",
+        **cut_fill.grid.header(),
         "tolerance_m": cut_fill.tolerance_m,
         "colour_range_m": [-limit, limit],
         "depth_m": [[None if not np.isfinite(v) else round(float(v), 4) for v in row] for row in depth],

@@ -44,6 +44,17 @@ class CellGrid:
     def cell_area_m2(self) -> float:
         return self.cell_size_m * self.cell_size_m
 
+    def header(self) -> dict[str, float | int | str]:
+        """The grid's placement as the JSON grids (heatmap, site rasters) carry it."""
+        return {
+            "x0_m": self.x0_m,
+            "y0_m": self.y0_m,
+            "cell_size_m": self.cell_size_m,
+            "row_count": self.row_count,
+            "column_count": self.column_count,
+            "row_order": "north_first",
+        }
+
     @property
     def extent_m(self) -> tuple[float, float, float, float]:
         return (
