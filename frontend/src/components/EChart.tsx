@@ -1,0 +1,69 @@
+// One ECharts instance in a div, with only the parts the dashboard uses registered (tree-shaken).
+import { CustomChart, LineChart } from "echarts/charts";
+import {
+  AxisPointerComponent,
+  DataZoomComponent,
+  GridComponent,
+  LegendComponent,
+  MarkLineComponent,
+  TitleComponent,
+  TooltipComponent,
+} from "echarts/components";
+import { type EChartsCoreOption, init, use } from "echarts/core";
+import { CanvasRenderer } from "echarts/renderers";
+import { useEffect, useRef } from "react";
+
+use([
+  LineChart,
+  CustomChart,
+  GridComponent,
+  TooltipComponent,
+  AxisPointerComponent,
+  DataZoomComponent,
+  LegendComponent,
+  MarkLineComponent,
+  TitleComponent,
+  CanvasRenderer,
+]);
+
+export function EChart({
+  option,
+  height_px,
+  label,
+  testId,
+  onRendered,
+}: {
+  option: EChartsCoreOption;
+  height_px: number;
+  label: string;
+  testId?: string;
+  onRendered?: () => void;
+}) {
+  const box = useRef<HTMLDivElement>(null);
+  const chart = useRef<ReturnType<typeof init> | null>(null);
+
+  useEffect(() => {
+    if (!box.current) return;
+    const instance = init(box.current, undefined, { renderer: "canvas" });
+    chart.current = instance;
+    const observer = new ResizeObserver(() => instance.resize());
+    observer.observe(box.current);
+    return () => {
+      observer.disconnect();
+      instance.dispose();
+      chart.current = null;
+    };
+  }, []);
+
+  useEffect(() => {
+    const instance = chart.current;
+    if (!instance) return;
+    instance.setOption(option, { notMerge: true });
+    if (onRendered) instance.on("finished", () => onRendered());
+    return () => {
+      instance.off("finished");
+    };
+  }, [option, onRendered]);
+
+  return <div ref={box} className="chart" style={{ height: height_px }} role="img" aria-label={label} data-testid={testId} />;
+}

@@ -1,0 +1,48 @@
+// A job's live state from its Server-Sent Events. The browser's EventSource cannot send the Bearer key,
+// so the `eventsource` package's fetch hook adds it.
+import { EventSource } from "eventsource";
+import { useEffect, useState } from "react";
+import type { Schemas } from "../../api/client";
+import { storedKey } from "../../api/session";
+
+type Job = Schemas["JobPublic"];
+
+export interface JobStream {
+  job: Job | null;
+  // Every distinct progress value seen, in order: what the bar moved through.
+  progressSeen: number[];
+  error: string | null;
+}
+
+export function useJobEvents(jobId: number): JobStream {
+  const [state, setState] = useState<JobStream>({ job: null, progressSeen: [], error: null });
+  useEffect(() => {
+    const key = storedKey();
+    const source = new EventSource(`${window.location.origin}/api/v1/jobs/${jobId}/events`, {
+      fetch: (input, init) =>
+        fetch(input, { ...init, headers: { ...(init?.headers ?? {}), Authorization: `Bearer ${key ?? ""}` } }),
+    });
+    source.addEventListener("job", (event) => {
+      const job = JSON.parse(event.data) as Job;
+      setState((previous) => ({
+        job,
+        error: null,
+        progressSeen: previous.progressSeen.at(-1) === job.progress ? previous.progressSeen : [...previous.progressSeen, job.progress],
+      }));
+    });
+    // The service ends each stream with `end` (job finished, or the stream's time limit): close, or
+    // reopen for a job still running.
+    source.addEventListener("end", () => {
+      source.close();
+    });
+    source.onerror = (event) => {
+      const code = "code" in event ? (event as { code?: number }).code : undefined;
+      if (code === 404 || code === 401) {
+        source.close();
+        setState((previous) => ({ ...previous, error: code === 404 ? "not-found" : "the key was refused" }));
+      }
+    };
+    return () => source.close();
+  }, [jobId]);
+  return state;
+}

@@ -1,0 +1,1 @@
+export function PlanFormPage() { return <p>Coming.</p>; }

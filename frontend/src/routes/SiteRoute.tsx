@@ -1,0 +1,51 @@
+// The site page: what the site is like (KPIs, map, uploads) and what runs on it (scenarios, jobs, plans).
+import { useParams } from "react-router";
+import { useCutFill, usePlan, usePlanPaths, usePlanVehicles, useRasters } from "../api/siteQueries";
+import { ErrorBanner } from "../components/ErrorBanner";
+import { SiteMap } from "../features/map/SiteMap";
+import { SiteHeader, SiteKpiTiles, SiteLists } from "../features/sites/SiteOverview";
+import { usePlans, useSite, useSiteFiles } from "../features/sites/useSites";
+
+export function SiteRoute() {
+  const siteId = Number(useParams().siteId);
+  const site = useSite(siteId);
+  const files = useSiteFiles(siteId);
+  const plans = usePlans(siteId);
+  const latestPlanId = plans.data?.data.filter((plan) => plan.summary !== null).at(-1)?.id ?? null;
+  const plan = usePlan(latestPlanId);
+  const vehicles = usePlanVehicles(latestPlanId, plan.data?.summary != null);
+  const hasTerrain = Boolean(site.data?.terrain_file_id);
+  const hasDesign = Boolean(site.data?.design_file_id);
+  const rasters = useRasters(siteId, hasTerrain);
+  const cutFill = useCutFill(siteId, hasTerrain && hasDesign);
+  const paths = usePlanPaths(plan.data?.summary ? latestPlanId : null);
+
+  if (!Number.isInteger(siteId) || siteId < 1) return <ErrorBanner error={new Error("not a site id")} what={`Site ${siteId}`} />;
+  if (site.error) return <ErrorBanner error={site.error} what={`Site ${siteId}`} />;
+  if (!site.data) return <p>Loading the site…</p>;
+  const designFile = files.data?.data.filter((file) => file.kind === "design").at(-1);
+  return (
+    <>
+      <SiteHeader site={site.data} />
+      <SiteKpiTiles
+        designSummary={designFile?.summary ?? null}
+        cutFill={cutFill.data ?? null}
+        plan={plan.data?.summary ?? null}
+        vehicleCount={vehicles.data?.data.length ?? null}
+      />
+      <section aria-labelledby="map-title">
+        <h2 id="map-title">Site map</h2>
+        {rasters.error ? <ErrorBanner error={rasters.error} what="The site's grids" /> : null}
+        {cutFill.error ? <ErrorBanner error={cutFill.error} what="The cut/fill" /> : null}
+        {rasters.isFetching || cutFill.isFetching ? <p className="muted">Drawing the map…</p> : null}
+        <SiteMap
+          rasters={rasters.data ?? null}
+          cutFill={cutFill.data ?? null}
+          plan={plan.data?.summary ?? null}
+          paths={paths.data ?? null}
+        />
+      </section>
+      <SiteLists siteId={siteId} files={files.data?.data ?? []} plans={plans.data?.data ?? []} />
+    </>
+  );
+}
