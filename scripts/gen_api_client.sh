@@ -8,7 +8,7 @@ python_bin="${PYTHON:-.venv/bin/python}"
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
 PYTHONPATH="$PWD${PYTHONPATH:+:$PYTHONPATH}" "$python_bin" scripts/export_openapi.py "$work/openapi.json"
-(cd frontend && npx --no-install openapi-typescript "$work/openapi.json" -o "$work/schema.d.ts" >/dev/null)
+(cd frontend && npx --no-install openapi-typescript "$work/openapi.json" --default-non-nullable false -o "$work/schema.d.ts" >/dev/null)
 target=frontend/src/api/schema.d.ts
 if [ "${1:-}" = "--check" ]; then
   if ! diff -u "$target" "$work/schema.d.ts" >"$work/diff"; then

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Create .venv (Python 3.11+) and install the project with its dev tools. Safe to re-run.
+# Create .venv (Python 3.11+) and install the project with its dev tools, and build the dashboard. Safe to re-run.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 python_bin="${PYTHON:-python3}"
@@ -13,3 +13,5 @@ if [ ! -x .venv/bin/python ]; then
 fi
 .venv/bin/python -m pip install --quiet --upgrade pip
 .venv/bin/python -m pip install --quiet -e ".[dev]"
+# The dashboard: its npm packages (from package-lock.json) and its build, when missing or stale.
+bash scripts/build_frontend.sh
