@@ -6,7 +6,7 @@ import { useMe } from "../../api/useMe";
 import { ErrorBanner } from "../../components/ErrorBanner";
 import { NotFound } from "../../components/NotFound";
 import { ProgressBar } from "../../components/ProgressBar";
-import { useJobEvents } from "./useJobEvents";
+import { useJobEvents } from "../../api/useJobEvents";
 
 export function JobPage() {
   const params = useParams();

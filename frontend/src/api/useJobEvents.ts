@@ -2,8 +2,8 @@
 // so the `eventsource` package's fetch hook adds it.
 import { EventSource } from "eventsource";
 import { useEffect, useState } from "react";
-import type { Schemas } from "../../api/client";
-import { storedKey } from "../../api/session";
+import type { Schemas } from "./client";
+import { storedKey } from "./session";
 
 type Job = Schemas["JobPublic"];
 
