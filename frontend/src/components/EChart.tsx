@@ -9,9 +9,9 @@ import {
   TitleComponent,
   TooltipComponent,
 } from "echarts/components";
-import { type EChartsCoreOption, init, use } from "echarts/core";
+import { type ECharts, type EChartsCoreOption, init, use } from "echarts/core";
 import { CanvasRenderer } from "echarts/renderers";
-import { useEffect, useRef } from "react";
+import { type ReactNode, useEffect, useRef } from "react";
 
 use([
   LineChart,
@@ -32,8 +32,14 @@ export function EChart({
   label,
   testId,
   onRendered,
+  onChart,
+  children,
 }: {
   option: EChartsCoreOption;
+  // The instance, once made (and null when it goes): for overlays that need its pixel mapping.
+  onChart?: (chart: ECharts | null) => void;
+  // Drawn over the chart (position: absolute inside it).
+  children?: ReactNode;
   height_px: number;
   label: string;
   testId?: string;
@@ -46,12 +52,14 @@ export function EChart({
     if (!box.current) return;
     const instance = init(box.current, undefined, { renderer: "canvas" });
     chart.current = instance;
+    onChart?.(instance);
     const observer = new ResizeObserver(() => instance.resize());
     observer.observe(box.current);
     return () => {
       observer.disconnect();
       instance.dispose();
       chart.current = null;
+      onChart?.(null);
     };
   }, []);
 
@@ -59,11 +67,18 @@ export function EChart({
     const instance = chart.current;
     if (!instance) return;
     instance.setOption(option, { notMerge: true });
-    if (onRendered) instance.on("finished", () => onRendered());
+    if (!onRendered) return;
+    const rendered = () => onRendered();
+    instance.on("finished", rendered);
     return () => {
-      instance.off("finished");
+      instance.off("finished", rendered);
     };
   }, [option, onRendered]);
 
-  return <div ref={box} className="chart" style={{ height: height_px }} role="img" aria-label={label} data-testid={testId} />;
+  return (
+    <div className="chart-box" style={{ height: height_px }}>
+      <div ref={box} className="chart" style={{ height: height_px }} role="img" aria-label={label} data-testid={testId} />
+      {children}
+    </div>
+  );
 }

@@ -57,6 +57,13 @@ export function MapCanvas({
           width="100%"
           height={height_px}
           getCursor={() => (onPick ? "crosshair" : "grab")}
+          // Marks the box once deck.gl has drawn its layers: what tests and the load benchmark wait for.
+          onAfterRender={() => {
+            if (layers.length > 0 && box.current && !box.current.hasAttribute("data-drawn")) {
+              box.current.setAttribute("data-drawn", "yes");
+              performance.mark(`worksite:map-drawn:${label}`);
+            }
+          }}
           onClick={(info) => {
             if (onPick && info.coordinate) onPick(info.coordinate[0], info.coordinate[1]);
           }}

@@ -1,5 +1,5 @@
 import { describe, expect, it } from "vitest";
-import { indexAtTime, numericColumn, parseTrajectoryCsv, positionAtTime, seriesAgainstTime } from "./trajectory";
+import { indexAtTime, numericColumn, parseTrajectoryCsv, positionAtTime, seriesAgainstTime, timeToPixel } from "./trajectory";
 
 describe("trajectory columns", () => {
   const columns = { t_s: [0, 1, 2], x_m: [0, 10, 10], y_m: [0, 0, 5], stage: ["a", "a", "b"] };
@@ -17,5 +17,20 @@ describe("trajectory columns", () => {
   });
   it("parses the CSV download into the same columns", () => {
     expect(parseTrajectoryCsv("t_s,stage,x_m\n0,a,1.5\n0.5,b,2\n")).toEqual({ t_s: [0, 0.5], stage: ["a", "b"], x_m: [1.5, 2] });
+  });
+});
+
+describe("timeToPixel", () => {
+  const layout = { width_px: 1080, left_px: 64, right_px: 16 };
+  it("maps the axis span linearly onto the plot area", () => {
+    const whole = { t0_s: 0, t1_s: 20, startPercent: 0, endPercent: 100 };
+    expect(timeToPixel(0, whole, layout)).toBe(64);
+    expect(timeToPixel(20, whole, layout)).toBe(1064);
+    expect(timeToPixel(5, whole, layout)).toBe(314);
+  });
+  it("follows a zoom and hides the line outside it", () => {
+    const zoomed = { t0_s: 0, t1_s: 20, startPercent: 50, endPercent: 100 };
+    expect(timeToPixel(15, zoomed, layout)).toBe(564);
+    expect(timeToPixel(5, zoomed, layout)).toBeNull();
   });
 });

@@ -55,3 +55,20 @@ export function parseTrajectoryCsv(text: string): Columns {
   }
   return columns;
 }
+
+/**
+ * Where time_s falls, in pixels from the chart's left edge, on a time axis spanning [t0_s, t1_s] zoomed to
+ * [start%, end%] of it, drawn between `left_px` and `width_px - right_px`; null outside the zoomed span.
+ */
+export function timeToPixel(
+  time_s: number,
+  span: { t0_s: number; t1_s: number; startPercent: number; endPercent: number },
+  layout: { width_px: number; left_px: number; right_px: number },
+): number | null {
+  const full_s = span.t1_s - span.t0_s;
+  const from_s = span.t0_s + (full_s * span.startPercent) / 100;
+  const to_s = span.t0_s + (full_s * span.endPercent) / 100;
+  if (!(to_s > from_s) || time_s < from_s || time_s > to_s) return null;
+  const plot_px = layout.width_px - layout.left_px - layout.right_px;
+  return layout.left_px + ((time_s - from_s) / (to_s - from_s)) * plot_px;
+}

@@ -20,21 +20,30 @@ export function ResultPage() {
     queryFn: async () => unwrap(await api.GET("/api/v1/jobs/{job_id}/result", { params: { path: { job_id: jobId } } })),
   });
   const belongs = result.data !== undefined && result.data.site_id === siteId;
+  const showTrajectory = belongs && result.data?.trajectory_url != null;
   const trajectory = useQuery({
     queryKey: ["trajectory", jobId],
-    enabled: belongs && result.data?.trajectory_url != null,
-    queryFn: async () => ((await (await authorizedFetch(`/api/v1/jobs/${jobId}/result/trajectory`)).json()) as { columns: Columns }).columns,
+    // Only once the summary says the job is this site's and has a trajectory (a failed solve has none).
+    enabled: showTrajectory,
+    queryFn: async () => {
+      const columns = ((await (await authorizedFetch(`/api/v1/jobs/${jobId}/result/trajectory`)).json()) as { columns: Columns }).columns;
+      performance.mark("worksite:trajectory-loaded");
+      return columns;
+    },
   });
   const [time_s, setTime] = useState(0);
   const [plotted, setPlotted] = useState(false);
-  const markPlotted = useCallback(() => setPlotted(true), []);
+  const markPlotted = useCallback(() => {
+    performance.mark("worksite:plots-rendered");
+    setPlotted(true);
+  }, []);
 
   if (result.error) return <ErrorBanner error={result.error} what={`The result of job ${jobId}`} />;
   if (!result.data) return <p>Loading the result…</p>;
   // A result of another site's job, reached by editing the URL: the same answer as a missing one.
   if (!belongs) return <NotFound what={`The result of job ${jobId} on site ${siteId}`} />;
   const r = result.data;
-  const t = trajectory.data ? (numericColumn(trajectory.data, "t_s") ?? []) : [];
+  const t = showTrajectory && trajectory.data ? (numericColumn(trajectory.data, "t_s") ?? []) : [];
   const end_s = t.at(-1) ?? 0;
   const verification = r.verification;
   return (
@@ -90,8 +99,8 @@ export function ResultPage() {
           <DownloadButton url={r.json_url} label="Download JSON" fallbackName={`job-${jobId}.json`} />
         </p>
       ) : null}
-      {trajectory.error ? <ErrorBanner error={trajectory.error} what="The trajectory" /> : null}
-      {trajectory.data ? (
+      {showTrajectory && trajectory.error ? <ErrorBanner error={trajectory.error} what="The trajectory" /> : null}
+      {showTrajectory && trajectory.data ? (
         <>
           <h2>Signals against time</h2>
           <p data-testid="point-count">{formatNumber(t.length)} points plotted</p>
