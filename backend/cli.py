@@ -50,9 +50,12 @@ def _serve(args: argparse.Namespace) -> int:
                 _key, secret = create_key(session, "admin", label="demo start")
     engine.dispose()
     url = f"http://{settings.host}:{settings.port}"
-    print(f"Worksite Planner at {url} (API docs: {url}/docs; data in {settings.data_dir.resolve()})", flush=True)
+    print(
+        f"Worksite Planner dashboard at {url}/ (API docs: {url}/docs; data in {settings.data_dir.resolve()})",
+        flush=True,
+    )
     if secret is not None:
-        print(f"admin API key (shown once; keep it): {secret}", flush=True)
+        print(f"admin API key (shown once; keep it; paste it to sign in): {secret}", flush=True)
     uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level="info")
     return engine_cli.EXIT_OK
 

@@ -46,7 +46,7 @@ export default async function globalSetup(): Promise<() => Promise<void>> {
   service.stdout?.on("data", (chunk: Buffer) => (output += chunk.toString()));
   service.stderr?.on("data", (chunk: Buffer) => (output += chunk.toString()));
   await waitForHealth(url, service, () => output);
-  const admin = /admin API key \(shown once; keep it\): (wsp_\S+)/.exec(output)?.[1];
+  const admin = /admin API key [^:]*: (wsp_\S+)/.exec(output)?.[1];
   if (!admin) throw new Error(`the service printed no admin key:\n${output}`);
   const fleet = execFileSync(WORKSITE, ["keys", "create", "--role", "fleet", "--site", "1", "--label", "e2e fleet"], { env })
     .toString()
