@@ -1,5 +1,5 @@
 // A cycle scenario from a form: machine, payload, material, the pile and the dump, picked on the map.
-import { BitmapLayer, ScatterplotLayer } from "@deck.gl/layers";
+import { BitmapLayer } from "@deck.gl/layers";
 import { useMutation, useQuery } from "@tanstack/react-query";
 import { type FormEvent, useMemo, useState } from "react";
 import { useNavigate, useParams } from "react-router";
@@ -8,7 +8,8 @@ import { useRasters } from "../../api/siteQueries";
 import { useMe } from "../../api/useMe";
 import { FieldError, FormError } from "../../components/FieldError";
 import { MapCanvas, pixelsToCanvas } from "../../components/MapCanvas";
-import { elevationColour, paintGrid } from "../../lib/colourScales";
+import { pointLayer } from "../../components/pointLayer";
+import { elevationColour, paintGrid, type Rgba } from "../../lib/colourScales";
 import { type Extent, gridExtent } from "../../lib/mapView";
 
 const MATERIALS = ["gravel", "sand", "silty_sand", "clayey_sand", "lean_clay", "fat_clay"] as const;
@@ -71,17 +72,16 @@ export function ScenarioPage() {
     const [x0, y0, x1, y1] = gridExtent(grid);
     return new BitmapLayer({ id: "elevation", image: pixelsToCanvas(pixels, grid.column_count, grid.row_count), bounds: [x0, y0, x1, y1] });
   }, [rasters.data]);
-  const poses = new ScatterplotLayer<{ position: [number, number]; colour: [number, number, number] }>({
-    id: "poses",
-    data: [
-      { position: [pile.x_m, pile.y_m], colour: [120, 72, 0] },
-      { position: [dump.x_m, dump.y_m], colour: [20, 20, 20] },
+  const poses = pointLayer<{ position: [number, number]; colour: Rgba }>(
+    "poses",
+    [
+      { position: [pile.x_m, pile.y_m], colour: [120, 72, 0, 255] },
+      { position: [dump.x_m, dump.y_m], colour: [20, 20, 20, 255] },
     ],
-    getPosition: (item) => item.position,
-    getFillColor: (item) => item.colour,
-    radiusUnits: "pixels",
-    getRadius: 8,
-  });
+    (item) => item.position,
+    (item) => item.colour,
+    8,
+  );
   // The terrain's extent, or the report's scene around the default poses: fixed, so a pick does not refit the view.
   const extent = rasters.data ? gridExtent(rasters.data) : DEFAULT_EXTENT;
 

@@ -1,9 +1,10 @@
 // The site map: elevation, soil classes, cut/fill, regions, faces and dumps, and each vehicle's planned paths.
 import type { LayersList } from "@deck.gl/core";
-import { BitmapLayer, PathLayer, PolygonLayer, ScatterplotLayer, TextLayer } from "@deck.gl/layers";
+import { BitmapLayer, PathLayer, PolygonLayer, TextLayer } from "@deck.gl/layers";
 import { useMemo, useState } from "react";
 import type { Schemas } from "../../api/client";
 import { MapCanvas, pixelsToCanvas } from "../../components/MapCanvas";
+import { pointLayer } from "../../components/pointLayer";
 import { categoricalColour, cssColour, cutFillColour, elevationColour, paintGrid, type Rgba } from "../../lib/colourScales";
 import { type Extent, gridExtent, unionExtent } from "../../lib/mapView";
 import { formatNumber } from "../../lib/units";
@@ -11,6 +12,8 @@ import type { CutFillDocument, PathFeature } from "../../api/siteQueries";
 
 type Rasters = Schemas["SiteRastersPublic"];
 type Plan = Schemas["PlanDocument"];
+const FACE_COLOUR: Rgba = [120, 72, 0, 255];
+const DUMP_COLOUR: Rgba = [20, 20, 20, 255];
 
 interface LayerToggles {
   elevation: boolean;
@@ -99,28 +102,8 @@ export function SiteMap({
   }
   if (plan && shown.sites) {
     layers.push(
-      new ScatterplotLayer<Plan["faces"][number]>({
-        id: "faces",
-        data: plan.faces,
-        getPosition: (face) => [face.toe.x_m, face.toe.y_m],
-        getFillColor: [120, 72, 0, 255],
-        radiusUnits: "pixels",
-        getRadius: 7,
-        stroked: true,
-        getLineColor: [255, 255, 255, 255],
-        lineWidthUnits: "pixels",
-      }),
-      new ScatterplotLayer<Plan["dumps"][number]>({
-        id: "dumps",
-        data: plan.dumps,
-        getPosition: (dump) => [dump.pose.x_m, dump.pose.y_m],
-        getFillColor: [20, 20, 20, 255],
-        radiusUnits: "pixels",
-        getRadius: 7,
-        stroked: true,
-        getLineColor: [255, 255, 255, 255],
-        lineWidthUnits: "pixels",
-      }),
+      pointLayer("faces", plan.faces, (face) => [face.toe.x_m, face.toe.y_m], FACE_COLOUR),
+      pointLayer("dumps", plan.dumps, (dump) => [dump.pose.x_m, dump.pose.y_m], DUMP_COLOUR),
       new TextLayer<{ label: string; position: [number, number] }>({
         id: "labels",
         data: [
@@ -204,10 +187,10 @@ export function SiteMap({
       {plan && shown.sites ? (
         <ul className="legend-items" aria-label="points">
           <li>
-            <Swatch colour={[120, 72, 0, 255]} round /> dig face (toe)
+            <Swatch colour={FACE_COLOUR} round /> dig face (toe)
           </li>
           <li>
-            <Swatch colour={[20, 20, 20, 255]} round /> dump point / truck stand
+            <Swatch colour={DUMP_COLOUR} round /> dump point / truck stand
           </li>
         </ul>
       ) : null}

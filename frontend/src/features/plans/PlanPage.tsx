@@ -4,6 +4,7 @@ import { Link, useParams } from "react-router";
 import { api, type Schemas, unwrap } from "../../api/client";
 import { usePlan, usePlanVehicles } from "../../api/siteQueries";
 import { useJobEvents } from "../../api/useJobEvents";
+import { DataTable } from "../../components/DataTable";
 import { DownloadButton } from "../../components/DownloadButton";
 import { ErrorBanner } from "../../components/ErrorBanner";
 import { KpiTile } from "../../components/KpiTile";
@@ -99,28 +100,19 @@ function PlanSummary({
       ) : null}
       <p className="muted">{summary.fuel_note}</p>
       <h2>Goals</h2>
-      <table>
-        <thead>
-          <tr>
-            <th scope="col">goal</th>
-            <th scope="col">region</th>
-            <th scope="col">asked</th>
-            <th scope="col">planned</th>
-            <th scope="col">simulated</th>
-          </tr>
-        </thead>
-        <tbody>
-          {summary.goals.map((goal) => (
-            <tr key={goal.goal_id}>
-              <td>{goal.goal_id}</td>
-              <td>{goal.region_id}</td>
-              <td>{formatNumber(goal.tonnes_asked)} t</td>
-              <td>{formatNumber(goal.tonnes_planned)} t</td>
-              <td>{goal.tonnes_simulated == null ? "–" : `${formatNumber(goal.tonnes_simulated)} t`}</td>
-            </tr>
-          ))}
-        </tbody>
-      </table>
+      <DataTable
+        columns={["goal", "region", "asked", "planned", "simulated"]}
+        rows={summary.goals.map((goal) => ({
+          key: goal.goal_id,
+          cells: [
+            goal.goal_id,
+            goal.region_id,
+            `${formatNumber(goal.tonnes_asked)} t`,
+            `${formatNumber(goal.tonnes_planned)} t`,
+            goal.tonnes_simulated == null ? "–" : `${formatNumber(goal.tonnes_simulated)} t`,
+          ],
+        }))}
+      />
       {summary.binding_constraints.length > 0 ? (
         <>
           <h2>What limits the plan</h2>
@@ -136,44 +128,30 @@ function PlanSummary({
           <h2>Each vehicle's shift</h2>
           <Gantt vehicles={vehicles.data} shift_h={summary.shift_length_h} />
           <h2>Cost, fuel and CO₂ per vehicle</h2>
-          <table data-testid="vehicle-costs">
-            <thead>
-              <tr>
-                <th scope="col">vehicle</th>
-                <th scope="col">cycles</th>
-                <th scope="col">tonnes</th>
-                <th scope="col">machine</th>
-                <th scope="col">operator</th>
-                <th scope="col">fuel cost</th>
-                <th scope="col">total</th>
-                <th scope="col">fuel</th>
-                <th scope="col">CO₂</th>
-                <th scope="col">trajectory</th>
-              </tr>
-            </thead>
-            <tbody>
-              {vehicles.data.map((vehicle) => (
-                <tr key={vehicle.vehicle_id}>
-                  <td>{vehicle.vehicle_id}</td>
-                  <td>{vehicle.cycle_count}</td>
-                  <td>{formatNumber(vehicle.tonnes)} t</td>
-                  <td>{money(vehicle.machine_cost)}</td>
-                  <td>{money(vehicle.operator_cost)}</td>
-                  <td>{money(vehicle.fuel_cost)}</td>
-                  <td>{money(vehicle.cost)}</td>
-                  <td>{formatNumber(vehicle.fuel_l, 1)} L</td>
-                  <td>{formatNumber(vehicle.fuel_l * CO2_KG_PER_L)} kg</td>
-                  <td>
-                    <DownloadButton
-                      url={`/api/v1/plans/${plan.id}/vehicles/${encodeURIComponent(vehicle.vehicle_id)}/trajectory?format=csv`}
-                      label={`CSV of ${vehicle.vehicle_id}`}
-                      fallbackName={`${vehicle.vehicle_id}.csv`}
-                    />
-                  </td>
-                </tr>
-              ))}
-            </tbody>
-          </table>
+          <DataTable
+            testId="vehicle-costs"
+            columns={["vehicle", "cycles", "tonnes", "machine", "operator", "fuel cost", "total", "fuel", "CO₂", "trajectory"]}
+            rows={vehicles.data.map((vehicle) => ({
+              key: vehicle.vehicle_id,
+              cells: [
+                vehicle.vehicle_id,
+                vehicle.cycle_count,
+                `${formatNumber(vehicle.tonnes)} t`,
+                money(vehicle.machine_cost),
+                money(vehicle.operator_cost),
+                money(vehicle.fuel_cost),
+                money(vehicle.cost),
+                `${formatNumber(vehicle.fuel_l, 1)} L`,
+                `${formatNumber(vehicle.fuel_l * CO2_KG_PER_L)} kg`,
+                <DownloadButton
+                  key="csv"
+                  url={`/api/v1/plans/${plan.id}/vehicles/${encodeURIComponent(vehicle.vehicle_id)}/trajectory?format=csv`}
+                  label={`CSV of ${vehicle.vehicle_id}`}
+                  fallbackName={`${vehicle.vehicle_id}.csv`}
+                />,
+              ],
+            }))}
+          />
         </>
       ) : null}
       {cycles ? (

@@ -1,7 +1,8 @@
 // The cycle's path in site metres, coloured by stage, with a marker at the time slider's instant.
-import { PathLayer, ScatterplotLayer } from "@deck.gl/layers";
+import { PathLayer } from "@deck.gl/layers";
 import { useMemo } from "react";
 import { MapCanvas } from "../../components/MapCanvas";
+import { pointLayer } from "../../components/pointLayer";
 import { categoricalColour, cssColour } from "../../lib/colourScales";
 import type { Extent } from "../../lib/mapView";
 import { type Columns, numericColumn, positionAtTime } from "../../lib/trajectory";
@@ -47,18 +48,7 @@ export function PathView({ columns, time_s }: { columns: Columns; time_s: number
       widthUnits: "pixels",
       getWidth: 3,
     }),
-    new ScatterplotLayer<{ position: [number, number] }>({
-      id: "marker",
-      data: [{ position: marker }],
-      getPosition: (item) => item.position,
-      getFillColor: [200, 0, 0, 255],
-      radiusUnits: "pixels",
-      getRadius: 7,
-      stroked: true,
-      getLineColor: [255, 255, 255, 255],
-      lineWidthUnits: "pixels",
-      updateTriggers: { getPosition: marker },
-    }),
+    pointLayer("marker", [marker], (position) => position, [200, 0, 0, 255]),
   ];
   const legend = (
     <ul className="legend-items" aria-label="stages">

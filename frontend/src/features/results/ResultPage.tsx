@@ -2,6 +2,7 @@ import { useQuery } from "@tanstack/react-query";
 import { useCallback, useState } from "react";
 import { Link, useParams } from "react-router";
 import { api, authorizedFetch, unwrap } from "../../api/client";
+import { DataTable } from "../../components/DataTable";
 import { DownloadButton } from "../../components/DownloadButton";
 import { ErrorBanner } from "../../components/ErrorBanner";
 import { KpiTile } from "../../components/KpiTile";
@@ -59,27 +60,14 @@ export function ResultPage() {
         <KpiTile label="Trajectory" value={`${formatNumber(r.point_count)} points`} />
       </div>
       <h2>Stages</h2>
-      <table>
-        <caption className="visually-hidden">Each stage's duration, fuel and gear</caption>
-        <thead>
-          <tr>
-            <th scope="col">stage</th>
-            <th scope="col">duration</th>
-            <th scope="col">fuel</th>
-            <th scope="col">gear</th>
-          </tr>
-        </thead>
-        <tbody>
-          {r.stages.map((stage) => (
-            <tr key={stage.name}>
-              <td>{stage.name.replaceAll("_", " ")}</td>
-              <td>{formatDuration(stage.duration_s)}</td>
-              <td>{formatFuelMass(stage.fuel_g)}</td>
-              <td>{stage.gear ?? "–"}</td>
-            </tr>
-          ))}
-        </tbody>
-      </table>
+      <DataTable
+        caption="Each stage's duration, fuel and gear"
+        columns={["stage", "duration", "fuel", "gear"]}
+        rows={r.stages.map((stage) => ({
+          key: stage.name,
+          cells: [stage.name.replaceAll("_", " "), formatDuration(stage.duration_s), formatFuelMass(stage.fuel_g), stage.gear ?? "–"],
+        }))}
+      />
       <h2>Verification</h2>
       {verification ? (
         <p data-testid="verification">
