@@ -49,7 +49,11 @@ async function expectKeyboardReachable(page: Page, what: string): Promise<void> 
     // A radio group is one Tab stop (arrow keys move within it): only its checked radio is expected.
     const selector =
       "a[href], button:not([disabled]), input:not([disabled]):not([type=radio]), input[type=radio]:checked, select:not([disabled]), textarea, summary";
-    const visible = [...document.querySelectorAll<HTMLElement>(selector)].filter((element) => element.offsetParent !== null);
+    // Rendered controls only: those in a closed <details> are reached once its summary opens it.
+    const visible = [...document.querySelectorAll<HTMLElement>(selector)].filter((element) =>
+      element.checkVisibility({ visibilityProperty: true, contentVisibilityAuto: true }),
+    );
+    document.querySelectorAll("[data-kb]").forEach((element) => element.removeAttribute("data-kb"));
     visible.forEach((element, i) => element.setAttribute("data-kb", String(i)));
     return visible.length;
   });
@@ -87,4 +91,11 @@ test("every control can be reached by keyboard", async ({ page, watch }) => {
   await expectKeyboardReachable(page, "scenario form");
   await page.goto("/sites/1/upload");
   await expectKeyboardReachable(page, "upload wizard");
+  // Each step's options open from the keyboard, and then every option is reachable too.
+  for (const summary of await page.locator("summary").all()) {
+    await summary.focus();
+    await page.keyboard.press("Enter");
+  }
+  await expect(page.locator("#design-crs")).toBeVisible();
+  await expectKeyboardReachable(page, "upload wizard with its options open");
 });

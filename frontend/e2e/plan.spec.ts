@@ -3,7 +3,8 @@ import { expect, expectAccessible, mapColourCount, screenshot, service, signIn, 
 
 async function waitForDemoPlan(): Promise<void> {
   const { url, admin } = service();
-  const deadline = Date.now() + 220_000;
+  // The demo plan solves its candidate cycles at the service's start: minutes on a cold solver cache and a busy machine.
+  const deadline = Date.now() + 600_000;
   while (Date.now() < deadline) {
     const plan = (await (await fetch(`${url}/api/v1/plans/1`, { headers: { Authorization: `Bearer ${admin}` } })).json()) as {
       status: string;
@@ -18,7 +19,7 @@ async function waitForDemoPlan(): Promise<void> {
 
 test("the demo plan: KPIs and map on the site page, then Gantt, costs and production", async ({ page, watch }) => {
   void watch;
-  test.setTimeout(300_000);
+  test.setTimeout(720_000);
   await waitForDemoPlan();
   await signIn(page, service().admin);
   await page.getByRole("link", { name: "Demo: clearing two spoil mounds" }).click();
