@@ -20,12 +20,14 @@ from sqlalchemy.orm import Session
 from api_schemas.http_errors import ErrorPublic
 from backend.allowed_methods import MethodsMiddleware
 from backend.auth import ensure_admin_key
+from backend.dashboard import mount_dashboard
 from backend.database import make_engine, migrate, session_factory
 from backend.errors import install_error_handlers
 from backend.jobs import job_store
 from backend.jobs.local_pool import DatabaseQueue, LocalProcessPool
 from backend.jobs.runner import JobRunner
 from backend.routes import (
+    caller,
     deliveries,
     jobs,
     machines,
@@ -34,6 +36,7 @@ from backend.routes import (
     scenarios,
     site_design,
     site_files,
+    site_rasters,
     sites,
     vehicles,
 )
@@ -108,7 +111,20 @@ def create_app(
     app.add_middleware(MethodsMiddleware)
 
     api = APIRouter(prefix=API_PREFIX)
-    for module in (machines, sites, site_files, site_design, scenarios, jobs, results, plans, vehicles, deliveries):
+    for module in (
+        caller,
+        machines,
+        sites,
+        site_files,
+        site_rasters,
+        site_design,
+        scenarios,
+        jobs,
+        results,
+        plans,
+        vehicles,
+        deliveries,
+    ):
         api.include_router(module.router)
     api.include_router(plans.site_router)
     app.include_router(api)
@@ -118,6 +134,7 @@ def create_app(
         """Liveness: answers without a key."""
         return {"status": "ok"}
 
+    mount_dashboard(app, settings.dashboard_dir)  # last: it answers every GET the API does not
     return app
 
 

@@ -58,9 +58,12 @@ def _serve(args: argparse.Namespace) -> int:
                 key_line = f"admin API key (shown once; keep it): {secret}"
     engine.dispose()
     url = f"http://{settings.host}:{settings.port}"
-    print(f"Worksite Planner at {url} (API docs: {url}/docs; data in {settings.data_dir.resolve()})", flush=True)
+    print(
+        f"Worksite Planner dashboard at {url}/ (API docs: {url}/docs; data in {settings.data_dir.resolve()})",
+        flush=True,
+    )
     if key_line is not None:
-        print(key_line, flush=True)
+        print(f"{key_line} (paste it to sign in)", flush=True)
     uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level="info")
     return engine_cli.EXIT_OK
 
