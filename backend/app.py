@@ -1,7 +1,7 @@
 """The app factory: ``create_app(settings)`` builds the service; nothing happens at import time.
 
-At start the database is migrated, jobs a previous run left ``running`` are recovered (queued
-again or failed with the reason), the first admin key is created if there is none (and printed
+At start the database is migrated, jobs a previous run left ``running`` whose lease has expired
+are recovered (queued again or failed with the reason), the first admin key is created if there is none (and printed
 once), and the local worker pool starts taking jobs.
 """
 
@@ -15,7 +15,7 @@ from contextlib import asynccontextmanager
 from fastapi import APIRouter, FastAPI
 from fastapi.routing import APIRoute
 from fastapi_offline import FastAPIOffline
-from sqlalchemy.orm import Session
+from sqlalchemy.orm import Session, sessionmaker
 
 from api_schemas.http_errors import ErrorPublic
 from backend.auth import ensure_admin_key
@@ -61,13 +61,7 @@ def create_app(
         if runner_factory is not None:
             runner = runner_factory(settings, sessions)
         elif settings.run_jobs:
-            runner = LocalProcessPool(
-                settings.sqlalchemy_url,
-                sessions,
-                settings.workers,
-                settings.job_poll_interval_s,
-                upload_dir=settings.upload_dir,
-            )
+            runner = make_runner(settings, sessions)
         else:
             runner = DatabaseQueue(sessions)
         app.state.runner = runner
@@ -109,8 +103,27 @@ def create_app(
 
 
 def recover_jobs(session: Session, settings: Settings) -> None:
-    for job_id, status in job_store.recover_interrupted(session, settings.job_max_attempts):
-        log.warning("job %s was interrupted by the last stop; now %s", job_id, status)
+    """Jobs a stopped run left ``running`` whose lease has run out; a job whose holder still renews
+    (a Dask task, another ``worksite worker``) is left to it. The runner keeps doing this while it runs."""
+    for job_id, status in job_store.requeue_expired(session, settings.job_max_attempts):
+        log.warning("job %s: its lease expired while the service was stopped; now %s", job_id, status)
+
+
+def make_runner(settings: Settings, sessions: sessionmaker[Session]) -> JobRunner:
+    """The engine ``WORKSITE_JOB_ENGINE`` names: the local process pool, or a Dask cluster."""
+    if settings.job_engine == "dask":
+        from backend.jobs.dask_engine import DaskRunner  # imports distributed only when chosen
+
+        return DaskRunner(settings, sessions)
+    return LocalProcessPool(
+        settings.sqlalchemy_url,
+        sessions,
+        settings.workers,
+        settings.job_poll_interval_s,
+        upload_dir=settings.upload_dir,
+        lease_s=settings.job_lease_s,
+        max_attempts=settings.job_max_attempts,
+    )
 
 
 def _print_first_key(secret: str) -> None:

@@ -62,8 +62,7 @@ def _worker(args: argparse.Namespace) -> int:
     import signal
     import threading
 
-    from backend.app import recover_jobs
-    from backend.jobs.local_pool import LocalProcessPool
+    from backend.app import make_runner, recover_jobs
 
     settings = _settings(args)
     engine = make_engine(settings.sqlalchemy_url)
@@ -71,18 +70,13 @@ def _worker(args: argparse.Namespace) -> int:
     sessions = session_factory(engine)
     with sessions() as session:
         recover_jobs(session, settings)
-    pool = LocalProcessPool(
-        settings.sqlalchemy_url,
-        sessions,
-        settings.workers,
-        settings.job_poll_interval_s,
-        upload_dir=settings.upload_dir,
-    )
+    pool = make_runner(settings, sessions)
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     signal.signal(signal.SIGINT, lambda *_: stop.set())
     pool.start()
-    print(f"worksite worker: running jobs with {settings.workers} process(es)", flush=True)
+    engine_name = f"the Dask cluster at {settings.dask_scheduler}" if settings.job_engine == "dask" else None
+    print(f"worksite worker: running jobs on {engine_name or f'{settings.workers} local process(es)'}", flush=True)
     stop.wait()
     pool.stop()
     engine.dispose()

@@ -15,6 +15,7 @@ from alembic import command
 from alembic.config import Config
 from sqlalchemy import Engine, create_engine, event
 from sqlalchemy.orm import Session, sessionmaker
+from sqlalchemy.pool import NullPool
 
 MIGRATIONS_DIR = Path(__file__).resolve().parent / "migrations"
 # A writer holding SQLite's lock makes others wait up to this long instead of failing at once.
@@ -42,6 +43,12 @@ def make_engine(url: str, pool_size: int = 20) -> Engine:
 
         return engine
     return create_engine(url, pool_size=pool_size, max_overflow=pool_size, pool_pre_ping=True)
+
+
+def worker_engine(url: str) -> Engine:
+    """A job process's engine: no pool (a few connections, held briefly), SQLite's busy wait as the service's."""
+    connect_args = {"timeout": SQLITE_BUSY_TIMEOUT_MS / 1000} if url.startswith("sqlite") else {}
+    return create_engine(url, poolclass=NullPool, connect_args=connect_args)
 
 
 def migrate(engine: Engine) -> None:

@@ -5,7 +5,18 @@ from __future__ import annotations
 from datetime import UTC, datetime
 from typing import Any
 
-from sqlalchemy import JSON, DateTime, Float, ForeignKey, Integer, LargeBinary, String, Text, TypeDecorator
+from sqlalchemy import (
+    JSON,
+    DateTime,
+    Float,
+    ForeignKey,
+    Integer,
+    LargeBinary,
+    String,
+    Text,
+    TypeDecorator,
+    UniqueConstraint,
+)
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
 
 
@@ -135,7 +146,11 @@ class Job(Base):
     status: Mapped[str] = mapped_column(String(16), index=True, default="queued")
     progress: Mapped[float] = mapped_column(Float, default=0.0)
     message: Mapped[str] = mapped_column(Text, default="waiting for a worker")
+    # Claims so far; the current one's number is the fencing token every write of the job must hold.
     attempts: Mapped[int] = mapped_column(Integer, default=0)
+    # Who holds the running job's lease, and until when (migration 0004); None on a job not running.
+    lease_owner: Mapped[str | None] = mapped_column(String(200), default=None)
+    lease_expires_at: Mapped[datetime | None] = mapped_column(default=None)
     cancel_requested: Mapped[int] = mapped_column(Integer, default=0)
     created_at: Mapped[datetime] = mapped_column(default=utc_now)
     started_at: Mapped[datetime | None] = mapped_column(default=None)
@@ -155,4 +170,25 @@ class Result(Base):
     trajectory_json: Mapped[bytes | None] = mapped_column(LargeBinary, default=None, deferred=True)
     trajectory_json_gzip: Mapped[bytes | None] = mapped_column(LargeBinary, default=None, deferred=True)
     point_count: Mapped[int] = mapped_column(Integer, default=0)
+    # The attempt (fencing token) that wrote it.
+    attempt: Mapped[int | None] = mapped_column(Integer, default=None)
     created_at: Mapped[datetime] = mapped_column(default=utc_now)
+
+
+class JobAttempt(Base):
+    """One claim of a job: who claimed it, which process solved it, and how the attempt ended."""
+
+    __tablename__ = "job_attempts"
+    __table_args__ = (UniqueConstraint("job_id", "attempt", name="uq_job_attempts_job_attempt"),)
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    job_id: Mapped[int] = mapped_column(ForeignKey("jobs.id", ondelete="CASCADE"), index=True)
+    attempt: Mapped[int] = mapped_column(Integer)
+    claimed_by: Mapped[str] = mapped_column(String(200))
+    claimed_at: Mapped[datetime] = mapped_column(default=utc_now)
+    # Set once, by the process that starts solving; a second process finding it set does not run.
+    solver_host: Mapped[str | None] = mapped_column(String(200), default=None)
+    solver_pid: Mapped[int | None] = mapped_column(Integer, default=None)
+    started_at: Mapped[datetime | None] = mapped_column(default=None)
+    ended_at: Mapped[datetime | None] = mapped_column(default=None)
+    outcome: Mapped[str | None] = mapped_column(Text, default=None)

@@ -7,6 +7,7 @@ on the first request.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Literal
 
 from pydantic import Field, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
@@ -31,6 +32,14 @@ class Settings(BaseSettings):
     # A job found running at start (the service stopped under it) is queued again this many times,
     # then failed with the reason.
     job_max_attempts: int = Field(default=2, ge=1, le=10)
+    # A running job's lease: its worker renews it every quarter of this; a job whose lease ran out
+    # (its process is gone) is queued again. Long enough to ride out a database hiccup, short enough
+    # that a crashed server's jobs restart soon (decision #401).
+    job_lease_s: float = Field(default=30.0, ge=1.0, le=3600.0)
+    # Where jobs run: "local" (worker processes of this one) or "dask" (a Dask distributed cluster).
+    job_engine: Literal["local", "dask"] = "local"
+    # The Dask scheduler's address, with WORKSITE_JOB_ENGINE=dask (tcp://host:8786).
+    dask_scheduler: str = ""
     host: str = "127.0.0.1"
     port: int = Field(default=8000, ge=1, le=65535)
 
@@ -41,6 +50,14 @@ class Settings(BaseSettings):
             schemes = ", ".join(scheme + "://" for scheme in SUPPORTED_DATABASE_SCHEMES)
             raise ValueError(f"WORKSITE_DATABASE_URL must start with one of {schemes}")
         return url
+
+    @model_validator(mode="after")
+    def _dask_has_a_scheduler(self) -> Settings:
+        if self.job_engine == "dask" and not self.dask_scheduler.startswith(("tcp://", "tls://", "inproc://")):
+            raise ValueError(
+                "WORKSITE_JOB_ENGINE=dask needs WORKSITE_DASK_SCHEDULER, the scheduler's address (tcp://host:8786)"
+            )
+        return self
 
     @model_validator(mode="after")
     def _data_dir_usable(self) -> Settings:

@@ -18,18 +18,12 @@ from pathlib import Path
 from sqlalchemy.orm import Session, sessionmaker
 
 from backend.jobs import job_store
+from backend.jobs.dispatch_loop import DispatchLoop, cancel_in_database
 from backend.jobs.warm_worker import WarmWorker
 
 log = logging.getLogger("worksite.jobs")
 # A running job asked to stop gets this long to stop at its next IPOPT iteration before it is killed.
 CANCEL_GRACE_S = 5.0
-
-
-def cancel_in_database(sessions: sessionmaker[Session], job_id: int) -> None:
-    """Cancel a queued job at once, or flag a running one for its runner to stop."""
-    with sessions() as session:
-        if not job_store.cancel_queued(session, job_id):
-            job_store.request_cancel(session, job_id)
 
 
 class DatabaseQueue:
@@ -52,7 +46,7 @@ class DatabaseQueue:
         cancel_in_database(self._sessions, job_id)
 
 
-class LocalProcessPool:
+class LocalProcessPool(DispatchLoop):
     def __init__(
         self,
         database_url: str,
@@ -61,62 +55,50 @@ class LocalProcessPool:
         poll_interval_s: float = 0.2,
         warm_up: bool = True,
         upload_dir: Path | None = None,
+        lease_s: float = 30.0,
+        max_attempts: int = 2,
     ) -> None:
+        super().__init__(sessions, poll_interval_s, max_attempts, "worksite-job-dispatcher")
         self._upload_dir = upload_dir
+        self._lease_s = lease_s
+        self._owner = job_store.process_owner("local-pool")
         self._url = database_url
-        self._sessions = sessions
         self._workers = workers
-        self._poll_s = poll_interval_s
         self._warm_up = warm_up
         self._context = multiprocessing.get_context("spawn")
         self._idle: list[WarmWorker] = []
         self._running: dict[int, WarmWorker] = {}
         self._spawned = 0
         self._cancel_deadline: dict[int, float] = {}
-        self._wake = threading.Event()
-        self._stopping = threading.Event()
         self._lock = threading.Lock()
-        self._thread: threading.Thread | None = None
 
     # -- JobRunner ----------------------------------------------------------
     def start(self) -> None:
         self._idle = [self._spawn() for _ in range(self._workers)]
-        self._thread = threading.Thread(target=self._dispatch, name="worksite-job-dispatcher", daemon=True)
-        self._thread.start()
+        self._start_loop()
 
     def stop(self) -> None:
-        self._stopping.set()
-        self._wake.set()
-        if self._thread is not None:
-            self._thread.join(timeout=10.0)
+        self._stop_loop()
         with self._lock:
-            for worker in [*self._running.values(), *self._idle]:
+            running = list(self._running.values())
+            for worker in [*running, *self._idle]:
                 worker.stop()
             self._running.clear()
             self._idle.clear()
-
-    def notify(self) -> None:
-        self._wake.set()
-
-    def cancel(self, job_id: int) -> None:
-        cancel_in_database(self._sessions, job_id)
-        self._wake.set()
+        for worker in running:  # their processes are gone: the next start need not wait for the leases
+            if worker.lease is not None:
+                with self._sessions() as session:
+                    job_store.release(session, worker.lease, "the service stopped")
 
     # -- dispatcher ---------------------------------------------------------
     def _spawn(self) -> WarmWorker:
         self._spawned += 1
-        return WarmWorker(self._context, self._url, self._spawned, self._warm_up, self._upload_dir)
+        return WarmWorker(self._context, self._url, self._spawned, self._warm_up, self._lease_s, self._upload_dir)
 
-    def _dispatch(self) -> None:
-        while not self._stopping.is_set():
-            try:
-                self._reap()
-                self._enforce_cancellations()
-                self._launch()
-            except Exception:  # a database hiccup must not kill the dispatcher
-                log.exception("job dispatcher step failed; retrying")
-            self._wake.wait(self._poll_s)
-            self._wake.clear()
+    def _step(self) -> None:
+        self._reap()
+        self._enforce_cancellations()
+        self._launch()
 
     def _launch(self) -> None:
         while not self._stopping.is_set():
@@ -127,15 +109,15 @@ class LocalProcessPool:
             if not ready:
                 return
             with self._sessions() as session:
-                job_id = job_store.claim_next(session)
-            if job_id is None:
+                lease = job_store.claim_next(session, self._owner, self._lease_s)
+            if lease is None:
                 return
             worker = ready[0]
             with self._lock:
                 self._idle.remove(worker)
-                self._running[job_id] = worker
-            worker.run(job_id)
-            log.info("job %s started in worker process %s", job_id, worker.process.pid)
+                self._running[lease.job_id] = worker
+            worker.run(lease)
+            log.info("job %s attempt %s started in worker process %s", lease.job_id, lease.token, worker.process.pid)
 
     def _reap(self) -> None:
         with self._lock:
@@ -154,14 +136,18 @@ class LocalProcessPool:
                 worker.terminate()
                 self._idle.append(self._spawn())
         for job_id, worker in dead:
+            lease = worker.lease
             worker.terminate()
             with self._lock:
                 self._idle.append(self._spawn())
+            if lease is None:
+                continue
             with self._sessions() as session:
-                # A no-op when the worker finished its job; otherwise the job fails with the reason.
+                job_store.end_attempt(session, lease, f"the worker process died (exit code {worker.process.exitcode})")
+                # A no-op when the worker finished its job (or lost its lease); else the job fails with the reason.
                 if job_store.finish(
                     session,
-                    job_id,
+                    lease,
                     "failed",
                     f"the worker process stopped without finishing the job (exit code {worker.process.exitcode})",
                 ):
@@ -187,7 +173,8 @@ class LocalProcessPool:
                     stopped.append(worker)
                     self._idle.append(self._spawn())
         for worker in stopped:
+            lease = worker.lease
             worker.terminate()
-        for job_id in overdue:
-            with self._sessions() as session:
-                job_store.finish(session, job_id, "cancelled", "cancelled while running (the worker was stopped)")
+            if lease is not None:
+                with self._sessions() as session:
+                    job_store.finish(session, lease, "cancelled", "cancelled while running (the worker was stopped)")

@@ -8,18 +8,22 @@ builds stays memoized in the process, so a second job of the same machine, pile 
 re-solves a built problem.
 
 The pool (:mod:`backend.jobs.local_pool`) treats a worker that dies as it treated a job process
-that died: the job fails with the exit code, and a fresh worker takes the slot. A worker whose
-pipe to the pool closes (the server is gone) stops at its next read.
+that died: the job fails with the exit code, and a fresh worker takes the slot. A worker dies
+with the process that started it (:mod:`backend.jobs.parent_watch`), busy or idle, so a killed
+server leaves no orphan solving; its job's lease then runs out and the next server queues it again.
 """
 
 from __future__ import annotations
 
 import logging
 import multiprocessing
+import os
 from multiprocessing.connection import Connection
 from multiprocessing.process import BaseProcess
 from pathlib import Path
 
+from backend.jobs.job_store import Lease
+from backend.jobs.parent_watch import die_with_parent
 from backend.jobs.worker import run_job
 
 log = logging.getLogger("worksite.worker")
@@ -40,20 +44,29 @@ def warm_up() -> None:
             log.exception("warming up on %s failed", name)
 
 
-def serve_jobs(database_url: str, connection: Connection, warm: bool, upload_dir: Path | None = None) -> None:
-    """Entry point of a warm worker process: run the jobs the pool sends, until told to stop or orphaned."""
+def serve_jobs(
+    database_url: str,
+    connection: Connection,
+    warm: bool,
+    parent_pid: int,
+    lease_s: float,
+    upload_dir: Path | None = None,
+) -> None:
+    """Entry point of a warm worker process: run the leases the pool sends, until told to stop or orphaned."""
+    die_with_parent(parent_pid)
     if warm:
         warm_up()
     connection.send(None)  # ready
     while True:
         try:
-            job_id = connection.recv()
+            lease: Lease | None = connection.recv()
         except EOFError:  # the pool is gone
             return
-        if job_id is None:
+        if lease is None:
             return
-        run_job(database_url, job_id, upload_dir)
-        connection.send(job_id)
+        outcome = run_job(database_url, lease, lease_s, upload_dir)
+        log.info("job %s attempt %s: %s", lease.job_id, lease.token, outcome)
+        connection.send(lease.job_id)
 
 
 class WarmWorker:
@@ -65,12 +78,13 @@ class WarmWorker:
         database_url: str,
         number: int,
         warm: bool,
+        lease_s: float,
         upload_dir: Path | None = None,
     ):
         self._connection, child = context.Pipe()
         self.process: BaseProcess = context.Process(
             target=serve_jobs,
-            args=(database_url, child, warm, upload_dir),
+            args=(database_url, child, warm, os.getpid(), lease_s, upload_dir),
             name=f"worksite-worker-{number}",
             daemon=True,
         )
@@ -78,6 +92,7 @@ class WarmWorker:
         child.close()
         self.ready = False
         self.job_id: int | None = None
+        self.lease: Lease | None = None
 
     def poll(self) -> int | None:
         """Read what the worker said: the id of the job it finished, if any (its first message is 'ready')."""
@@ -88,14 +103,14 @@ class WarmWorker:
                 if message is None:
                     self.ready = True
                 elif message == self.job_id:
-                    finished, self.job_id = message, None
+                    finished, self.job_id, self.lease = message, None, None
         except (EOFError, OSError):  # it died: the pool sees that in is_alive()
             pass
         return finished
 
-    def run(self, job_id: int) -> None:
-        self.job_id = job_id
-        self._connection.send(job_id)
+    def run(self, lease: Lease) -> None:
+        self.job_id, self.lease = lease.job_id, lease
+        self._connection.send(lease)
 
     def is_alive(self) -> bool:
         return self.process.is_alive()

@@ -1,7 +1,9 @@
 """The body of one job, run in its own worker process: scenario in, result row out.
 
 Progress goes to the job row as the engine reports it (throttled), and each write reads back
-whether a cancellation was asked for; the engine then stops IPOPT at its next iteration.
+whether a cancellation was asked for; the engine then stops IPOPT at its next iteration. Every
+write is fenced by the attempt's lease (:mod:`backend.jobs.job_store`), which a
+:class:`~backend.jobs.lease_keeper.LeaseKeeper` renews while the job runs.
 """
 
 from __future__ import annotations
@@ -9,16 +11,23 @@ from __future__ import annotations
 import gzip
 import json
 import logging
+import os
+import socket
 import time
+from collections.abc import Callable
+from concurrent.futures import Executor
+from dataclasses import dataclass
 from pathlib import Path
 
-from sqlalchemy import create_engine
+from sqlalchemy import select
 from sqlalchemy.orm import Session, sessionmaker
-from sqlalchemy.pool import NullPool
 
 from api_schemas.solution import TransportSolution
+from backend.database import worker_engine
 from backend.jobs import job_store
-from backend.orm import Job, Plan, Result, Scenario, Site, SiteFile
+from backend.jobs.job_store import Lease, LeaseLostError
+from backend.jobs.lease_keeper import LeaseKeeper, lose_lease
+from backend.orm import Job, JobAttempt, Plan, Result, Scenario, Site, SiteFile
 from worksite_engine import api
 from worksite_engine.errors import WorksiteInputError
 from worksite_engine.scheduling.shift_plan import PlanCancelledError
@@ -49,79 +58,133 @@ def result_row(job_id: int, solution: TransportSolution) -> Result:
 
 
 class ProgressWriter:
-    """The engine's progress listener for one job: writes to its row (throttled) and hears cancellation."""
+    """The engine's progress listener for one job: writes to its row (throttled) and hears cancellation.
 
-    def __init__(self, session: Session, job_id: int) -> None:
-        self._session, self._job_id = session, job_id
+    A write refused because the lease is gone stops the process: another attempt owns the job.
+    """
+
+    def __init__(self, session: Session, lease: Lease) -> None:
+        self._session, self._lease = session, lease
         self._last_write = 0.0
         self.cancelled = False
 
     def __call__(self, fraction: float, message: str) -> bool:
         now = time.monotonic()
-        if now - self._last_write >= PROGRESS_WRITE_INTERVAL_S or fraction >= 1.0:
+        if not self.cancelled and (now - self._last_write >= PROGRESS_WRITE_INTERVAL_S or fraction >= 1.0):
             self._last_write = now
-            self.cancelled = job_store.record_progress(self._session, self._job_id, fraction, message)
+            try:
+                self.cancelled = job_store.record_progress(self._session, self._lease, fraction, message)
+            except LeaseLostError as exc:
+                lose_lease(self._session, self._lease, str(exc))
         return self.cancelled
 
 
-def execute(session: Session, job_id: int, upload_dir: Path | None = None) -> None:
+@dataclass
+class Attempt:
+    """One attempt at a job in this process: its session, its lease and the keeper renewing it."""
+
+    session: Session
+    lease: Lease
+    keeper: LeaseKeeper
+    upload_dir: Path | None = None
+    # Where a plan's candidate solves run (a Dask client's executor); None: in this process.
+    executor: Executor | None = None
+
+    def finish(
+        self, status: str, message: str, result: Result | None = None, on_win: Callable[[], None] | None = None
+    ) -> bool:
+        self.keeper.close()  # stop renewing first, so the final write is not mistaken for a lost lease
+        return job_store.finish(self.session, self.lease, status, message, result, on_win)
+
+
+def execute(attempt: Attempt) -> None:
+    session, job_id = attempt.session, attempt.lease.job_id
     job = session.get(Job, job_id)
     if job is not None and job.plan_id is not None:
-        execute_plan(session, job, upload_dir)
+        execute_plan(attempt, job)
         return
     scenario_row = session.get(Scenario, job.scenario_id) if job is not None else None
     if job is None or scenario_row is None:
+        attempt.finish("failed", "the scenario was deleted before it ran")
         return
-    progress = ProgressWriter(session, job_id)
+    progress = ProgressWriter(session, attempt.lease)
     try:
         scenario = api.validate_scenario(scenario_row.document)
         solution = api.optimize(scenario, progress=progress)
     except WorksiteInputError as exc:
-        job_store.finish(session, job_id, "failed", f"the scenario cannot be planned: {exc}")
+        attempt.finish("failed", f"the scenario cannot be planned: {exc}")
         return
     if progress.cancelled:
-        job_store.finish(session, job_id, "cancelled", "cancelled while running")
+        attempt.finish("cancelled", "cancelled while running")
         return
     result = result_row(job_id, solution)
     if solution.status == "optimal":
         message = f"optimal: {solution.cycle_time_s:.2f} s, {solution.fuel_g:.1f} g of fuel"
-        job_store.finish(session, job_id, "succeeded", message, result)
+        attempt.finish("succeeded", message, result)
     else:
-        job_store.finish(session, job_id, "failed", f"no plan: {solution.message}", result)
+        attempt.finish("failed", f"no plan: {solution.message}", result)
 
 
-def run_job(database_url: str, job_id: int, upload_dir: Path | None = None) -> None:
-    """Entry point of a worker process."""
-    engine = create_engine(database_url, poolclass=NullPool)
+def run_job(
+    database_url: str, lease: Lease, lease_s: float, upload_dir: Path | None = None, executor: Executor | None = None
+) -> str:
+    """Run one attempt at a job in this process; returns how the attempt ended (for the runner's log).
+
+    The attempt first records this process as its solver; a lease already gone, or an attempt
+    another process started (a task delivered twice), is not run at all.
+    """
+    engine = worker_engine(database_url)
+    sessions = sessionmaker(engine, expire_on_commit=False)
     try:
-        with Session(engine, expire_on_commit=False) as session:
+        with sessions() as session:
+            if not job_store.start_attempt(session, lease, lease_s, socket.gethostname(), os.getpid()):
+                return "not run: the lease is no longer held, or another process started this attempt"
+        with sessions() as session, LeaseKeeper(sessions, lease, lease_s) as keeper:
+            attempt = Attempt(session, lease, keeper, upload_dir, executor)
             try:
-                execute(session, job_id, upload_dir)
-            except Exception as exc:  # the job fails with the reason; the process exits cleanly
-                log.exception("job %s failed", job_id)
+                execute(attempt)
+            except Exception as exc:  # the job fails with the reason; the process carries on
+                log.exception("job %s failed", lease.job_id)
                 session.rollback()
-                job_store.finish(session, job_id, "failed", f"internal error while running the job: {exc}")
+                attempt.finish("failed", f"internal error while running the job: {exc}")
+        with sessions() as session:
+            outcome = session.scalar(
+                select(JobAttempt.outcome).where(JobAttempt.job_id == lease.job_id, JobAttempt.attempt == lease.token)
+            )
+            if outcome is None:  # every final write was refused (the lease went): say so
+                job_store.end_attempt(session, lease, "ended without a final write")
+        return str(outcome or "ended without a final write")
     finally:
         engine.dispose()
 
 
-def execute_plan(session: Session, job: Job, upload_dir: Path | None) -> None:
+def is_plan_job(database_url: str, job_id: int) -> bool:
+    engine = worker_engine(database_url)
+    try:
+        with Session(engine) as session:
+            return session.scalar(select(Job.plan_id).where(Job.id == job_id)) is not None
+    finally:
+        engine.dispose()
+
+
+def execute_plan(attempt: Attempt, job: Job) -> None:
     """A plan job: the site's files as they were when it was asked, every candidate solved or found stored."""
     from api_schemas.plan_request import PlanRequest
     from backend.cycle_cost_store import DatabaseCycleCostStore
     from backend.settings import Settings
     from backend.site_surfaces import load_inputs
 
+    session = attempt.session
     plan = session.get(Plan, job.plan_id)
     site = session.get(Site, job.site_id)
     if plan is None or site is None:
-        job_store.finish(session, job.id, "failed", "the plan was deleted before it ran")
+        attempt.finish("failed", "the plan was deleted before it ran")
         return
-    upload_dir = upload_dir or Settings().upload_dir
+    upload_dir = attempt.upload_dir or Settings().upload_dir
     terrain_row, design_row = session.get(SiteFile, plan.terrain_file_id), session.get(SiteFile, plan.design_file_id)
     material_row = session.get(SiteFile, plan.material_file_id) if plan.material_file_id is not None else None
     if terrain_row is None or design_row is None:
-        job_store.finish(session, job.id, "failed", "the plan's terrain or design file was deleted before it ran")
+        attempt.finish("failed", "the plan's terrain or design file was deleted before it ran")
         return
     inputs = load_inputs(upload_dir, site, terrain_row, design_row, material_row)
     store = DatabaseCycleCostStore(sessionmaker(bind=session.get_bind(), expire_on_commit=False))
@@ -132,15 +195,18 @@ def execute_plan(session: Session, job: Job, upload_dir: Path | None) -> None:
             inputs.design,
             inputs.materials,
             store,
-            progress=ProgressWriter(session, job.id),
+            executor=attempt.executor,
+            progress=ProgressWriter(session, attempt.lease),
         )
     except PlanCancelledError:
-        job_store.finish(session, job.id, "cancelled", "cancelled while running")
+        attempt.finish("cancelled", "cancelled while running")
         return
     except WorksiteInputError as exc:
-        job_store.finish(session, job.id, "failed", f"the plan cannot be made: {exc}")
+        attempt.finish("failed", f"the plan cannot be made: {exc}")
         return
-    plan.document = document.model_dump(mode="json")
-    session.commit()
+
+    def keep_document() -> None:  # only the attempt that still holds the job writes its plan
+        plan.document = document.model_dump(mode="json")
+
     final = "failed" if document.status == "failed" else "succeeded"  # infeasible is a result, not a failure
-    job_store.finish(session, job.id, final, f"{document.status}: {document.message}")
+    attempt.finish(final, f"{document.status}: {document.message}", on_win=keep_document)

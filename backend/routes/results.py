@@ -29,8 +29,17 @@ router = APIRouter(prefix="/jobs/{job_id}/result", tags=["results"], responses=C
 def _result(session: Session, job: Job) -> Result:
     result = session.scalar(select(Result).where(Result.job_id == job.id))
     if result is None:
-        raise ServiceError(404, f"job {job.id} has no result yet (it is {job.status}: {job.message})")
+        raise ServiceError(404, _no_result(job))
     return result
+
+
+def _no_result(job: Job) -> str:
+    """Why there is no result: not yet (queued or running), or never (cancelled, or failed before a solve)."""
+    if job.status == "cancelled":
+        return f"job {job.id} was cancelled, so it has no result; submit the scenario again to solve it"
+    if job.status == "failed":
+        return f"job {job.id} failed before it produced a result: {job.message}"
+    return f"job {job.id} has no result yet (it is {job.status}: {job.message})"
 
 
 def _trajectory(result: Result, job: Job) -> bytes:
