@@ -2,16 +2,14 @@
 
 from __future__ import annotations
 
-import os
 import signal
-import subprocess
-import sys
 import time
 from pathlib import Path
 
 import httpx
 
 from tests.service.conftest import FINISHED, Service, reference_scenario
+from tests.service.server_process import free_port, start_server
 
 
 def _submit(service: Service, document: dict) -> str:
@@ -59,49 +57,12 @@ def test_cancel_of_a_queued_job_is_immediate(service: Service) -> None:
         assert service.wait_for_job(url)["status"] == "succeeded"
 
 
-def _start_server(data_dir: Path, database_url: str, port: int) -> tuple[subprocess.Popen[str], str]:
-    env = {
-        **os.environ,
-        "WORKSITE_DATA_DIR": str(data_dir),
-        "WORKSITE_DATABASE_URL": database_url,
-        "WORKSITE_WORKERS": "1",
-    }
-    process = subprocess.Popen(
-        [sys.executable, "-m", "backend.cli", "serve", "--port", str(port)],
-        env=env,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-        cwd=Path(__file__).resolve().parents[2],
-    )
-    deadline = time.monotonic() + 60
-    key = ""
-    assert process.stdout is not None
-    while time.monotonic() < deadline:
-        line = process.stdout.readline()
-        if "admin API key" in line:
-            key = line.rsplit(" ", 1)[-1].strip()
-        if "Uvicorn running" in line or "Application startup complete" in line:
-            return process, key
-        if process.poll() is not None:
-            break
-    process.kill()
-    raise AssertionError("the service did not start")
-
-
-def _free_port() -> int:
-    import socket
-
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        return int(probe.getsockname()[1])
-
-
 def test_a_job_running_when_the_service_stops_completes_after_restart(tmp_path: Path, database_url: str) -> None:
-    port = _free_port()
+    port, log_path = free_port(), tmp_path / "server.log"
     base = f"http://127.0.0.1:{port}"
-    server, key = _start_server(tmp_path / "data", database_url, port)
-    headers = {"Authorization": f"Bearer {key}"}
+    first = start_server(tmp_path / "data", database_url, port, log_path)
+    server = first.process
+    headers = {"Authorization": f"Bearer {first.key}"}
     try:
         with httpx.Client(base_url=base, headers=headers, timeout=30) as client:
             site = client.post("/api/v1/sites", json={"name": "restart"}).json()
@@ -117,7 +78,7 @@ def test_a_job_running_when_the_service_stops_completes_after_restart(tmp_path: 
     finally:
         if server.poll() is None:
             server.kill()
-    server, _ = _start_server(tmp_path / "data", database_url, port)
+    server = start_server(tmp_path / "data", database_url, port, log_path).process
     try:
         with httpx.Client(base_url=base, headers=headers, timeout=30) as client:
             deadline = time.monotonic() + 180
