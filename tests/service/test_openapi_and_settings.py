@@ -79,7 +79,15 @@ def test_docker_compose_names_the_services_and_the_database() -> None:
         assert environment["WORKSITE_DATABASE_URL"].startswith("postgresql://")
         assert "@db:5432/" in environment["WORKSITE_DATABASE_URL"]
         assert services[name]["depends_on"]["db"]["condition"] == "service_healthy"
-    for name in ("api", "db"):
+    for name in ("api", "db", "scheduler", "dask-worker-1", "dask-worker-2"):
         assert "healthcheck" in services[name]
+    # Jobs run on the Dask cluster (issue 18): the dispatcher names the scheduler, the workers join it.
+    assert services["worker"]["environment"]["WORKSITE_JOB_ENGINE"] == "dask"
+    scheduler_url = services["worker"]["environment"]["WORKSITE_DASK_SCHEDULER"]
+    assert scheduler_url == "tcp://scheduler:8786" and "8786" in " ".join(services["scheduler"]["command"])
+    for name in ("dask-worker-1", "dask-worker-2"):
+        assert scheduler_url in " ".join(services[name]["command"])
+        assert services[name]["depends_on"]["scheduler"]["condition"] == "service_healthy"
+        assert services[name]["environment"]["OMP_NUM_THREADS"] == "1"
     assert "pgdata" in compose["volumes"]
     assert any(str(volume).startswith("pgdata:") for volume in services["db"]["volumes"])
