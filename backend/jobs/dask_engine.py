@@ -35,6 +35,12 @@ from backend.settings import Settings
 log = logging.getLogger("worksite.jobs")
 # Job tasks go ahead of the candidate solves plans fan out, so a claimed job starts within its lease.
 JOB_TASK_PRIORITY = 10
+# How long the service waits at start for the scheduler (a compose stack starts them together).
+SCHEDULER_TIMEOUT_S = 30.0
+
+
+class DaskSchedulerUnreachableError(RuntimeError):
+    """The service cannot start its Dask engine: the scheduler named in the settings does not answer."""
 
 
 class SingleThreadedBlas(WorkerPlugin):
@@ -92,7 +98,16 @@ class DaskRunner(DispatchLoop):
 
     # -- JobRunner ----------------------------------------------------------
     def start(self) -> None:
-        self._client = Client(self._settings.dask_scheduler, set_as_default=False, timeout="30s")
+        try:
+            self._client = Client(
+                self._settings.dask_scheduler, set_as_default=False, timeout=f"{SCHEDULER_TIMEOUT_S}s"
+            )
+        except (OSError, TimeoutError) as exc:
+            raise DaskSchedulerUnreachableError(
+                f"the Dask scheduler at {self._settings.dask_scheduler} did not answer within "
+                f"{SCHEDULER_TIMEOUT_S:.0f} s ({exc}); "
+                "start it, or correct WORKSITE_DASK_SCHEDULER"
+            ) from exc
         self._client.register_plugin(SingleThreadedBlas())
         self._start_loop()
 

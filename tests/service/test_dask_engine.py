@@ -16,12 +16,14 @@ from typing import Any
 import pytest
 from distributed import Client, LocalCluster
 from fastapi.testclient import TestClient
+from pydantic import ValidationError
 from sqlalchemy import create_engine, select
 from sqlalchemy.pool import NullPool
 
 from backend.app import create_app
 from backend.jobs.dask_engine import DaskRunner
 from backend.orm import JobAttempt, Result
+from backend.settings import Settings
 from tests.service.conftest import Service, make_settings, reference_scenario
 from tests.service.server_process import SolverWatch
 
@@ -143,3 +145,22 @@ def test_a_plan_fans_its_candidate_solves_out_over_the_cluster(dask_service: Ser
     with Client(cluster) as client:  # the candidate solves ran as tasks of their own (client.map)
         prefixes = client.run_on_scheduler(lambda dask_scheduler: list(dask_scheduler.task_prefixes))
     assert "solve_cost_group" in prefixes, prefixes
+
+
+def test_the_dask_engine_needs_a_scheduler_address() -> None:
+    with pytest.raises(ValidationError, match="WORKSITE_DASK_SCHEDULER"):
+        Settings(job_engine="dask")
+
+
+def test_an_unreachable_scheduler_stops_the_start_with_a_sentence(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from backend.jobs import dask_engine
+
+    monkeypatch.setattr(dask_engine, "SCHEDULER_TIMEOUT_S", 2.0)  # nothing listens on port 9: no need to wait 30 s
+    settings = make_settings(
+        tmp_path / "data", f"sqlite:///{tmp_path / 'db.sqlite'}", job_engine="dask", dask_scheduler="tcp://127.0.0.1:9"
+    )
+    with pytest.raises(dask_engine.DaskSchedulerUnreachableError, match="WORKSITE_DASK_SCHEDULER"):
+        with TestClient(create_app(settings, announce=lambda _key: None)):
+            pass
