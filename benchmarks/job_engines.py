@@ -72,6 +72,8 @@ class Run:
     solve_s: float
     succeeded: int
     jobs: int
+    # Why each job that did not succeed ended as it did.
+    failures: list[str]
 
     def overhead_per_job_s(self) -> float:
         """Wall time beyond the solves themselves (spread over the workers), per job."""
@@ -99,6 +101,15 @@ def _submit_and_wait(client: TestClient, headers: dict[str, str], site_id: int, 
     return job_ids
 
 
+def _failures(client: TestClient, headers: dict[str, str], job_ids: list[int]) -> list[str]:
+    jobs = [client.get(f"/api/v1/jobs/{job_id}", headers=headers).json() for job_id in job_ids]
+    return [
+        f"job {job['id']} {job['status']} after {job['attempts']} attempt(s): {job['message']}"
+        for job in jobs
+        if job["status"] != "succeeded"
+    ]
+
+
 def _solve_time_s(database_url: str, job_ids: list[int]) -> tuple[float, int]:
     """Summed time from each attempt's start in its worker to its final write, and the jobs succeeded."""
     engine = create_engine(database_url, poolclass=NullPool)
@@ -118,7 +129,7 @@ def _solve_time_s(database_url: str, job_ids: list[int]) -> tuple[float, int]:
 def run(engine: str, workers: int, documents: list[dict[str, Any]], database_url: str | None) -> Run:
     with tempfile.TemporaryDirectory(prefix="job-engines-") as folder:
         url = database_url or f"sqlite:///{Path(folder) / 'bench.db'}"
-        common = {"data_dir": Path(folder) / "data", "database_url": url, "job_poll_interval_s": 0.02}
+        common: dict[str, Any] = {"data_dir": Path(folder) / "data", "database_url": url, "job_poll_interval_s": 0.02}
         if engine == "local":
             with service(Settings(workers=workers, **common)) as (client, headers):
                 return _measure(engine, workers, client, headers, documents, url)
@@ -148,7 +159,7 @@ def _measure(
     job_ids = _submit_and_wait(client, headers, site["id"], scenario_ids)
     wall_s = time.perf_counter() - started
     solve_s, succeeded = _solve_time_s(database_url, job_ids)
-    return Run(engine, workers, wall_s, solve_s, succeeded, len(job_ids))
+    return Run(engine, workers, wall_s, solve_s, succeeded, len(job_ids), _failures(client, headers, job_ids))
 
 
 def main() -> None:
@@ -170,6 +181,8 @@ def main() -> None:
             f"{r.overhead_per_job_s():>15.3f}"
         )
     print(f"load average at the end: {os.getloadavg()[0]:.1f} (other work on the machine slows every run)")
+    for failure in (failure for r in runs for failure in r.failures):
+        print(failure)
     local, dask_1, dask_2 = runs
     speedup = dask_1.wall_s / dask_2.wall_s
     print(f"median solve per job: {statistics.median([r.solve_s / r.jobs for r in runs]):.2f} s")

@@ -4,9 +4,10 @@ Run: python -m benchmarks.job_soak [--jobs 200] [--seed 18] [--database-url URL]
 
 Starts ``worksite serve`` (two warm workers, 3 s leases, up to 6 attempts; SQLite in a temporary
 folder unless ``--database-url`` names an empty PostgreSQL database), queues ``--jobs`` jobs of the
-reference transport scenario at once, and until every job is final, every 2-8 s (seeded) does one
-of: ``kill -9`` of the server (40 %), SIGTERM of the server (20 %), each followed by a restart on
-the same data, or ``kill -9`` of a worker process while it solves (40 %). Meanwhile a watch samples
+reference transport scenario at once, and until every job is final, every 2-8 s (seeded) while a
+worker is solving (not while a restarted server's workers warm up) does one of: ``kill -9`` of the
+server (40 %), SIGTERM of the server (20 %), each followed by a restart on the same data, or
+``kill -9`` of a worker process while it solves (40 %). Meanwhile a watch samples
 the solver pids recorded per attempt (``tests/service/server_process.py``).
 
 At the end it checks, and prints: no job lost (every one final: succeeded, or failed or cancelled
@@ -49,7 +50,7 @@ def _solving_pids(database_url: str) -> list[int]:
             ).all()
     finally:
         engine.dispose()
-    return [int(pid) for (pid,) in rows if process_alive(int(pid))]
+    return [pid for (pid,) in rows if pid is not None and process_alive(pid)]
 
 
 def _counts(database_url: str) -> tuple[Counter[str], list[str]]:
@@ -108,6 +109,8 @@ def main() -> int:
                     statuses, _ = _counts(database_url)
                     if sum(statuses[s] for s in FINAL) == args.jobs:
                         break
+                    if not _solving_pids(database_url):  # a server still starting, its workers warming up
+                        continue
                     action = rng.choices(("server -9", "server TERM", "worker -9"), weights=(4, 2, 4))[0]
                     if action == "worker -9":
                         pids = _solving_pids(database_url)

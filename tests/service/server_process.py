@@ -125,8 +125,8 @@ class SolverWatch:
                     continue
                 live: dict[int, list[int]] = {}
                 for job_id, pid in rows:
-                    if process_alive(int(pid)):
-                        live.setdefault(int(job_id), []).append(int(pid))
+                    if pid is not None and process_alive(pid):
+                        live.setdefault(job_id, []).append(pid)
                 self.overlaps.extend((job_id, pids) for job_id, pids in live.items() if len(pids) > 1)
                 self.samples += 1
         finally:
