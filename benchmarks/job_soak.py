@@ -1,13 +1,14 @@
 """A soak of the job leases: 200 jobs through a real server under random kills (issue 18).
 
-Run: python -m benchmarks.job_soak [--jobs 200] [--seed 18] [--database-url URL]
+Run: python -m benchmarks.job_soak [--jobs 200] [--kills 30] [--seed 18] [--database-url URL]
 
 Starts ``worksite serve`` (two warm workers, 3 s leases, up to 6 attempts; SQLite in a temporary
 folder unless ``--database-url`` names an empty PostgreSQL database), queues ``--jobs`` jobs of the
-reference transport scenario at once, and until every job is final, every 2-8 s (seeded) while a
-worker is solving (not while a restarted server's workers warm up) does one of: ``kill -9`` of the
-server (40 %), SIGTERM of the server (20 %), each followed by a restart on the same data, or
-``kill -9`` of a worker process while it solves (40 %). Meanwhile a watch samples
+reference transport scenario at once, and every 3-12 s (seeded) while a worker is solving (not
+while a restarted server's workers warm up) does one of: ``kill -9`` of the server (30 %), SIGTERM
+of the server (15 %), each followed by a restart on the same data, or ``kill -9`` of a worker
+process while it solves (55 %); after ``--kills`` kills it lets the rest of the jobs finish (a
+restart costs tens of seconds of start and warm-up, which would otherwise dominate). Meanwhile a watch samples
 the solver pids recorded per attempt (``tests/service/server_process.py``).
 
 At the end it checks, and prints: no job lost (every one final: succeeded, or failed or cancelled
@@ -83,6 +84,7 @@ def _counts(database_url: str) -> tuple[Counter[str], list[str]]:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--jobs", type=int, default=200)
+    parser.add_argument("--kills", type=int, default=30, help="kills before the rest is left to finish")
     parser.add_argument("--seed", type=int, default=18)
     parser.add_argument("--database-url", default=None, help="an empty PostgreSQL database (default: SQLite)")
     args = parser.parse_args()
@@ -105,18 +107,19 @@ def main() -> int:
                 for _ in range(args.jobs):
                     client.post("/api/v1/jobs", json={"scenario_id": scenario["id"]}).raise_for_status()
                 while True:
-                    time.sleep(rng.uniform(2.0, 8.0))
+                    time.sleep(rng.uniform(3.0, 12.0))
                     statuses, _ = _counts(database_url)
                     if sum(statuses[s] for s in FINAL) == args.jobs:
                         break
-                    if not _solving_pids(database_url):  # a server still starting, its workers warming up
-                        continue
-                    action = rng.choices(("server -9", "server TERM", "worker -9"), weights=(4, 2, 4))[0]
+                    if sum(kills.values()) >= args.kills or not _solving_pids(database_url):
+                        continue  # done killing; or a server still starting, its workers warming up
+                    action = rng.choices(("server -9", "server TERM", "worker -9"), weights=(30, 15, 55))[0]
                     if action == "worker -9":
                         pids = _solving_pids(database_url)
                         if pids:
                             os.kill(rng.choice(pids), signal.SIGKILL)
                             kills[action] += 1
+                            print(f"{time.monotonic() - started:7.1f} s: {action}; {dict(statuses)}", flush=True)
                         continue
                     if action == "server -9":
                         server.process.kill()
