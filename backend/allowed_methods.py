@@ -23,6 +23,11 @@ from api_schemas.http_errors import ErrorPublic
 # The order methods are listed in, as RFC 9110 lists them.
 METHOD_ORDER = ("GET", "HEAD", "POST", "PUT", "PATCH", "DELETE", "OPTIONS")
 
+# The dashboard's catch-all route (backend/dashboard.py), and the paths it serves pages at: every
+# path but the API's, whose misses stay JSON 404s (and so allow no GET in an Allow header).
+DASHBOARD_ROUTE_NAME = "dashboard"
+DASHBOARD_PATHS = re.compile(r"^/(?!api(?:/|$)).*$")
+
 
 MethodTable = list[tuple[re.Pattern[str], frozenset[str]]]
 
@@ -33,7 +38,8 @@ def _method_table(app: FastAPI) -> MethodTable:
         table.append((compile_path(path)[0], frozenset(method.upper() for method in operations)))
     for route in app.router.routes:  # the routes outside the document
         if isinstance(route, Route) and route.methods and not route.include_in_schema:
-            table.append((route.path_regex, frozenset(route.methods)))
+            pattern = DASHBOARD_PATHS if route.name == DASHBOARD_ROUTE_NAME else route.path_regex
+            table.append((pattern, frozenset(route.methods)))
     return table
 
 

@@ -14,6 +14,7 @@ from pathlib import Path
 from fastapi import FastAPI
 from fastapi.responses import FileResponse, HTMLResponse, JSONResponse, Response
 
+from backend.allowed_methods import DASHBOARD_ROUTE_NAME
 from backend.errors import not_found
 
 IMMUTABLE = "public, max-age=31536000, immutable"
@@ -39,7 +40,7 @@ def mount_dashboard(app: FastAPI, folder: Path) -> None:
     """Serve the build in ``folder``; call after every API route is added, since this catches the rest."""
     folder = folder.resolve()
 
-    @app.get("/{path:path}", include_in_schema=False)
+    @app.get("/{path:path}", include_in_schema=False, name=DASHBOARD_ROUTE_NAME)
     def dashboard(path: str) -> Response:
         if path == "api" or path.startswith("api/"):
             error = not_found(f"/{path}")
