@@ -247,6 +247,7 @@ def _verify_site(_w: World, s: SiteWorld, response: Any) -> None:
 
 ROUTES: dict[tuple[str, str], list[Rule]] = {
     ("GET", "/api/v1/health"): [Rule("public", _no_body(f"{API}/health"))],
+    ("GET", "/api/v1/me"): [Rule("any_key", _no_body(f"{API}/me"))],
     ("GET", "/api/v1/machines"): [Rule("any_key", _no_body(f"{API}/machines"))],
     ("GET", "/api/v1/machines/{machine_id}"): [Rule("any_key", _no_body(API + "/machines/{w.machine_id}"))],
     ("GET", "/api/v1/sites"): [Rule("list", _no_body(f"{API}/sites"))],
@@ -310,6 +311,7 @@ ROUTES: dict[tuple[str, str], list[Rule]] = {
         Rule("read", _no_body(API + "/jobs/{s.job_id}/result/solution.json"), verify=_verify_solution)
     ],
     ("GET", "/api/v1/sites/{site_id}/cutfill"): [Rule("read", _no_body(API + "/sites/{s.id}/cutfill"))],
+    ("GET", "/api/v1/sites/{site_id}/rasters"): [Rule("read", _no_body(API + "/sites/{s.id}/rasters"))],
     ("GET", "/api/v1/sites/{site_id}/plans"): [Rule("read", _no_body(API + "/sites/{s.id}/plans"))],
     ("GET", "/api/v1/plans/{plan_id}"): [Rule("read", _no_body(API + "/plans/{s.plan_id}"))],
     ("GET", "/api/v1/plans/{plan_id}/vehicles"): [Rule("read", _no_body(API + "/plans/{s.plan_id}/vehicles"))],
