@@ -50,6 +50,10 @@ export const router = createBrowserRouter([
         path: "sites/:siteId/plans/:planId",
         lazy: () => import("./features/plans/PlanPage").then((m) => ({ Component: m.PlanPage })),
       },
+      {
+        path: "sites/:siteId/vehicles",
+        lazy: () => import("./features/vehicles/VehiclesPage").then((m) => ({ Component: m.VehiclesPage })),
+      },
       { path: "*", lazy: () => import("./components/NotFound").then((m) => ({ Component: m.NotFoundPage })) },
     ],
   },

@@ -1,4 +1,4 @@
-import { Link, Outlet, useNavigate } from "react-router";
+import { Link, Outlet, useMatch, useNavigate } from "react-router";
 import { forgetKey } from "../api/session";
 import { useMe } from "../api/useMe";
 
@@ -7,6 +7,9 @@ const ROLE_NAMES = { admin: "admin", site_manager: "site manager", fleet: "fleet
 export function Layout() {
   const navigate = useNavigate();
   const me = useMe();
+  // Inside a site, the nav also leads to that site's vehicles.
+  const siteId = useMatch("/sites/:siteId/*")?.params.siteId;
+  const inSite = siteId !== undefined && /^\d+$/.test(siteId);
   return (
     <>
       <a className="skip-link" href="#main">
@@ -18,6 +21,7 @@ export function Layout() {
         </Link>
         <nav aria-label="main">
           <Link to="/sites">Sites</Link>
+          {inSite ? <Link to={`/sites/${siteId}/vehicles`}>Vehicles</Link> : null}
         </nav>
         <span className="role" data-testid="role">
           {me.data ? `Signed in: ${ROLE_NAMES[me.data.role]}` : ""}

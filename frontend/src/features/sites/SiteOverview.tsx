@@ -18,6 +18,9 @@ export function SiteHeader({ site }: { site: Schemas["SitePublic"] }) {
       <h1>{site.name}</h1>
       <p className="muted">{site.crs_description}</p>
       {site.notes ? <p>{site.notes}</p> : null}
+      <p>
+        <Link to={`/sites/${site.id}/vehicles`}>Vehicles on this site</Link>: deliveries and live telemetry
+      </p>
       {canWrite ? (
         <div className="actions" data-testid="site-actions">
           <Link className="button" to={`/sites/${site.id}/upload`}>
