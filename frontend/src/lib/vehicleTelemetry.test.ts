@@ -27,6 +27,7 @@ describe("vehicle telemetry formatting", () => {
   });
   it("writes chunks and ages", () => {
     expect(formatChunks(430, 1221)).toBe("430 of 1,221 chunks acked");
+    expect(formatChunks(0, 0)).toBe("not started");
     const now = Date.parse("2026-12-18T12:00:00Z");
     expect(formatAge("2026-12-18T12:00:00.400Z", now)).toBe("just now");
     expect(formatAge("2026-12-18T11:59:57Z", now)).toBe("3 s ago");

@@ -34,8 +34,9 @@ export function formatPlanProgress(plan_id: number, progress_percent: number): s
   return `plan ${plan_id}, ${formatNumber(progress_percent, 1)} %`;
 }
 
-/** "430 of 1,221 chunks acked". */
+/** "430 of 1,221 chunks acked"; "not started" before the gateway has counted the chunks (total 0). */
 export function formatChunks(chunks_acked: number, chunks_total: number): string {
+  if (chunks_total === 0) return "not started";
   return `${formatNumber(chunks_acked)} of ${formatNumber(chunks_total)} chunks acked`;
 }
 

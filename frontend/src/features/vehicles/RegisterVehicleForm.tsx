@@ -6,6 +6,8 @@ import { FieldError, FormError } from "../../components/FieldError";
 import { freeCanAddress } from "../../lib/vehicleTelemetry";
 import { useMachines, useRegisterVehicle } from "./useVehicles";
 
+const DEFAULT_MACHINE = "reference-midsize";
+
 export function RegisterVehicleForm({ siteId, takenAddresses }: { siteId: number; takenAddresses: number[] }) {
   const machines = useMachines();
   const register = useRegisterVehicle(siteId);
@@ -14,7 +16,8 @@ export function RegisterVehicleForm({ siteId, takenAddresses }: { siteId: number
   const [machine, setMachine] = useState("");
   const [created, setCreated] = useState<Schemas["VehicleCreated"] | null>(null);
   const suggested = freeCanAddress(takenAddresses);
-  const machineId = machine || machines.data?.data[0]?.id || "reference-midsize";
+  // The API's own default, the report's reference machine, unless the site manager picks another.
+  const machineId = machine || DEFAULT_MACHINE;
   return (
     <section aria-labelledby="register-title" className="card">
       <h2 id="register-title">Register a vehicle</h2>

@@ -73,6 +73,7 @@ export function useSiteDeliveries(jobIds: number[]) {
 export function useRegisterVehicle(siteId: number) {
   const queryClient = useQueryClient();
   return useMutation({
+    gcTime: 0, // the answer holds the vehicle's key: keep it no longer than the page shows it
     mutationFn: async (body: Schemas["VehicleCreate"]) => unwrap(await api.POST("/api/v1/vehicles", { body })),
     onSuccess: () => queryClient.invalidateQueries({ queryKey: ["vehicles", siteId] }),
   });
