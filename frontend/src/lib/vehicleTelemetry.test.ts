@@ -1,15 +1,5 @@
 import { describe, expect, it } from "vitest";
-import {
-  deliveryInFlight,
-  formatAge,
-  formatChunks,
-  formatEngineSpeed,
-  formatFuelRate,
-  formatPlanProgress,
-  formatPosition,
-  formatSpeed,
-  freeCanAddress,
-} from "./vehicleTelemetry";
+import { deliveryInFlight, formatAge, formatChunks, formatEngineSpeed, formatFuelRate, formatPlanProgress, formatPosition, formatSpeed, freeCanAddress } from "./vehicleTelemetry";
 
 describe("vehicle telemetry formatting", () => {
   it("converts speeds to km/h and rpm", () => {
