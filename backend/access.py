@@ -22,32 +22,28 @@ def visible_site(session: Session, caller: Caller, site_id: int) -> Site:
     return site
 
 
+def _visible_row(session: Session, caller: Caller, model: type[T], row_id: int, noun: str) -> T:
+    """A row of a site-owned table, or 404 (also for another site's: its existence is not told)."""
+    row = session.get(model, row_id)
+    if row is None or not caller.sees(row.site_id):
+        raise not_found(f"{noun} {row_id}")
+    return row
+
+
 def visible_scenario(session: Session, caller: Caller, scenario_id: int) -> Scenario:
-    scenario = session.get(Scenario, scenario_id)
-    if scenario is None or not caller.sees(scenario.site_id):
-        raise not_found(f"scenario {scenario_id}")
-    return scenario
+    return _visible_row(session, caller, Scenario, scenario_id, "scenario")
 
 
 def visible_job(session: Session, caller: Caller, job_id: int) -> Job:
-    job = session.get(Job, job_id)
-    if job is None or not caller.sees(job.site_id):
-        raise not_found(f"job {job_id}")
-    return job
+    return _visible_row(session, caller, Job, job_id, "job")
 
 
 def visible_vehicle(session: Session, caller: Caller, vehicle_id: int) -> Vehicle:
-    vehicle = session.get(Vehicle, vehicle_id)
-    if vehicle is None or not caller.sees(vehicle.site_id):
-        raise not_found(f"vehicle {vehicle_id}")
-    return vehicle
+    return _visible_row(session, caller, Vehicle, vehicle_id, "vehicle")
 
 
 def visible_delivery(session: Session, caller: Caller, delivery_id: int) -> Delivery:
-    delivery = session.get(Delivery, delivery_id)
-    if delivery is None or not caller.sees(delivery.site_id):
-        raise not_found(f"delivery {delivery_id}")
-    return delivery
+    return _visible_row(session, caller, Delivery, delivery_id, "delivery")
 
 
 def visible_rows(
