@@ -63,7 +63,7 @@ def _serve(args: argparse.Namespace) -> int:
         flush=True,
     )
     if key_line is not None:
-        print(f"{key_line} (paste it to sign in)", flush=True)
+        print(key_line, flush=True)  # the key last on its line: tests and scripts read it from there
     uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level="info")
     return engine_cli.EXIT_OK
 

@@ -11,10 +11,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from fastapi import FastAPI
+from fastapi import FastAPI, Request
 from fastapi.responses import FileResponse, HTMLResponse, JSONResponse, Response
 
-from backend.allowed_methods import DASHBOARD_ROUTE_NAME
+from backend.allowed_methods import DASHBOARD_ROUTE_NAME, method_not_allowed, path_methods
 from backend.errors import not_found
 
 IMMUTABLE = "public, max-age=31536000, immutable"
@@ -41,8 +41,10 @@ def mount_dashboard(app: FastAPI, folder: Path) -> None:
     folder = folder.resolve()
 
     @app.get("/{path:path}", include_in_schema=False, name=DASHBOARD_ROUTE_NAME)
-    def dashboard(path: str) -> Response:
+    def dashboard(path: str, request: Request) -> Response:
         if path == "api" or path.startswith("api/"):
+            if path_methods(request.app, request.url.path):  # an API path without a GET, such as an upload
+                return method_not_allowed(request)
             error = not_found(f"/{path}")
             return JSONResponse({"detail": error.detail, "field": None, "line": None}, status_code=404)
         index = folder / "index.html"
