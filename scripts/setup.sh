@@ -1,5 +1,8 @@
 #!/usr/bin/env bash
-# Create .venv (Python 3.11+), install the project with its dev tools and the Dask engine, and build the dashboard. Safe to re-run.
+# Create .venv (Python 3.11+), install every Python package from requirements.lock (pinned, with hashes;
+# dev tools and the Dask engine included), then the project itself, and build the dashboard.
+# Safe to re-run: when the lock and pyproject.toml are unchanged since the last install, nothing is reinstalled.
+# To upgrade the pins: bash scripts/upgrade_lock.sh.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 python_bin="${PYTHON:-python3}"
@@ -11,7 +14,15 @@ PY
 if [ ! -x .venv/bin/python ]; then
   "$python_bin" -m venv .venv
 fi
-.venv/bin/python -m pip install --quiet --upgrade pip
-.venv/bin/python -m pip install --quiet -e ".[dev,dask]"
+stamp=.venv/.worksite-installed
+wanted="$(cat requirements.lock pyproject.toml | sha256sum | cut -d' ' -f1)"
+if [ "$(cat "$stamp" 2>/dev/null)" != "$wanted" ] || ! .venv/bin/python -c "import backend, worksite_engine" 2>/dev/null; then
+  echo "setup: installing the Python packages from requirements.lock" >&2
+  .venv/bin/python -m pip install --quiet --require-hashes --only-binary=:all: -r requirements.lock
+  # The project itself: its dependencies are all in the lock, its build backend too (no isolated download).
+  .venv/bin/python -m pip install --quiet --no-deps --no-build-isolation -e .
+  .venv/bin/python -m pip check >&2
+  echo "$wanted" > "$stamp"
+fi
 # The dashboard: its npm packages (from package-lock.json) and its build, when missing or stale.
 bash scripts/build_frontend.sh

@@ -174,6 +174,7 @@ def _grid_areas_m2(material: MaterialMap, extent: Extent | None) -> tuple[dict[s
     west_m = material.x0_m + cell_m * np.arange(ncols)
     south_m = material.y0_m + cell_m * (nrows - 1 - np.arange(nrows))  # row 0 is north
     map_extent = material.extent_m
+    overlap_m2: np.ndarray  # one area per cell, m²
     if extent is None:
         overlap_m2 = np.full(codes.shape, cell_m * cell_m)
         counted = map_extent
