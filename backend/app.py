@@ -12,17 +12,20 @@ import sys
 from collections.abc import AsyncIterator, Callable
 from contextlib import asynccontextmanager
 
+import anyio.to_thread
 from fastapi import APIRouter, FastAPI
 from fastapi.routing import APIRoute
 from fastapi_offline import FastAPIOffline
 from sqlalchemy.orm import Session, sessionmaker
 
 from api_schemas.http_errors import ErrorPublic
+from backend.admission import AdmissionCounters, AdmissionLimits, AdmissionMiddleware, request_capacity
 from backend.allowed_methods import MethodsMiddleware
 from backend.auth import ensure_admin_key
 from backend.dashboard import mount_dashboard
 from backend.database import make_engine, migrate, session_factory
-from backend.errors import install_error_handlers
+from backend.errors import BUSY_ERROR, install_error_handlers
+from backend.event_streams import StreamHub
 from backend.jobs import job_store
 from backend.jobs.local_pool import DatabaseQueue, LocalProcessPool
 from backend.jobs.runner import JobRunner
@@ -60,11 +63,17 @@ def create_app(
     settings = settings or Settings()
     settings.data_dir.mkdir(parents=True, exist_ok=True)
     settings.upload_dir.mkdir(parents=True, exist_ok=True)
-    engine = make_engine(settings.sqlalchemy_url)
+    capacity = request_capacity(settings.max_in_flight_requests)
+    engine = make_engine(settings.sqlalchemy_url, pool_size=capacity)
     sessions = session_factory(engine)
+    stream_hub = StreamHub(sessions)
+    stream_hub.register("job", jobs.job_snapshots)
+    stream_hub.register("vehicle", vehicles.telemetry_snapshots)
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        # As many request threads as pooled connections: an admitted request waits for neither.
+        anyio.to_thread.current_default_thread_limiter().total_tokens = capacity
         migrate(engine)
         with sessions() as session:
             if settings.run_jobs:  # the process that runs jobs recovers the ones its last run left behind
@@ -84,6 +93,7 @@ def create_app(
         try:
             yield
         finally:
+            await stream_hub.stop()
             runner.stop()
             engine.dispose()
 
@@ -95,14 +105,21 @@ def create_app(
         "Authenticate with `Authorization: Bearer <API key>`.",
         lifespan=lifespan,
         generate_unique_id_function=_operation_id,
-        responses={500: {"model": ErrorPublic, "description": "internal error; nothing was changed"}},
+        responses={
+            500: {"model": ErrorPublic, "description": "internal error; nothing was changed"},
+            503: BUSY_ERROR,
+        },
     )
     app.state.settings = settings
     app.state.engine = engine
     app.state.sessions = sessions
+    app.state.stream_hub = stream_hub
+    app.state.admission = AdmissionCounters()
     install_error_handlers(app)
     app.add_middleware(UploadLimitMiddleware, max_bytes=settings.max_upload_bytes)
     app.add_middleware(MethodsMiddleware)
+    # Outermost: a refusal costs no thread, no connection and no body read.
+    app.add_middleware(AdmissionMiddleware, limits=admission_limits(settings), counters=app.state.admission)
 
     api = APIRouter(prefix=API_PREFIX)
     for module in (
@@ -124,12 +141,22 @@ def create_app(
     app.include_router(api)
 
     @app.get("/api/v1/health", tags=["health"], operation_id="health")
-    def health() -> dict[str, str]:
-        """Liveness: answers without a key."""
+    async def health() -> dict[str, str]:
+        """Liveness: answers without a key, through any burst (never limited, needs no thread)."""
         return {"status": "ok"}
 
     mount_dashboard(app, settings.dashboard_dir)  # last: it answers every GET the API does not
     return app
+
+
+def admission_limits(settings: Settings) -> AdmissionLimits:
+    return AdmissionLimits(
+        max_in_flight=settings.max_in_flight_requests,
+        max_streams=settings.max_streams,
+        max_streams_per_key=settings.max_streams_per_key,
+        write_rate_per_s=settings.write_rate_per_key_per_s,
+        write_burst=settings.write_burst_per_key,
+    )
 
 
 def recover_jobs(session: Session, settings: Settings) -> None:

@@ -22,15 +22,21 @@ MIGRATIONS_DIR = Path(__file__).resolve().parent / "migrations"
 SQLITE_BUSY_TIMEOUT_MS = 15_000
 
 
-def make_engine(url: str, pool_size: int = 20) -> Engine:
+# An admitted request never waits for a connection (the pool is sized above the requests in flight,
+# backend/admission.py); if one still must, it gives up after this long rather than hold its thread.
+POOL_TIMEOUT_S = 5.0
+
+
+def make_engine(url: str, pool_size: int = 40) -> Engine:
+    """The service's engine: ``pool_size`` connections, as many as its request threads (``request_capacity``)."""
     if url.startswith("sqlite"):
-        # As many pooled connections as request threads can use: overflow connections would be opened,
-        # given their PRAGMAs and closed on every request under load.
+        # No overflow: overflow connections would be opened, given their PRAGMAs and closed on every request.
         engine = create_engine(
             url,
             connect_args={"check_same_thread": False, "timeout": SQLITE_BUSY_TIMEOUT_MS / 1000},
             pool_size=pool_size,
-            max_overflow=pool_size,
+            max_overflow=0,
+            pool_timeout=POOL_TIMEOUT_S,
         )
 
         @event.listens_for(engine, "connect")
@@ -42,7 +48,9 @@ def make_engine(url: str, pool_size: int = 20) -> Engine:
             cursor.close()
 
         return engine
-    return create_engine(url, pool_size=pool_size, max_overflow=pool_size, pool_pre_ping=True)
+    return create_engine(
+        url, pool_size=pool_size, max_overflow=0, pool_timeout=POOL_TIMEOUT_S, pool_pre_ping=True
+    )
 
 
 def worker_engine(url: str) -> Engine:

@@ -30,7 +30,9 @@ def get_runner(request: Request) -> JobRunner:
     return runner
 
 
-SessionDep = Annotated[Session, Depends(get_session)]
+# scope="function": the session closes (its connection back to the pool) as soon as the route returns,
+# before the answer is sent, while the request still holds its place at the door (backend/admission.py).
+SessionDep = Annotated[Session, Depends(get_session, scope="function")]
 SettingsDep = Annotated[Settings, Depends(get_settings)]
 RunnerDep = Annotated[JobRunner, Depends(get_runner)]
 _bearer = HTTPBearer(auto_error=False, description="an API key: Authorization: Bearer wsp_...")

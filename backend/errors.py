@@ -122,8 +122,22 @@ COMMON_ERRORS: dict[int | str, dict[str, Any]] = {
     404: {"model": ErrorPublic, "description": "no such resource, or this key may not see it"},
     422: {"model": ErrorPublic, "description": "the request or its file is not valid; the sentence says why"},
 }
+RETRY_AFTER_HEADER = {"description": "seconds to wait before retrying", "schema": {"type": "integer", "minimum": 1}}
+# The door's refusals (backend/admission.py): 503 on every route (app-wide), 429 on writes and streams.
+BUSY_ERROR: dict[str, Any] = {
+    "model": ErrorPublic,
+    "description": "the service is saturated; nothing was done. Retry after `Retry-After` seconds",
+    "headers": {"Retry-After": RETRY_AFTER_HEADER},
+}
+RATE_LIMITED_ERROR: dict[str, Any] = {
+    "model": ErrorPublic,
+    "description": "this API key is over its limit of writes or of open streams; retry after `Retry-After` seconds",
+    "headers": {"Retry-After": RETRY_AFTER_HEADER},
+}
+STREAM_ERRORS: dict[int | str, dict[str, Any]] = {**COMMON_ERRORS, 429: RATE_LIMITED_ERROR}
 WRITE_ERRORS: dict[int | str, dict[str, Any]] = {
     **COMMON_ERRORS,
+    429: RATE_LIMITED_ERROR,
     403: {"model": ErrorPublic, "description": "this key's role may not do this"},
     400: {"model": ErrorPublic, "description": "the request body cannot be parsed (not JSON, or broken multipart)"},
 }

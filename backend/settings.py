@@ -42,6 +42,19 @@ class Settings(BaseSettings):
     job_engine: Literal["local", "dask"] = "local"
     # The Dask scheduler's address, with WORKSITE_JOB_ENGINE=dask (tcp://host:8786).
     dask_scheduler: str = ""
+    # Back-pressure (backend/admission.py, decision #681). Requests between arrival and the start of their
+    # answer; more get 503 at once. 32 keeps two cores' worth of short queries moving (a request is ~5-50 ms)
+    # and leaves anyio's default 40 threads, and as many pooled connections, to spare.
+    max_in_flight_requests: int = Field(default=32, ge=1, le=512)
+    # Live event streams (SSE) open at once: in the service, and per API key (a dashboard opens one per job
+    # page and one per vehicle on the vehicles page). Each costs a task; one loop polls for all of them.
+    max_streams: int = Field(default=200, ge=1, le=10_000)
+    max_streams_per_key: int = Field(default=16, ge=1, le=10_000)
+    # Writes (POST/PUT/PATCH/DELETE) per API key: a burst of this many, refilled at this rate; more get 429.
+    # A site manager's dashboard writes a few times a minute and a fleet system submits a shift's jobs in
+    # one burst; 30 at once and 5 a second cover both and cap a runaway client at 18,000 rows an hour.
+    write_burst_per_key: int = Field(default=30, ge=1, le=100_000)
+    write_rate_per_key_per_s: float = Field(default=5.0, gt=0.0, le=10_000.0)
     host: str = "127.0.0.1"
     port: int = Field(default=8000, ge=1, le=65535)
     # The CAN bus ``worksite gateway`` opens (docs/can-bridge.md): a python-can interface and channel.

@@ -2,45 +2,29 @@
 
 from __future__ import annotations
 
-import asyncio
 import json
-from collections.abc import AsyncIterator
+import time
+from collections.abc import AsyncIterator, Collection
+from contextlib import aclosing
 
 from fastapi import APIRouter, Request, Response, status
 from fastapi.responses import StreamingResponse
 from sqlalchemy import select
-from starlette.concurrency import run_in_threadpool
+from sqlalchemy.orm import Session
 
 from api_schemas.job_resource import FINISHED_STATUSES, JobCreate, JobPublic, JobsPublic
 from backend.access import visible_job, visible_scenario, visible_site
 from backend.dependencies import CallerDep, RowId, RowIdQuery, RunnerDep, SessionDep, require_write
-from backend.errors import COMMON_ERRORS, WRITE_ERRORS
+from backend.errors import COMMON_ERRORS, STREAM_ERRORS, WRITE_ERRORS
+from backend.event_streams import STREAM_MAX_S, StreamHub, event_schema, sse
 from backend.orm import Job
 from backend.paging import LIST_RESPONSES, PageDep, paged
 
 router = APIRouter(prefix="/jobs", tags=["jobs"])
-# How often the event stream looks at the job row.
-EVENT_POLL_S = 0.25
-# An event stream ends after this long even if the job has not finished; the page reconnects.
-EVENT_STREAM_MAX_S = 600.0
-
-
-def _event_schema(event: str, data_schema: dict[str, object]) -> dict[str, object]:
-    """One Server-Sent Event: its name, and its data as a JSON string of ``data_schema``."""
-    return {
-        "type": "object",
-        "required": ["event", "data"],
-        "properties": {
-            "event": {"const": event},
-            "data": {"type": "string", "contentMediaType": "application/json", "contentSchema": data_schema},
-        },
-    }
-
-
 JOB_EVENT_SCHEMA = {
     "oneOf": [
-        _event_schema("job", {"$ref": "#/components/schemas/JobPublic"}),
-        _event_schema("end", {"type": "object", "required": ["job_id"], "properties": {"job_id": {"type": "integer"}}}),
+        event_schema("job", {"$ref": "#/components/schemas/JobPublic"}),
+        event_schema("end", {"type": "object", "required": ["job_id"], "properties": {"job_id": {"type": "integer"}}}),
     ]
 }
 
@@ -122,7 +106,7 @@ def cancel_job(job_id: RowId, session: SessionDep, caller: CallerDep, runner: Ru
     operation_id="stream_job_events",
     response_class=StreamingResponse,
     responses={
-        **COMMON_ERRORS,
+        **STREAM_ERRORS,
         200: {
             "description": "Server-Sent Events: a `job` event (a JobPublic) whenever the job changes, then `end`",
             # The schema of one event, as OpenAPI 3.2's itemSchema (and Schemathesis, for 3.1) reads it.
@@ -132,29 +116,29 @@ def cancel_job(job_id: RowId, session: SessionDep, caller: CallerDep, runner: Ru
 )
 def stream_job_events(job_id: RowId, request: Request, session: SessionDep, caller: CallerDep) -> StreamingResponse:
     visible_job(session, caller, job_id)  # 404 before the stream starts
-    session.close()  # the stream polls with short sessions of its own; do not hold a connection for it
-    sessions = request.app.state.sessions
-
-    def snapshot() -> JobPublic | None:
-        with sessions() as fresh:
-            job = fresh.get(Job, job_id)
-            return job_public(job) if job is not None else None
+    session.close()  # the stream loop reads the job with a session of its own; do not hold a connection for it
+    hub: StreamHub = request.app.state.stream_hub
 
     async def events() -> AsyncIterator[str]:
         last = None
-        waited = 0.0
-        while waited < EVENT_STREAM_MAX_S:
-            current = await run_in_threadpool(snapshot)
-            if current is None:
-                break
-            text = current.model_dump_json()
-            if text != last:
-                last = text
-                yield f"event: job\ndata: {text}\n\n"
-            if current.status in FINISHED_STATUSES or await request.is_disconnected():
-                break
-            await asyncio.sleep(EVENT_POLL_S)
-            waited += EVENT_POLL_S
-        yield f"event: end\ndata: {json.dumps({'job_id': job_id})}\n\n"
+        ends_at_s = time.monotonic() + STREAM_MAX_S
+        async with aclosing(hub.watch("job", job_id)) as snapshots:
+            async for exists, current in snapshots:
+                if not exists:
+                    break
+                text = current.model_dump_json()
+                if text != last:
+                    last = text
+                    yield sse("job", text)
+                if current.status in FINISHED_STATUSES or time.monotonic() > ends_at_s:
+                    break
+                if await request.is_disconnected():
+                    break
+        yield sse("end", json.dumps({"job_id": job_id}))
 
     return StreamingResponse(events(), media_type="text/event-stream", headers={"Cache-Control": "no-cache"})
+
+
+def job_snapshots(session: Session, job_ids: Collection[int]) -> dict[int, JobPublic]:
+    """The stream loop's reader of jobs (:class:`backend.event_streams.StreamHub`)."""
+    return {job.id: job_public(job) for job in session.scalars(select(Job).where(Job.id.in_(job_ids)))}

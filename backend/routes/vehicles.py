@@ -2,30 +2,29 @@
 
 from __future__ import annotations
 
-import asyncio
 import json
 import secrets
-from collections.abc import AsyncIterator
+import time
+from collections.abc import AsyncIterator, Collection
+from contextlib import aclosing
 from typing import Annotated
 
 from fastapi import APIRouter, Query, Request, Response, status
 from fastapi.responses import StreamingResponse
 from sqlalchemy import select
-from starlette.concurrency import run_in_threadpool
+from sqlalchemy.orm import Session
 
 from api_schemas.can_bridge import VehicleCreate, VehicleCreated, VehiclePublic, VehiclesPublic, VehicleTelemetry
 from backend.access import visible_rows, visible_site, visible_vehicle
 from backend.dependencies import CallerDep, RowId, RowIdQuery, SessionDep, require_write
-from backend.errors import COMMON_ERRORS, WRITE_ERRORS, ServiceError
+from backend.errors import COMMON_ERRORS, STREAM_ERRORS, WRITE_ERRORS, ServiceError
+from backend.event_streams import STREAM_MAX_S, StreamHub, event_schema, sse
 from backend.paging import LIST_RESPONSES, PageDep, paged
-from backend.routes.jobs import _event_schema as event_schema  # one SSE schema helper, the jobs router's
 from backend.vehicle_orm import Vehicle
 from worksite_engine.api import machines
 
 router = APIRouter(prefix="/vehicles", tags=["vehicles"])
 KEY_BYTES = 32  # HMAC-SHA256's own block of security: a 256-bit key
-TELEMETRY_POLL_S = 0.25  # the gateway writes telemetry at most every 0.5 s; poll twice as often
-TELEMETRY_STREAM_MAX_S = 600.0  # then the stream ends; the page reconnects
 _VEHICLE_ID: dict[str, object] = {
     "type": "object",
     "required": ["vehicle_id"],
@@ -118,7 +117,7 @@ def get_vehicle_telemetry(vehicle_id: RowId, session: SessionDep, caller: Caller
     operation_id="stream_vehicle_telemetry",
     response_class=StreamingResponse,
     responses={
-        **COMMON_ERRORS,
+        **STREAM_ERRORS,
         200: {
             "description": "Server-Sent Events: a `telemetry` event (a VehicleTelemetry) whenever it changes; "
             "`waiting` first if the vehicle has sent none yet; `end` when the stream closes",
@@ -134,34 +133,37 @@ def stream_vehicle_telemetry(
     max_events: Annotated[int | None, Query(ge=1, le=100_000, description="close after this many")] = None,
 ) -> StreamingResponse:
     visible_vehicle(session, caller, vehicle_id)  # 404 before the stream starts
-    session.close()
-    sessions = request.app.state.sessions
-
-    def snapshot() -> tuple[bool, VehicleTelemetry | None]:
-        with sessions() as fresh:
-            vehicle = fresh.get(Vehicle, vehicle_id)
-            return vehicle is not None, telemetry_of(vehicle) if vehicle is not None else None
+    session.close()  # the stream loop reads the vehicle with a session of its own
+    hub: StreamHub = request.app.state.stream_hub
 
     async def events() -> AsyncIterator[str]:
         last = None
-        waited = 0.0
         ids = json.dumps({"vehicle_id": vehicle_id})
         sent = 0
-        if (await run_in_threadpool(snapshot))[1] is None:
-            yield f"event: waiting\ndata: {ids}\n\n"
-        while waited < TELEMETRY_STREAM_MAX_S:
-            exists, telemetry = await run_in_threadpool(snapshot)
-            if not exists or await request.is_disconnected():
-                break
-            text = telemetry.model_dump_json() if telemetry is not None else None
-            if text is not None and text != last:
-                last = text
-                sent += 1
-                yield f"event: telemetry\ndata: {text}\n\n"
-                if max_events is not None and sent >= max_events:
+        first = True
+        ends_at_s = time.monotonic() + STREAM_MAX_S
+        async with aclosing(hub.watch("vehicle", vehicle_id)) as snapshots:
+            async for exists, telemetry in snapshots:
+                if not exists:
                     break
-            await asyncio.sleep(TELEMETRY_POLL_S)
-            waited += TELEMETRY_POLL_S
-        yield f"event: end\ndata: {ids}\n\n"
+                if first and telemetry is None:
+                    yield sse("waiting", ids)
+                first = False
+                text = telemetry.model_dump_json() if telemetry is not None else None
+                if text is not None and text != last:
+                    last = text
+                    sent += 1
+                    yield sse("telemetry", text)
+                    if max_events is not None and sent >= max_events:
+                        break
+                if time.monotonic() > ends_at_s or await request.is_disconnected():
+                    break
+        yield sse("end", ids)
 
     return StreamingResponse(events(), media_type="text/event-stream", headers={"Cache-Control": "no-cache"})
+
+
+def telemetry_snapshots(session: Session, vehicle_ids: Collection[int]) -> dict[int, VehicleTelemetry | None]:
+    """The stream loop's reader of vehicles: each one's latest telemetry, or None if it has sent none."""
+    vehicles = session.scalars(select(Vehicle).where(Vehicle.id.in_(vehicle_ids)))
+    return {vehicle.id: telemetry_of(vehicle) for vehicle in vehicles}
