@@ -3,9 +3,11 @@
 Three limits, all checked before a request reaches a route, so a refusal costs no thread and no
 database connection (decision #681):
 
-* **requests in flight**: at most ``max_in_flight`` requests are between arrival and the start of
+* **requests in flight**: at most ``max_in_flight`` requests are between admission and the start of
   their answer. The request threads and the connection pool are sized above this number
-  (:func:`request_capacity`), so an admitted request never waits for either. Over it: 503.
+  (:func:`request_capacity`), so an admitted request never waits for either. A request that finds
+  no place waits for one, first come first served, at most ``queue_wait_s`` and behind at most
+  ``max_queued`` others; otherwise it gets 503 at once.
 * **streams** (Server-Sent Events, a ``GET`` whose path ends in ``/events``): at most ``max_streams``
   open at once in the service and ``max_streams_per_key`` per API key. A stream holds its
   in-flight place only until its answer starts; after that it costs one task and a share of the
@@ -20,10 +22,13 @@ key is not rate-limited (it gets its 401 at once, which costs nothing).
 
 from __future__ import annotations
 
+import asyncio
+import contextlib
 import hashlib
 import json
 import math
 import time
+from collections import deque
 from dataclasses import dataclass, field
 
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
@@ -46,6 +51,8 @@ def request_capacity(max_in_flight: int) -> int:
 @dataclass(frozen=True)
 class AdmissionLimits:
     max_in_flight: int
+    max_queued: int
+    queue_wait_s: float
     max_streams: int
     max_streams_per_key: int
     write_rate_per_s: float
@@ -87,6 +94,7 @@ class AdmissionMiddleware:
         self.limits = limits
         self.counters = counters or AdmissionCounters()
         self._buckets: dict[str, _Bucket] = {}
+        self._waiting: deque[asyncio.Future[None]] = deque()
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] != "http" or scope["path"] == HEALTH_PATH:
@@ -95,10 +103,6 @@ class AdmissionMiddleware:
         counters, limits = self.counters, self.limits
         method, path = scope["method"], scope["path"]
         key = key_identity(scope)
-        if counters.in_flight >= limits.max_in_flight:
-            counters.refused_busy += 1
-            await _refuse(send, 503, 1, "the service is busy with other requests; nothing was done. Retry in a second.")
-            return
         if key is not None and method in WRITE_METHODS:
             wait_s = self._take_write_token(key)
             if wait_s > 0:
@@ -121,21 +125,26 @@ class AdmissionMiddleware:
             counters.streams += 1
             if key is not None:
                 counters.streams_by_key[key] = counters.streams_by_key.get(key, 0) + 1
-        counters.in_flight += 1
-        admitted = True
-
-        async def send_and_release(message: Message) -> None:
-            nonlocal admitted
-            if admitted and message["type"] == "http.response.start":
-                admitted = False  # the answer has started: its place goes to the next request
-                counters.in_flight -= 1
-            await send(message)
-
         try:
-            await self.app(scope, receive, send_and_release)
+            if not await self._take_place():
+                counters.refused_busy += 1
+                await _refuse(send, 503, 1, "the service is busy with other requests; nothing was done. Retry shortly.")
+                return
+            admitted = True
+
+            async def send_and_release(message: Message) -> None:
+                nonlocal admitted
+                if admitted and message["type"] == "http.response.start":
+                    admitted = False  # the answer has started: its place goes to the next request
+                    self._give_place()
+                await send(message)
+
+            try:
+                await self.app(scope, receive, send_and_release)
+            finally:
+                if admitted:
+                    self._give_place()
         finally:
-            if admitted:
-                counters.in_flight -= 1
             if stream:
                 counters.streams -= 1
                 if key is not None:
@@ -144,6 +153,38 @@ class AdmissionMiddleware:
                         counters.streams_by_key[key] = left
                     else:
                         del counters.streams_by_key[key]
+
+    async def _take_place(self) -> bool:
+        """A place in flight: at once if one is free and nobody waits, else after waiting in line (False: none)."""
+        counters, limits = self.counters, self.limits
+        if counters.in_flight < limits.max_in_flight and not self._waiting:
+            counters.in_flight += 1
+            return True
+        if len(self._waiting) >= limits.max_queued:
+            return False
+        place: asyncio.Future[None] = asyncio.get_running_loop().create_future()
+        self._waiting.append(place)
+        try:
+            await asyncio.wait_for(place, limits.queue_wait_s)
+        except BaseException as exc:  # waited too long, or the client left while waiting
+            if place.done() and not place.cancelled():
+                self._give_place()  # it was handed a place in the same instant: pass it on
+            else:
+                with contextlib.suppress(ValueError):
+                    self._waiting.remove(place)
+            if isinstance(exc, TimeoutError):
+                return False
+            raise
+        return True  # handed over by _give_place: in_flight already counts it
+
+    def _give_place(self) -> None:
+        """Hand a finished request's place to the first in line, or free it."""
+        while self._waiting:
+            place = self._waiting.popleft()
+            if not place.done():
+                place.set_result(None)
+                return
+        self.counters.in_flight -= 1
 
     def _stream_refusal(self, key: str | None) -> tuple[int, str] | None:
         limits, counters = self.limits, self.counters

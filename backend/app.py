@@ -152,6 +152,8 @@ def create_app(
 def admission_limits(settings: Settings) -> AdmissionLimits:
     return AdmissionLimits(
         max_in_flight=settings.max_in_flight_requests,
+        max_queued=settings.max_queued_requests,
+        queue_wait_s=settings.queue_wait_s,
         max_streams=settings.max_streams,
         max_streams_per_key=settings.max_streams_per_key,
         write_rate_per_s=settings.write_rate_per_key_per_s,

@@ -46,6 +46,11 @@ class Settings(BaseSettings):
     # answer; more get 503 at once. 32 keeps two cores' worth of short queries moving (a request is ~5-50 ms)
     # and leaves anyio's default 40 threads, and as many pooled connections, to spare.
     max_in_flight_requests: int = Field(default=32, ge=1, le=512)
+    # A request finding no place waits in line up to this long, behind at most this many others, then gets 503.
+    # 1 s keeps every answer, 503s included, well inside a client's 5 s patience; 256 waiting is about what
+    # 32 places clear in that second (a short request is 5-50 ms, 2 cores).
+    queue_wait_s: float = Field(default=1.0, ge=0.0, le=30.0)
+    max_queued_requests: int = Field(default=256, ge=0, le=100_000)
     # Live event streams (SSE) open at once: in the service, and per API key (a dashboard opens one per job
     # page and one per vehicle on the vehicles page). Each costs a task; one loop polls for all of them.
     max_streams: int = Field(default=200, ge=1, le=10_000)
