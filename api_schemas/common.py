@@ -4,8 +4,11 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
-from pydantic_core import PydanticCustomError
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, GetJsonSchemaHandler
+from pydantic.json_schema import JsonSchemaValue
+from pydantic_core import CoreSchema, PydanticCustomError
+
+from api_schemas.json_schema_bounds import with_json_schema_bounds
 
 
 def _not_text_or_boolean(value: Any) -> Any:
@@ -20,14 +23,18 @@ def _not_text_or_boolean(value: Any) -> Any:
     return value
 
 
-# A number given as a number: 2 and 2.0, never "2" or true.
+# A number given as a number: 2 and 2.0, never "2" or true. It comes LAST in an Annotated alias
+# (decision #641): a before-validator runs outermost-first, so it still checks the raw input before
+# anything else, and the bounds before it sit on the number schema itself, where pydantic writes them
+# as JSON Schema (minimum, exclusiveMinimum, ...). A bound after it can only wrap it, and pydantic
+# then writes the bound's Python name (gt, ge) into the document (pydantic issue #11576).
 AsNumber = BeforeValidator(_not_text_or_boolean)
 # An integer on the wire: 2 or 2.0 (JSON Schema's integer), never "2" or true.
 WireInt = Annotated[int, AsNumber]
 # Every float on the wire is finite: a NaN or infinity in a scenario is an error, not a value.
-FiniteFloat = Annotated[float, AsNumber, Field(allow_inf_nan=False)]
-NonNegativeFloat = Annotated[float, AsNumber, Field(ge=0.0, allow_inf_nan=False)]
-PositiveFloat = Annotated[float, AsNumber, Field(gt=0.0, allow_inf_nan=False)]
+FiniteFloat = Annotated[float, Field(allow_inf_nan=False), AsNumber]
+NonNegativeFloat = Annotated[float, Field(ge=0.0, allow_inf_nan=False), AsNumber]
+PositiveFloat = Annotated[float, Field(gt=0.0, allow_inf_nan=False), AsNumber]
 # Text stored in a database column: PostgreSQL text cannot hold NUL characters.
 NO_NUL_PATTERN = r"^[^\x00]*$"
 
@@ -36,6 +43,17 @@ class StrictModel(BaseModel):
     """Refuses unknown fields, so a misspelt key is an error rather than a silent default."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
+
+    @classmethod
+    def __get_pydantic_json_schema__(cls, core_schema: CoreSchema, handler: GetJsonSchemaHandler) -> JsonSchemaValue:
+        """The model's JSON Schema, with every bound under its JSON Schema name (decision #641).
+
+        A bound a field adds to a nullable or union number (``WireInt | None = Field(None, ge=1)``)
+        lands beside AsNumber, not on the number schema, and pydantic writes it as ``ge``.
+        """
+        json_schema = handler(core_schema)
+        with_json_schema_bounds(handler.resolve_ref_schema(json_schema))
+        return json_schema
 
 
 # A bound is [low, high]; null for either end means unbounded on that side.

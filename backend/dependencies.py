@@ -5,13 +5,14 @@ from __future__ import annotations
 from collections.abc import Iterator
 from typing import Annotated
 
-from fastapi import Depends, Path, Query, Request
+from fastapi import Depends, Path, Request
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from sqlalchemy.orm import Session
 
 from backend.auth import Caller, caller_for_key
 from backend.errors import ServiceError
 from backend.jobs.runner import JobRunner
+from backend.optional_fields import optional_query
 from backend.settings import Settings
 
 
@@ -59,4 +60,4 @@ def require_write(caller: Caller) -> None:
 # row; refusing it here (422) keeps it from the database driver, which raises on it (a 500).
 MAX_ROW_ID = 2**31 - 1
 RowId = Annotated[int, Path(ge=1, le=MAX_ROW_ID)]
-RowIdQuery = Annotated[int | None, Query(ge=1, le=MAX_ROW_ID)]
+RowIdQuery = Annotated[int | None, optional_query(ge=1, le=MAX_ROW_ID)]

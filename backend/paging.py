@@ -16,6 +16,7 @@ from sqlalchemy.orm import InstrumentedAttribute, Session
 
 from backend.dependencies import MAX_ROW_ID
 from backend.errors import COMMON_ERRORS
+from backend.optional_fields import optional_query
 
 # 50 a page: a dashboard screen of jobs or files; 500 at most keeps one answer under a few MB.
 DEFAULT_PAGE_LIMIT = 50
@@ -51,7 +52,8 @@ def page_request(
         int, Query(ge=1, le=MAX_PAGE_LIMIT, description=f"items per page (default {DEFAULT_PAGE_LIMIT})")
     ] = DEFAULT_PAGE_LIMIT,
     after_id: Annotated[
-        int | None, Query(ge=0, le=MAX_ROW_ID, description="the last id of the previous page (its `next` link)")
+        int | None,
+        optional_query(ge=0, le=MAX_ROW_ID, description="the last id of the previous page (its `next` link)"),
     ] = None,
 ) -> PageRequest:
     return PageRequest(limit, after_id, request, response)

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from fastapi import APIRouter, File, Form, Query, Response, UploadFile, status
+from fastapi import APIRouter, File, Query, Response, UploadFile, status
 from fastapi.responses import JSONResponse
 
 from api_schemas.site_resource import SiteFilePublic
@@ -19,6 +19,7 @@ from backend.dependencies import CallerDep, RowId, SessionDep, SettingsDep, requ
 from backend.downloads import content_disposition
 from backend.errors import COMMON_ERRORS, ServiceError
 from backend.file_store import FileStore
+from backend.optional_fields import optional_form
 from backend.routes.site_files import CRS_DESCRIPTION, UPLOAD_ERRORS, _read, _store, file_public
 from backend.site_surfaces import latest_file, latest_inputs, load_surface, projected_epsg
 from worksite_engine import api
@@ -40,13 +41,17 @@ def upload_design(
     caller: CallerDep,
     settings: SettingsDep,
     file: Annotated[UploadFile, File(description="the design (target) surface, in a format the terrain upload takes")],
-    surface_name: Annotated[str | None, Form(description="LandXML: the surface to use when there are several")] = None,
-    cell_size_m: Annotated[float | None, Form(gt=0, allow_inf_nan=False, description="height grids: cell size")] = None,
-    nodata: Annotated[float | None, Form(allow_inf_nan=False, description="grids: the no-data value")] = None,
-    linear_unit: Annotated[
-        str | None, Form(description="where the file does not say: meter, foot, USSurveyFoot")
+    surface_name: Annotated[
+        str | None, optional_form(description="LandXML: the surface to use when there are several")
     ] = None,
-    crs: Annotated[str | None, Form(description=CRS_DESCRIPTION)] = None,
+    cell_size_m: Annotated[
+        float | None, optional_form(gt=0, allow_inf_nan=False, description="height grids: cell size")
+    ] = None,
+    nodata: Annotated[float | None, optional_form(allow_inf_nan=False, description="grids: the no-data value")] = None,
+    linear_unit: Annotated[
+        str | None, optional_form(description="where the file does not say: meter, foot, USSurveyFoot")
+    ] = None,
+    crs: Annotated[str | None, optional_form(description=CRS_DESCRIPTION)] = None,
 ) -> SiteFilePublic:
     site = visible_site(session, caller, site_id)
     require_write(caller)

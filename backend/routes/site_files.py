@@ -12,7 +12,7 @@ import hashlib
 import json
 from typing import Annotated, Any
 
-from fastapi import APIRouter, File, Form, UploadFile, status
+from fastapi import APIRouter, File, UploadFile, status
 from fastapi.responses import FileResponse
 from sqlalchemy import select
 from sqlalchemy.orm import Session
@@ -23,6 +23,7 @@ from backend.dependencies import CallerDep, RowId, SessionDep, SettingsDep, requ
 from backend.downloads import content_disposition
 from backend.errors import COMMON_ERRORS, WRITE_ERRORS, ServiceError, not_found
 from backend.file_store import FileStore
+from backend.optional_fields import optional_form
 from backend.orm import SiteFile
 from backend.paging import LIST_RESPONSES, PageDep, paged
 from worksite_engine import api
@@ -109,14 +110,20 @@ def upload_terrain(
     caller: CallerDep,
     settings: SettingsDep,
     file: Annotated[UploadFile, File(description="STL/OBJ/PLY/GLB mesh, LandXML, .asc, GeoTIFF, or .csv/.npy grid")],
-    surface_name: Annotated[str | None, Form(description="LandXML: the surface to use when there are several")] = None,
-    cell_size_m: Annotated[float | None, Form(gt=0, allow_inf_nan=False, description="height grids: cell size")] = None,
-    nodata: Annotated[float | None, Form(allow_inf_nan=False, description="grids: the no-data value")] = None,
-    linear_unit: Annotated[
-        str | None, Form(description="where the file does not say: meter, foot, USSurveyFoot")
+    surface_name: Annotated[
+        str | None, optional_form(description="LandXML: the surface to use when there are several")
     ] = None,
-    datum_m: Annotated[float | None, Form(allow_inf_nan=False, description="volume datum (default: lowest)")] = None,
-    crs: Annotated[str | None, Form(description=CRS_DESCRIPTION)] = None,
+    cell_size_m: Annotated[
+        float | None, optional_form(gt=0, allow_inf_nan=False, description="height grids: cell size")
+    ] = None,
+    nodata: Annotated[float | None, optional_form(allow_inf_nan=False, description="grids: the no-data value")] = None,
+    linear_unit: Annotated[
+        str | None, optional_form(description="where the file does not say: meter, foot, USSurveyFoot")
+    ] = None,
+    datum_m: Annotated[
+        float | None, optional_form(allow_inf_nan=False, description="volume datum (default: lowest)")
+    ] = None,
+    crs: Annotated[str | None, optional_form(description=CRS_DESCRIPTION)] = None,
 ) -> SiteFilePublic:
     site = visible_site(session, caller, site_id)
     require_write(caller)
@@ -156,16 +163,19 @@ def upload_material_map(
     caller: CallerDep,
     settings: SettingsDep,
     file: Annotated[UploadFile, File(description="a soil-class grid (.csv/.npy) or GeoJSON polygons")],
-    cell_size_m: Annotated[float | None, Form(gt=0, allow_inf_nan=False, description="grids: cell size")] = None,
-    origin_x_m: Annotated[float | None, Form(allow_inf_nan=False, description="grids: lower-left x")] = None,
-    origin_y_m: Annotated[float | None, Form(allow_inf_nan=False, description="grids: lower-left y")] = None,
+    cell_size_m: Annotated[
+        float | None, optional_form(gt=0, allow_inf_nan=False, description="grids: cell size")
+    ] = None,
+    origin_x_m: Annotated[float | None, optional_form(allow_inf_nan=False, description="grids: lower-left x")] = None,
+    origin_y_m: Annotated[float | None, optional_form(allow_inf_nan=False, description="grids: lower-left y")] = None,
     class_property: Annotated[
-        str | None, Form(description="GeoJSON: the property naming the soil class (default soil_class)")
+        str | None, optional_form(description="GeoJSON: the property naming the soil class (default soil_class)")
     ] = None,
     class_mapping: Annotated[
-        str | None, Form(description='GeoJSON: JSON object from file values to soil classes, e.g. {"t": "silty_sand"}')
+        str | None,
+        optional_form(description='GeoJSON: JSON object from file values to soil classes, e.g. {"t": "silty_sand"}'),
     ] = None,
-    crs: Annotated[str | None, Form(description=CRS_DESCRIPTION)] = None,
+    crs: Annotated[str | None, optional_form(description=CRS_DESCRIPTION)] = None,
 ) -> SiteFilePublic:
     site = visible_site(session, caller, site_id)
     require_write(caller)

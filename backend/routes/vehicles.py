@@ -8,7 +8,7 @@ import secrets
 from collections.abc import AsyncIterator
 from typing import Annotated
 
-from fastapi import APIRouter, Query, Request, Response, status
+from fastapi import APIRouter, Request, Response, status
 from fastapi.responses import StreamingResponse
 from sqlalchemy import select
 from starlette.concurrency import run_in_threadpool
@@ -17,6 +17,7 @@ from api_schemas.can_bridge import VehicleCreate, VehicleCreated, VehiclePublic,
 from backend.access import visible_rows, visible_site, visible_vehicle
 from backend.dependencies import CallerDep, RowId, RowIdQuery, SessionDep, require_write
 from backend.errors import COMMON_ERRORS, WRITE_ERRORS, ServiceError
+from backend.optional_fields import optional_query
 from backend.paging import LIST_RESPONSES, PageDep, paged
 from backend.routes.jobs import _event_schema as event_schema  # one SSE schema helper, the jobs router's
 from backend.vehicle_orm import Vehicle
@@ -131,7 +132,7 @@ def stream_vehicle_telemetry(
     request: Request,
     session: SessionDep,
     caller: CallerDep,
-    max_events: Annotated[int | None, Query(ge=1, le=100_000, description="close after this many")] = None,
+    max_events: Annotated[int | None, optional_query(ge=1, le=100_000, description="close after this many")] = None,
 ) -> StreamingResponse:
     visible_vehicle(session, caller, vehicle_id)  # 404 before the stream starts
     session.close()
