@@ -9,7 +9,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Literal
 
-from pydantic import Field, ValidationError, model_validator
+from pydantic import ConfigDict, Field, ValidationError, model_validator
+from pydantic.json_schema import JsonDict
 
 from api_schemas.common import NO_NUL_PATTERN, FiniteFloat, NonNegativeFloat, PositiveFloat, StrictModel, WireInt
 from api_schemas.scenario import ScenarioFileError, describe_validation_error, read_json_file
@@ -33,9 +34,23 @@ class FacePlacement(StrictModel):
     region_id: str | None = None
 
 
+# The kind rule of _kind_fields below, as JSON Schema (if/then), so the OpenAPI document states it (decision #643).
+NOT_NULL: JsonDict = {"not": {"type": "null"}}
+DUMP_KIND_RULES: JsonDict = {
+    "allOf": [
+        {
+            "if": {"properties": {"kind": {"const": kind}}, "required": ["kind"]},
+            "then": {"required": list(needed), "properties": dict.fromkeys(needed, NOT_NULL)},
+        }
+        for kind, needed in (("truck", ("truck_count", "haul_rate_t_per_h")), ("fill", ("capacity_bank_m3",)))
+    ]
+}
+
+
 class DumpPointSpec(StrictModel):
     """Where loaders dump: a truck stand or a fill zone. The pose is the loader's as it dumps."""
 
+    model_config = ConfigDict(json_schema_extra=DUMP_KIND_RULES)
     dump_id: str = ID_FIELD
     kind: Literal["truck", "fill"]
     x_m: FiniteFloat

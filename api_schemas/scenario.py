@@ -19,6 +19,7 @@ from api_schemas.common import (
     FiniteFloat,
     GearSelection,
     NonNegativeFloat,
+    PositiveFloat,
     Solver,
     StrictModel,
     WireInt,
@@ -84,7 +85,8 @@ class TransportBounds(StrictModel):
     lift_cylinder_accel_m_s2: Bound = (-5.0, 5.0)
     brake_torque_n_m: Bound | None = None
     # Not in the report: keeps each stage's free duration finite, so an unreachable pose fails.
-    stage_duration_s: Bound = (0.5, 30.0)
+    # Positive and finite at both ends, as the schema says (the check below remains for its sentence).
+    stage_duration_s: tuple[PositiveFloat, FiniteFloat] = (0.5, 30.0)
 
     @model_validator(mode="after")
     def _ordered(self) -> TransportBounds:

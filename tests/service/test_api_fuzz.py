@@ -50,6 +50,7 @@ import pytest
 import schemathesis
 from fastapi.testclient import TestClient
 from hypothesis import HealthCheck, settings
+from schemathesis.core.transport import expand_status_codes
 from schemathesis.python.asgi import ASGIClient
 
 from backend.app import create_app
@@ -68,17 +69,36 @@ MAX_EXAMPLES = 30
 # The INTEGER id columns hold 1..2**31-1 in PostgreSQL (and up to 2**63-1 in SQLite).
 MAX_ROW_ID = 2**31 - 1
 BEYOND_INT64 = 2**63
-SEMANTICALLY_CHECKED_OPERATIONS = (
-    "create_site",
-    "create_scenario",
-    "create_plan",
-    "upload_terrain",
-    "upload_material_map",
-    "upload_design",
-    "create_vehicle",  # its machine must be one of GET /machines
-)
-# Schemathesis' default for positive_data_acceptance, and 422 (a 5xx still fails not_a_server_error).
-VALID_OR_REFUSED_WITH_A_SENTENCE = ["2xx", "3xx", "401", "403", "404", "409", "422", "429", "5xx"]
+# The 422s a schema-valid request may still get, by operation: the answer's ``field`` and the rule behind it,
+# each one JSON Schema cannot state (docs/model-decisions.md #644). Schema-level refusals name their place
+# in the request (``body.x``, ``query.x``): a schema-valid request never gets one, so none is listed. Any
+# other 422 to a schema-valid request fails, as do 400, 415 and 5xx (positive_data_acceptance's rule).
+UPLOAD_RULES = {
+    None: "the bytes parse as the format the name says (the answer names the file's line)",
+    "file": "the bytes describe a surface or map the planner can use",
+    "filename": "the name's extension, sent in Content-Disposition, is a format the service reads",
+    "crs": "the CRS is one PROJ's database knows",
+    **dict.fromkeys(
+        ("surface_name", "cell_size_m", "nodata", "linear_unit", "datum_m", "origin_x_m", "origin_y_m"),
+        "the option is one the file's format takes (the format is read from the bytes)",
+    ),
+    "class_property": "the GeoJSON features carry the named property",
+    "class_mapping": "the text is a JSON object naming soil classes the planner knows",
+}
+INEXPRESSIBLE_RULES: dict[str, dict[str | None, str]] = {
+    "create_site": {"crs": "the CRS is one PROJ's database knows"},
+    "create_scenario": {
+        "body.transport.bounds": "each bound's low is at most its high (two values compared)",
+        None: "the poses fit the machine's geometry: a lift cylinder within its stroke, ...",
+        "machine": "the machine is one GET /machines lists (the installed vehicle/models files)",
+    },
+    "create_vehicle": {"machine": "the machine is one GET /machines lists (the installed vehicle/models files)"},
+    "upload_terrain": UPLOAD_RULES,
+    "upload_material_map": UPLOAD_RULES,
+    "upload_design": UPLOAD_RULES,
+}
+# Schemathesis' default for positive_data_acceptance (a 5xx still fails not_a_server_error).
+VALID_STATUSES = expand_status_codes(["2xx", "3xx", "401", "403", "404", "409", "429", "5xx"])
 SCHEMATHESIS_CONFIG: dict[str, Any] = {
     "seed": 20250101,
     # Every check Schemathesis has (the CLI's ``--checks all``), among them allow_header_conformance and
@@ -89,16 +109,11 @@ SCHEMATHESIS_CONFIG: dict[str, Any] = {
     "operations": [
         # The stream ends only when its job does (or after 10 minutes): read the first event, then hang up.
         {"include-operation-id": "stream_job_events", "max-stream-events": 1, "request-timeout": 5},
-        # Their bodies are checked beyond what JSON Schema says: an upload's bytes must parse as its format,
-        # a CRS must be in PROJ's database, a pile's parameters must fit its shape, a fill zone needs a
-        # capacity. A schema-valid body may so still be a documented 422 with the sentence why, which
-        # positive_data_acceptance is told; a 400, 415 or 5xx for one still fails it.
+        # Their bodies are checked beyond what JSON Schema can say (INEXPRESSIBLE_RULES): for them
+        # valid_data_accepted_but_for_inexpressible_rules below takes positive_data_acceptance's place.
         *(
-            {
-                "include-operation-id": operation_id,
-                "checks": {"positive_data_acceptance": {"expected-statuses": VALID_OR_REFUSED_WITH_A_SENTENCE}},
-            }
-            for operation_id in SEMANTICALLY_CHECKED_OPERATIONS
+            {"include-operation-id": operation_id, "checks": {"positive_data_acceptance": {"enabled": False}}}
+            for operation_id in INEXPRESSIBLE_RULES
         ),
         # A vehicle's stream runs until it is closed: read its first event (waiting or telemetry), then hang up.
         {"include-operation-id": "stream_vehicle_telemetry", "max-stream-events": 1, "request-timeout": 5},
@@ -293,9 +308,30 @@ def _keep_ids_within_64_bits(case: schemathesis.Case) -> None:
                     container[name] = _sqlite_sized(value)
 
 
+def valid_data_accepted_but_for_inexpressible_rules(ctx: Any, response: Any, case: schemathesis.Case) -> None:
+    """positive_data_acceptance, where a 422 is allowed only for a rule of INEXPRESSIBLE_RULES (by its field)."""
+    rules = INEXPRESSIBLE_RULES.get(case.operation.definition.raw["operationId"])
+    if rules is None or case.meta is None or not case.meta.generation.mode.is_positive:
+        return
+    if response.status_code == 422:
+        field = response.json().get("field")
+        assert field in rules, (
+            f"schema-valid request refused for {field!r}, a rule the schema could state: {response.text}"
+        )
+    else:
+        assert response.status_code in VALID_STATUSES, (
+            f"schema-valid request refused: {response.status_code} {response.text}"
+        )
+
+
 def _call_and_validate(case: schemathesis.Case, target: FuzzTarget) -> None:
     _keep_ids_within_64_bits(case)
-    case.call_and_validate(base_url=BASE_URL, session=target.session, headers=target.headers)
+    case.call_and_validate(
+        base_url=BASE_URL,
+        session=target.session,
+        headers=target.headers,
+        additional_checks=[valid_data_accepted_but_for_inexpressible_rules],
+    )
 
 
 @FUZZ_SETTINGS
