@@ -664,12 +664,12 @@ export interface components {
              * Cell Size M
              * @description height grids: cell size
              */
-            cell_size_m?: number | null;
+            cell_size_m?: number;
             /**
              * Crs
              * @description where the file declares no CRS: its CRS (EPSG:32632, ...), or 'site' if it is in site coordinates; it is transformed into the site's CRS
              */
-            crs?: string | null;
+            crs?: string;
             /**
              * File
              * Format: binary
@@ -680,17 +680,17 @@ export interface components {
              * Linear Unit
              * @description where the file does not say: meter, foot, USSurveyFoot
              */
-            linear_unit?: string | null;
+            linear_unit?: string;
             /**
              * Nodata
              * @description grids: the no-data value
              */
-            nodata?: number | null;
+            nodata?: number;
             /**
              * Surface Name
              * @description LandXML: the surface to use when there are several
              */
-            surface_name?: string | null;
+            surface_name?: string;
         };
         /** Body_upload_material_map */
         Body_upload_material_map: {
@@ -698,22 +698,22 @@ export interface components {
              * Cell Size M
              * @description grids: cell size
              */
-            cell_size_m?: number | null;
+            cell_size_m?: number;
             /**
              * Class Mapping
              * @description GeoJSON: JSON object from file values to soil classes, e.g. {"t": "silty_sand"}
              */
-            class_mapping?: string | null;
+            class_mapping?: string;
             /**
              * Class Property
              * @description GeoJSON: the property naming the soil class (default soil_class)
              */
-            class_property?: string | null;
+            class_property?: string;
             /**
              * Crs
              * @description where the file declares no CRS: its CRS (EPSG:32632, ...), or 'site' if it is in site coordinates; it is transformed into the site's CRS
              */
-            crs?: string | null;
+            crs?: string;
             /**
              * File
              * Format: binary
@@ -724,12 +724,12 @@ export interface components {
              * Origin X M
              * @description grids: lower-left x
              */
-            origin_x_m?: number | null;
+            origin_x_m?: number;
             /**
              * Origin Y M
              * @description grids: lower-left y
              */
-            origin_y_m?: number | null;
+            origin_y_m?: number;
         };
         /** Body_upload_terrain */
         Body_upload_terrain: {
@@ -737,17 +737,17 @@ export interface components {
              * Cell Size M
              * @description height grids: cell size
              */
-            cell_size_m?: number | null;
+            cell_size_m?: number;
             /**
              * Crs
              * @description where the file declares no CRS: its CRS (EPSG:32632, ...), or 'site' if it is in site coordinates; it is transformed into the site's CRS
              */
-            crs?: string | null;
+            crs?: string;
             /**
              * Datum M
              * @description volume datum (default: lowest)
              */
-            datum_m?: number | null;
+            datum_m?: number;
             /**
              * File
              * Format: binary
@@ -758,17 +758,17 @@ export interface components {
              * Linear Unit
              * @description where the file does not say: meter, foot, USSurveyFoot
              */
-            linear_unit?: string | null;
+            linear_unit?: string;
             /**
              * Nodata
              * @description grids: the no-data value
              */
-            nodata?: number | null;
+            nodata?: number;
             /**
              * Surface Name
              * @description LandXML: the surface to use when there are several
              */
-            surface_name?: string | null;
+            surface_name?: string;
         };
         /** CallerPublic */
         CallerPublic: {
@@ -1117,7 +1117,7 @@ export interface components {
             x_m: number;
             /** Y M */
             y_m: number;
-        };
+        } & (unknown & unknown);
         /**
          * DumpPose
          * @description Where the loader dumps into the truck; the cycle starts and ends here.
@@ -2094,8 +2094,8 @@ export interface components {
              *     ]
              */
             stage_duration_s?: [
-                number | null,
-                number | null
+                number,
+                number
             ];
             /** Steering Rad */
             steering_rad?: [
@@ -2542,11 +2542,11 @@ export interface operations {
     list_jobs: {
         parameters: {
             query?: {
-                site_id?: number | null;
+                site_id?: number;
                 /** @description items per page (default 50) */
                 limit?: number;
                 /** @description the last id of the previous page (its `next` link) */
-                after_id?: number | null;
+                after_id?: number;
             };
             header?: never;
             path?: never;
@@ -2945,7 +2945,7 @@ export interface operations {
                 /** @description items per page (default 50) */
                 limit?: number;
                 /** @description the last id of the previous page (its `next` link) */
-                after_id?: number | null;
+                after_id?: number;
             };
             header?: never;
             path: {
@@ -3858,7 +3858,7 @@ export interface operations {
                 /** @description items per page (default 50) */
                 limit?: number;
                 /** @description the last id of the previous page (its `next` link) */
-                after_id?: number | null;
+                after_id?: number;
             };
             header?: never;
             path?: never;
@@ -4222,7 +4222,7 @@ export interface operations {
                 /** @description items per page (default 50) */
                 limit?: number;
                 /** @description the last id of the previous page (its `next` link) */
-                after_id?: number | null;
+                after_id?: number;
             };
             header?: never;
             path: {
@@ -4492,7 +4492,7 @@ export interface operations {
                 /** @description items per page (default 50) */
                 limit?: number;
                 /** @description the last id of the previous page (its `next` link) */
-                after_id?: number | null;
+                after_id?: number;
             };
             header?: never;
             path: {
@@ -4709,7 +4709,7 @@ export interface operations {
                 /** @description items per page (default 50) */
                 limit?: number;
                 /** @description the last id of the previous page (its `next` link) */
-                after_id?: number | null;
+                after_id?: number;
             };
             header?: never;
             path: {
@@ -4938,11 +4938,11 @@ export interface operations {
     list_vehicles: {
         parameters: {
             query?: {
-                site_id?: number | null;
+                site_id?: number;
                 /** @description items per page (default 50) */
                 limit?: number;
                 /** @description the last id of the previous page (its `next` link) */
-                after_id?: number | null;
+                after_id?: number;
             };
             header?: never;
             path?: never;
@@ -5204,7 +5204,7 @@ export interface operations {
         parameters: {
             query?: {
                 /** @description close after this many */
-                max_events?: number | null;
+                max_events?: number;
             };
             header?: never;
             path: {
