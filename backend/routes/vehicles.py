@@ -9,7 +9,7 @@ from collections.abc import AsyncIterator, Collection
 from contextlib import aclosing
 from typing import Annotated
 
-from fastapi import APIRouter, Query, Request, Response, status
+from fastapi import APIRouter, Request, Response, status
 from fastapi.responses import StreamingResponse
 from sqlalchemy import select
 from sqlalchemy.orm import Session
@@ -19,6 +19,7 @@ from backend.access import visible_rows, visible_site, visible_vehicle
 from backend.dependencies import CallerDep, RowId, RowIdQuery, SessionDep, require_write
 from backend.errors import COMMON_ERRORS, STREAM_ERRORS, WRITE_ERRORS, ServiceError
 from backend.event_streams import STREAM_MAX_S, StreamHub, event_schema, sse
+from backend.optional_fields import optional_query
 from backend.paging import LIST_RESPONSES, PageDep, paged
 from backend.vehicle_orm import Vehicle
 from worksite_engine.api import machines
@@ -130,7 +131,7 @@ def stream_vehicle_telemetry(
     request: Request,
     session: SessionDep,
     caller: CallerDep,
-    max_events: Annotated[int | None, Query(ge=1, le=100_000, description="close after this many")] = None,
+    max_events: Annotated[int | None, optional_query(ge=1, le=100_000, description="close after this many")] = None,
 ) -> StreamingResponse:
     visible_vehicle(session, caller, vehicle_id)  # 404 before the stream starts
     session.close()  # the stream loop reads the vehicle with a session of its own
