@@ -18,6 +18,7 @@ from __future__ import annotations
 import logging
 import multiprocessing
 import os
+import signal
 from multiprocessing.connection import Connection
 from multiprocessing.process import BaseProcess
 from pathlib import Path
@@ -53,6 +54,10 @@ def serve_jobs(
     upload_dir: Path | None = None,
 ) -> None:
     """Entry point of a warm worker process: run the leases the pool sends, until told to stop or orphaned."""
+    # Ctrl-C in a terminal reaches the whole process group: the server stops its workers itself (a busy
+    # one is terminated and its job recovered at the next start), so a worker ignores it instead of
+    # printing a KeyboardInterrupt traceback from wherever it was.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     die_with_parent(parent_pid)
     if warm:
         warm_up()
