@@ -4,7 +4,12 @@ import { expect, type Page, test as base } from "@playwright/test";
 import { mkdirSync } from "node:fs";
 import { join, resolve } from "node:path";
 
-export const SCREENSHOTS = resolve(import.meta.dirname, "..", "..", "docs", "screenshots");
+// Screenshots go to frontend/test-results/screenshots (ignored by git), so a test run changes no tracked
+// file; E2E_SCREENSHOTS=docs refreshes the documentation's own copies in docs/screenshots.
+export const SCREENSHOTS =
+  process.env.E2E_SCREENSHOTS === "docs"
+    ? resolve(import.meta.dirname, "..", "..", "docs", "screenshots")
+    : resolve(import.meta.dirname, "..", "test-results", "screenshots");
 export const TERRAIN = resolve(import.meta.dirname, "..", "..", "tests", "data", "terrain");
 
 export function service() {
