@@ -52,6 +52,13 @@ class Settings(BaseSettings):
     can_setpoint_rate_hz: int = Field(default=10, ge=1, le=100)  # the vehicles' setpoint rate (issue 17)
     # Empty: no log. Otherwise a candump .log of every frame the gateway sends and receives.
     can_log_path: Path | None = None
+    # The site whose CAN bus ``worksite gateway`` serves: addresses are unique per site, not across sites
+    # (decision #670). Empty: every site's vehicles, as one bus, which holds only while no two sites share
+    # an address; a shared address's telemetry and deliveries are then refused with the reason.
+    can_site_id: int | None = Field(default=None, ge=1, le=2**31 - 1)
+    # How long an Idempotency-Key is remembered (decision #663): a day covers any client's retries,
+    # as Stripe's 24 h does, and bounds the table.
+    idempotency_retention_s: float = Field(default=86_400.0, ge=1.0, le=30 * 86_400.0)
 
     @field_validator("database_url")
     @classmethod

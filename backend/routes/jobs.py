@@ -13,8 +13,24 @@ from starlette.concurrency import run_in_threadpool
 
 from api_schemas.job_resource import FINISHED_STATUSES, JobCreate, JobPublic, JobsPublic
 from backend.access import visible_job, visible_scenario, visible_site
-from backend.dependencies import CallerDep, RowId, RowIdQuery, RunnerDep, SessionDep, require_write
+from backend.dependencies import (
+    CallerDep,
+    RowId,
+    RowIdQuery,
+    RunnerDep,
+    SessionDep,
+    SettingsDep,
+    require_write,
+)
 from backend.errors import COMMON_ERRORS, WRITE_ERRORS
+from backend.idempotency import (
+    ACCEPTED_HEADERS,
+    OPENAPI_EXTRA,
+    REPLAYED_HEADER,
+    SUBMISSION_ERRORS,
+    IdempotencyKeyDep,
+    submission,
+)
 from backend.orm import Job
 from backend.paging import LIST_RESPONSES, PageDep, paged
 
@@ -75,17 +91,32 @@ def job_public(job: Job) -> JobPublic:
     response_model=JobPublic,
     status_code=status.HTTP_202_ACCEPTED,
     operation_id="create_job",
-    responses=WRITE_ERRORS,
+    responses={**SUBMISSION_ERRORS, 202: {"description": "the job, queued", "headers": ACCEPTED_HEADERS}},
+    openapi_extra=OPENAPI_EXTRA,
 )
 def create_job(
-    body: JobCreate, response: Response, session: SessionDep, caller: CallerDep, runner: RunnerDep
+    body: JobCreate,
+    response: Response,
+    session: SessionDep,
+    caller: CallerDep,
+    settings: SettingsDep,
+    runner: RunnerDep,
+    key: IdempotencyKeyDep,
 ) -> JobPublic:
     scenario = visible_scenario(session, caller, body.scenario_id)
     require_write(caller)
-    job = Job(site_id=scenario.site_id, scenario_id=scenario.id)
-    session.add(job)
-    session.commit()
-    runner.notify()
+
+    def make() -> Job:
+        job = Job(site_id=scenario.site_id, scenario_id=scenario.id)
+        session.add(job)
+        return job
+
+    once = submission(caller, key, "POST /api/v1/jobs", body, settings.idempotency_retention_s)
+    job, replayed = once.submit(session, make)
+    if replayed:
+        response.headers[REPLAYED_HEADER] = "true"
+    else:
+        runner.notify()
     response.headers["Location"] = f"/api/v1/jobs/{job.id}"
     return job_public(job)
 

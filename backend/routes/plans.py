@@ -23,7 +23,15 @@ from backend.access import visible_site
 from backend.auth import Caller
 from backend.dependencies import CallerDep, RowId, RunnerDep, SessionDep, SettingsDep, require_write
 from backend.downloads import content_disposition
-from backend.errors import COMMON_ERRORS, WRITE_ERRORS, ServiceError, not_found
+from backend.errors import COMMON_ERRORS, ServiceError, not_found
+from backend.idempotency import (
+    ACCEPTED_HEADERS,
+    OPENAPI_EXTRA,
+    REPLAYED_HEADER,
+    SUBMISSION_ERRORS,
+    IdempotencyKeyDep,
+    submission,
+)
 from backend.orm import CycleCostRow, Job, Plan, Site
 from backend.paging import LIST_RESPONSES, PageDep, paged
 from backend.routes.results import download_slug
@@ -83,7 +91,12 @@ def plan_public(session: Session, plan: Plan) -> PlanPublic:
     response_model=PlanPublic,
     status_code=status.HTTP_202_ACCEPTED,
     operation_id="create_plan",
-    responses={**WRITE_ERRORS, 409: {"description": "the site has no terrain or no design yet"}},
+    responses={
+        **SUBMISSION_ERRORS,
+        202: {"description": "the plan, its job queued", "headers": ACCEPTED_HEADERS},
+        409: {"description": "the site has no terrain or no design yet"},
+    },
+    openapi_extra=OPENAPI_EXTRA,
 )
 def create_plan(
     site_id: RowId,
@@ -93,24 +106,36 @@ def create_plan(
     caller: CallerDep,
     settings: SettingsDep,
     runner: RunnerDep,
+    key: IdempotencyKeyDep,
 ) -> PlanPublic:
     site = visible_site(session, caller, site_id)
     require_write(caller)
-    inputs = latest_inputs(session, settings.upload_dir, site, "before asking for a plan")
-    api.check_plan_request(body, inputs.terrain, inputs.design, inputs.materials)
-    plan = Plan(
-        site_id=site.id,
-        name=body.name,
-        request=body.model_dump(mode="json"),
-        terrain_file_id=inputs.terrain_row.id,
-        design_file_id=inputs.design_row.id,
-        material_file_id=inputs.material_row.id if inputs.material_row is not None else None,
-    )
-    session.add(plan)
-    session.flush()
-    session.add(Job(site_id=site.id, scenario_id=None, plan_id=plan.id))
-    session.commit()
-    runner.notify()
+
+    def make() -> Job:
+        inputs = latest_inputs(session, settings.upload_dir, site, "before asking for a plan")
+        api.check_plan_request(body, inputs.terrain, inputs.design, inputs.materials)
+        plan = Plan(
+            site_id=site.id,
+            name=body.name,
+            request=body.model_dump(mode="json"),
+            terrain_file_id=inputs.terrain_row.id,
+            design_file_id=inputs.design_row.id,
+            material_file_id=inputs.material_row.id if inputs.material_row is not None else None,
+        )
+        session.add(plan)
+        session.flush()
+        job = Job(site_id=site.id, scenario_id=None, plan_id=plan.id)
+        session.add(job)
+        return job
+
+    once = submission(caller, key, f"POST /api/v1/sites/{site.id}/plans", body, settings.idempotency_retention_s)
+    job, replayed = once.submit(session, make)
+    if replayed:
+        response.headers[REPLAYED_HEADER] = "true"
+    else:
+        runner.notify()
+    plan = session.get(Plan, job.plan_id)
+    assert plan is not None  # a plan job's plan cascades with it
     response.headers["Location"] = f"/api/v1/plans/{plan.id}"
     return plan_public(session, plan)
 
