@@ -4,22 +4,30 @@ It takes deliveries from the database (oldest first; one found ``sending`` is a 
 gateway left, and is resumed: same plan id, sequence and payload, so the vehicle answers with its own
 progress), sends them over the bus named by the settings, writes progress and the outcome to the
 delivery row, and writes each vehicle's latest telemetry to its row at most every 0.5 s.
+
+A CAN address names a node on one bus, and each site has its own bus, so two sites may use the same
+address (decision #669). A gateway is told which site's bus it serves (``WORKSITE_CAN_SITE_ID``):
+it sends that site's deliveries and writes telemetry to that site's vehicle at the frame's address.
+Without it, the gateway serves every site's vehicles as one bus, which is sound only while no two
+of them share an address: telemetry from a shared address is written to no vehicle, and a delivery
+to one fails with the reason (decision #670).
 """
 
 from __future__ import annotations
 
 import logging
 import signal
+import sys
 import threading
 import time
 from datetime import datetime
 from pathlib import Path
 
-from sqlalchemy import select
+from sqlalchemy import Select, select
 from sqlalchemy.orm import Session, sessionmaker
 
 from backend.database import make_engine, migrate, session_factory
-from backend.orm import utc_now
+from backend.orm import Site, utc_now
 from backend.settings import Settings
 from backend.vehicle_orm import Delivery, Vehicle
 from worksite_engine.bridge import codec
@@ -31,6 +39,7 @@ from worksite_engine.bridge.frames import CanFrame
 from worksite_engine.bridge.manifest import build_manifest
 from worksite_engine.bridge.telemetry import TelemetryAssembler
 from worksite_engine.bridge.transfer_sender import PlanSender
+from worksite_engine.cli import EXIT_BAD_INPUT
 
 log = logging.getLogger("worksite.gateway")
 TELEMETRY_WRITE_S = 0.5  # the vehicles send at 10 Hz; the page needs a few updates a second, the database less
@@ -39,11 +48,21 @@ IDLE_POLL_S = 0.2  # how long the gateway listens between looks for new deliveri
 MAX_DELIVERY_ATTEMPTS = 5
 
 
+def shared_address_reason(address: int) -> str:
+    return (
+        f"CAN address 0x{address:02X} is used by vehicles of more than one site, and this gateway serves every "
+        "site as one bus: run one gateway per site's bus, with WORKSITE_CAN_SITE_ID"
+    )
+
+
 class Gateway:
-    def __init__(self, sessions: sessionmaker[Session], link: CanLink, gateway_address: int):
+    def __init__(
+        self, sessions: sessionmaker[Session], link: CanLink, gateway_address: int, site_id: int | None = None
+    ):
         self.sessions = sessions
         self.link = link
         self.address = gateway_address
+        self.site_id = site_id  # None: every site's vehicles, as one bus
         self.telemetry = TelemetryAssembler()
         self._written_s: dict[int, float] = {}
         self.stop_event = threading.Event()
@@ -74,19 +93,27 @@ class Gateway:
                 self._written_s[decoded.source] = now_s
                 self._write_telemetry(decoded.source, latest.model_dump(), utc_now())
 
+    def _vehicles(self) -> Select[Vehicle]:
+        """The vehicles on this gateway's bus."""
+        query = select(Vehicle)
+        return query if self.site_id is None else query.where(Vehicle.site_id == self.site_id)
+
     def _write_telemetry(self, address: int, values: dict[str, object], when: datetime) -> None:
         with self.sessions() as session:
-            vehicle = session.scalar(select(Vehicle).where(Vehicle.can_address == address))
-            if vehicle is not None:
-                vehicle.telemetry, vehicle.telemetry_at = values, when
+            vehicles = list(session.scalars(self._vehicles().where(Vehicle.can_address == address).limit(2)))
+            if len(vehicles) > 1:  # only without a site setting: which site's vehicle spoke cannot be told
+                log.warning("telemetry from 0x%02X not stored: %s", address, shared_address_reason(address))
+            elif vehicles:
+                vehicles[0].telemetry, vehicles[0].telemetry_at = values, when
                 session.commit()
 
     def send_next(self) -> bool:
         """Send the oldest unfinished delivery; False if there is none."""
         with self.sessions() as session:
-            delivery = session.scalar(
-                select(Delivery).where(Delivery.status.in_(("sending", "queued"))).order_by(Delivery.id).limit(1)
-            )
+            query = select(Delivery).where(Delivery.status.in_(("sending", "queued")))
+            if self.site_id is not None:
+                query = query.where(Delivery.site_id == self.site_id)
+            delivery = session.scalar(query.order_by(Delivery.id).limit(1))
             if delivery is None:
                 return False
             vehicle = session.get(Vehicle, delivery.vehicle_id)
@@ -94,6 +121,9 @@ class Gateway:
             delivery_id, address, key = delivery.id, vehicle.can_address, bytes.fromhex(vehicle.key_hex)
             if delivery.attempts >= MAX_DELIVERY_ATTEMPTS:
                 self._finish(session, delivery, "failed", f"the gateway stopped under it {delivery.attempts} times")
+                return True
+            if self.site_id is None and self._shares_address(session, vehicle):
+                self._finish(session, delivery, "failed", shared_address_reason(address))
                 return True
             manifest, body = build_manifest(delivery.id, delivery.sequence, delivery.payload, key)
             delivery.status, delivery.attempts = "sending", delivery.attempts + 1
@@ -116,6 +146,12 @@ class Gateway:
         return True
 
     @staticmethod
+    def _shares_address(session: Session, vehicle: Vehicle) -> bool:
+        """Whether a vehicle of another site has this one's address (it would answer on one bus too)."""
+        other = select(Vehicle.id).where(Vehicle.can_address == vehicle.can_address, Vehicle.id != vehicle.id)
+        return session.scalar(other.limit(1)) is not None
+
+    @staticmethod
     def _progress_row(row: Delivery, sender: PlanSender) -> None:
         row.chunks_acked = sender.acked_chunks
         # A resumed transfer's sender starts counting afresh; the row keeps the larger figure.
@@ -134,11 +170,26 @@ class Gateway:
         session.commit()
 
 
-def write_site_dbc(sessions: sessionmaker[Session], path: Path, gateway_address: int) -> None:
-    """Beside the log, the DBC with every vehicle's real addresses: ``cantools decode site.dbc < gateway.log``."""
+def write_site_dbc(
+    sessions: sessionmaker[Session], path: Path, gateway_address: int, site_id: int | None = None
+) -> None:
+    """Beside the log, the DBC with the bus's real addresses: ``cantools decode site.dbc < gateway.log``."""
+    query = select(Vehicle.can_address).distinct().order_by(Vehicle.can_address)
+    if site_id is not None:
+        query = query.where(Vehicle.site_id == site_id)
     with sessions() as session:
-        addresses = list(session.scalars(select(Vehicle.can_address).order_by(Vehicle.can_address)))
+        addresses = list(session.scalars(query))
     path.write_text(codec.site_dbc(addresses, gateway_address))
+
+
+def check_site(sessions: sessionmaker[Session], site_id: int | None) -> str | None:
+    """Why the gateway cannot serve the site setting (no such site), or None."""
+    if site_id is None:
+        return None
+    with sessions() as session:
+        if session.get(Site, site_id) is None:
+            return f"WORKSITE_CAN_SITE_ID names site {site_id}, which does not exist; name the site whose bus this is"
+    return None
 
 
 def bus_settings(settings: Settings) -> BusSettings:
@@ -149,13 +200,23 @@ def run_gateway(settings: Settings) -> int:
     engine = make_engine(settings.sqlalchemy_url)
     migrate(engine)
     sessions = session_factory(engine)
+    site_id = settings.can_site_id
+    problem = check_site(sessions, site_id)
+    if problem is not None:
+        print(f"worksite gateway: error: {problem}", file=sys.stderr)
+        engine.dispose()
+        return EXIT_BAD_INPUT
     if settings.can_log_path is not None:
-        write_site_dbc(sessions, settings.can_log_path.with_suffix(".dbc"), settings.can_gateway_address)
+        write_site_dbc(sessions, settings.can_log_path.with_suffix(".dbc"), settings.can_gateway_address, site_id)
     with CanLink(bus_settings(settings), log_path=settings.can_log_path) as link:
-        gateway = Gateway(sessions, link, settings.can_gateway_address)
+        gateway = Gateway(sessions, link, settings.can_gateway_address, site_id)
         signal.signal(signal.SIGTERM, lambda *_: gateway.stop_event.set())
         signal.signal(signal.SIGINT, lambda *_: gateway.stop_event.set())
-        print(f"worksite gateway: address 0x{settings.can_gateway_address:02X} on {link.settings.label}", flush=True)
+        serves = f"site {site_id}'s bus" if site_id is not None else "every site's vehicles as one bus"
+        print(
+            f"worksite gateway: address 0x{settings.can_gateway_address:02X} on {link.settings.label}, {serves}",
+            flush=True,
+        )
         gateway.run()
     engine.dispose()
     return 0

@@ -9,7 +9,7 @@ from __future__ import annotations
 from datetime import datetime
 from typing import Any
 
-from sqlalchemy import JSON, ForeignKey, Integer, LargeBinary, String, Text
+from sqlalchemy import JSON, ForeignKey, Integer, LargeBinary, String, Text, UniqueConstraint
 from sqlalchemy.orm import Mapped, mapped_column
 
 from backend.orm import Base, utc_now
@@ -17,12 +17,14 @@ from backend.orm import Base, utc_now
 
 class Vehicle(Base):
     __tablename__ = "vehicles"
+    # A J1939 source address names a node on one bus, and each site has its own (migration 0007).
+    __table_args__ = (UniqueConstraint("site_id", "can_address", name="uq_vehicles_site_address"),)
 
     id: Mapped[int] = mapped_column(primary_key=True)
     site_id: Mapped[int] = mapped_column(ForeignKey("sites.id", ondelete="CASCADE"), index=True)
     name: Mapped[str] = mapped_column(String(200))
-    # J1939 source address on the gateway's bus; one bus per gateway, so unique.
-    can_address: Mapped[int] = mapped_column(Integer, unique=True)
+    # J1939 source address on the site's bus (1-127): unique per site, not across sites (decision #669).
+    can_address: Mapped[int] = mapped_column(Integer)
     machine: Mapped[str] = mapped_column(String(100))
     # The per-vehicle HMAC key (hex). Stored as is: the gateway must sign with it (decision #322).
     key_hex: Mapped[str] = mapped_column(String(128))

@@ -11,6 +11,8 @@ from typing import Annotated
 from fastapi import APIRouter, Query, Request, Response, status
 from fastapi.responses import StreamingResponse
 from sqlalchemy import select
+from sqlalchemy.exc import IntegrityError
+from sqlalchemy.orm import Session
 from starlette.concurrency import run_in_threadpool
 
 from api_schemas.can_bridge import VehicleCreate, VehicleCreated, VehiclePublic, VehiclesPublic, VehicleTelemetry
@@ -58,12 +60,24 @@ def vehicle_public(vehicle: Vehicle) -> VehiclePublic:
     )
 
 
+def _refuse_taken_address(session: Session, site_id: int, address: int) -> None:
+    """A 409 if a vehicle of this site has the address; another site's vehicle is on another bus (#669)."""
+    taken = session.scalar(select(Vehicle).where(Vehicle.site_id == site_id, Vehicle.can_address == address))
+    if taken is not None:
+        raise ServiceError(
+            409,
+            f"CAN address {address} is already vehicle {taken.id}'s ({taken.name}) on this site's bus; "
+            "give this one another (1-127)",
+            "can_address",
+        )
+
+
 @router.post(
     "",
     response_model=VehicleCreated,
     status_code=status.HTTP_201_CREATED,
     operation_id="create_vehicle",
-    responses={**WRITE_ERRORS, 409: {"description": "the CAN address is taken"}},
+    responses={**WRITE_ERRORS, 409: {"description": "the CAN address is taken on the site's bus"}},
 )
 def create_vehicle(body: VehicleCreate, response: Response, session: SessionDep, caller: CallerDep) -> VehicleCreated:
     site = visible_site(session, caller, body.site_id)
@@ -72,17 +86,18 @@ def create_vehicle(body: VehicleCreate, response: Response, session: SessionDep,
         raise ServiceError(
             422, f"machine model {body.machine!r} is not known; GET /api/v1/machines lists them", "machine"
         )
-    taken = session.scalar(select(Vehicle).where(Vehicle.can_address == body.can_address))
-    if taken is not None:
-        raise ServiceError(
-            409, f"CAN address {body.can_address} is already vehicle {taken.id}'s; give this one another (1-127)"
-        )
+    _refuse_taken_address(session, site.id, body.can_address)
     key_hex = secrets.token_hex(KEY_BYTES)
     vehicle = Vehicle(
         site_id=site.id, name=body.name, can_address=body.can_address, machine=body.machine, key_hex=key_hex
     )
     session.add(vehicle)
-    session.commit()
+    try:
+        session.commit()
+    except IntegrityError:  # a racing request took the address between the look and the write
+        session.rollback()
+        _refuse_taken_address(session, site.id, body.can_address)
+        raise
     response.headers["Location"] = f"/api/v1/vehicles/{vehicle.id}"
     return VehicleCreated(**vehicle_public(vehicle).model_dump(), key_hex=key_hex)
 
