@@ -34,8 +34,9 @@ from backend.orm import Job, utc_now
 HEADER = "Idempotency-Key"
 # Set on an answer that replays an earlier request's job (Stripe's name for it; the draft names none).
 REPLAYED_HEADER = "Idempotent-Replayed"
-# Printable ASCII, space to tilde: what an HTTP field value carries without encoding (decision #662).
-KEY_PATTERN = f"^[ -~]{{1,{MAX_IDEMPOTENCY_KEY_CHARS}}}$"
+# Printable ASCII, space to tilde, what an HTTP field value carries without encoding, neither starting nor
+# ending with a space, which HTTP servers strip from field values (decision #662). Lengths are checked apart.
+KEY_PATTERN = "^[!-~]([ -~]*[!-~])?$"
 KEY_RULE = f"1 to {MAX_IDEMPOTENCY_KEY_CHARS} printable ASCII characters (a UUID, for example)"
 
 
@@ -57,6 +58,8 @@ def idempotency_key(request: Request) -> str | None:
         raise ServiceError(
             400, f"the {HEADER} header holds characters other than printable ASCII: send {KEY_RULE}", HEADER
         )
+    if value != value.strip(" "):
+        raise ServiceError(400, f"the {HEADER} header starts or ends with a space: send {KEY_RULE}", HEADER)
     return value
 
 

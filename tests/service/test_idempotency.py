@@ -8,6 +8,7 @@ The service here only queues jobs (``run_jobs=False``): no test needs one solved
 
 from __future__ import annotations
 
+import re
 import threading
 import time
 from collections.abc import Iterator
@@ -114,12 +115,18 @@ def test_malformed_keys_are_refused_with_a_sentence(queue: Service) -> None:
         ([("Idempotency-Key", "tab\there")], "printable ASCII"),
         ([("Idempotency-Key", b"caf\xe9")], "printable ASCII"),
         ([("Idempotency-Key", "one"), ("Idempotency-Key", "two")], "send one Idempotency-Key header"),
+        ([("Idempotency-Key", " padded")], "starts or ends with a space"),  # only in-process: HTTP strips it
     ]
     for headers, words in cases:
         answer = queue.client.post("/api/v1/jobs", json=body, headers=[*auth.items(), *headers])
         assert answer.status_code == 400, (headers, answer.text)
         assert words in answer.json()["detail"] and answer.json()["field"] == "Idempotency-Key"
     assert _submit(queue, "/api/v1/jobs", body, "x" * 255).status_code == 202
+    document = queue.client.get("/openapi.json").json()
+    (parameter,) = [p for p in document["paths"]["/api/v1/jobs"]["post"]["parameters"] if p["in"] == "header"]
+    pattern = re.compile(parameter["schema"]["pattern"])
+    assert parameter["name"] == "Idempotency-Key" and parameter["schema"]["maxLength"] == 255
+    assert pattern.search("x" * 255) and pattern.search("a b") and not pattern.search(" a") and not pattern.search("")
     assert _submit(queue, "/api/v1/jobs", body, '"8e03978e-40d5-43e8-bc93-6894a57f9324"').status_code == 202
     assert _job_count(queue) == 2
 
