@@ -9,12 +9,14 @@ from __future__ import annotations
 import json
 import re
 from datetime import UTC
-from typing import Annotated
+from typing import Annotated, Any
 
 from fastapi import APIRouter, Header, Response
+from fastapi.responses import JSONResponse
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
+from api_schemas.http_errors import ErrorPublic
 from api_schemas.result_resource import ResultPublic, TrajectoryPublic
 from api_schemas.solution import TransportSolution
 from backend.access import visible_job
@@ -27,7 +29,20 @@ from worksite_engine.trajectory_files import columns_csv
 router = APIRouter(prefix="/jobs/{job_id}/result", tags=["results"], responses=COMMON_ERRORS)
 
 
+def _plan_url(job: Job) -> str:
+    return f"/api/v1/plans/{job.plan_id}"
+
+
+def _plan_job_sentence(job: Job) -> str:
+    return (
+        f"job {job.id} makes plan {job.plan_id}, not a single optimization, so it has no result here: "
+        f"the plan is at {_plan_url(job)} (its cycles, vehicles, trajectories and paths under it)"
+    )
+
+
 def _result(session: Session, job: Job) -> Result:
+    if job.plan_id is not None:  # the plan's own routes serve it (decision #673)
+        raise ServiceError(409, _plan_job_sentence(job))
     result = session.scalar(select(Result).where(Result.job_id == job.id))
     if result is None:
         raise ServiceError(404, _no_result(job))
@@ -62,9 +77,27 @@ def _download_name(session: Session, job: Job, result: Result, extension: str) -
     return f"{download_slug(site_name)}_{download_slug(scenario_name)}_{when}.{extension}"
 
 
-@router.get("", response_model=ResultPublic, operation_id="get_result")
-def get_result(job_id: RowId, session: SessionDep, caller: CallerDep) -> ResultPublic:
+PLAN_JOB_RESPONSES: dict[int | str, dict[str, Any]] = {
+    303: {
+        "model": ErrorPublic,
+        "description": "a plan job: what it made is its plan, at `Location` (/api/v1/plans/{plan_id})",
+        "headers": {"Location": {"description": "the plan's URL", "schema": {"type": "string"}}},
+    },
+}
+PLAN_JOB_REFUSAL: dict[int | str, dict[str, Any]] = {
+    409: {"model": ErrorPublic, "description": "a plan job has no single trajectory: the sentence names its plan"},
+}
+
+
+@router.get("", response_model=ResultPublic, operation_id="get_result", responses=PLAN_JOB_RESPONSES)
+def get_result(job_id: RowId, session: SessionDep, caller: CallerDep) -> Any:
     job = visible_job(session, caller, job_id)
+    if job.plan_id is not None:  # See Other: the plan describes what this job made (RFC 9110 15.4.4; #672)
+        return JSONResponse(
+            ErrorPublic(detail=_plan_job_sentence(job)).model_dump(),
+            status_code=303,
+            headers={"Location": _plan_url(job)},
+        )
     result = _result(session, job)
     summary = result.summary
     base = f"/api/v1/jobs/{job.id}/result"
@@ -90,7 +123,7 @@ def get_result(job_id: RowId, session: SessionDep, caller: CallerDep) -> ResultP
     )
 
 
-@router.get("/trajectory", response_model=TrajectoryPublic, operation_id="get_trajectory")
+@router.get("/trajectory", response_model=TrajectoryPublic, operation_id="get_trajectory", responses=PLAN_JOB_REFUSAL)
 def get_trajectory(
     job_id: RowId,
     session: SessionDep,
@@ -113,10 +146,11 @@ def get_trajectory(
     operation_id="download_trajectory_csv",
     response_class=Response,
     responses={
+        **PLAN_JOB_REFUSAL,
         200: {
             "description": "the trajectory as CSV, one row per time point",
             "content": {"text/csv": {"schema": {"type": "string"}}},
-        }
+        },
     },
 )
 def download_trajectory_csv(job_id: RowId, session: SessionDep, caller: CallerDep) -> Response:
@@ -136,10 +170,11 @@ def download_trajectory_csv(job_id: RowId, session: SessionDep, caller: CallerDe
     operation_id="download_solution_json",
     response_class=Response,
     responses={
+        **PLAN_JOB_REFUSAL,
         200: {
             "model": TransportSolution,
             "description": "the whole solution (summary and trajectory), as the CLI's solution.json",
-        }
+        },
     },
 )
 def download_solution_json(job_id: RowId, session: SessionDep, caller: CallerDep) -> Response:

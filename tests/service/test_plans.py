@@ -49,6 +49,14 @@ def test_site_design_cut_fill_plan_and_downloads(service: Service) -> None:
     job = service.wait_for_job(f"/api/v1/jobs/{plan['job_id']}", timeout_s=240)
     assert job["status"] == "succeeded", job["message"]
     assert job["plan_id"] == plan["id"] and job["result_url"] == f"/api/v1/plans/{plan['id']}"
+    # /jobs/{id}/result of a finished plan job points to the plan (See Other), not "no result yet".
+    result = service.client.get(f"{job['url']}/result", headers=service.headers(), follow_redirects=False)
+    assert result.status_code == 303 and result.headers["location"] == plan["url"]
+    assert f"makes plan {plan['id']}" in result.json()["detail"] and plan["url"] in result.json()["detail"]
+    assert service.get(f"{job['url']}/result").json()["id"] == plan["id"]  # a client that follows gets the plan
+    for part in ("trajectory", "trajectory.csv", "solution.json"):
+        refused = service.get(f"{job['url']}/result/{part}")
+        assert refused.status_code == 409 and plan["url"] in refused.json()["detail"], part
     fetched = service.get(plan["url"]).json()
     summary = fetched["summary"]
     assert summary["status"] == "planned" and summary["totals"]["tonnes"] >= 120.0
