@@ -2606,7 +2606,10 @@ export interface operations {
     create_job: {
         parameters: {
             query?: never;
-            header?: never;
+            header?: {
+                /** @description A key of the client's choosing for this request (draft-ietf-httpapi-idempotency-key-header). A retry with the same key from the same API key answers with the first request's job (the same id, status and Location, and `Idempotent-Replayed: true`), never a second job. The same key with another request is a 422. Keys are remembered for WORKSITE_IDEMPOTENCY_RETENTION_S (default 24 hours) and compared character for character, quotes included. */
+                "Idempotency-Key"?: string;
+            };
             path?: never;
             cookie?: never;
         };
@@ -2616,16 +2619,20 @@ export interface operations {
             };
         };
         responses: {
-            /** @description Successful Response */
+            /** @description the job, queued */
             202: {
                 headers: {
+                    /** @description `true` when the answer replays an earlier request with the same Idempotency-Key */
+                    "Idempotent-Replayed"?: "true";
+                    /** @description the job's (or plan's) URL */
+                    Location?: string;
                     [name: string]: unknown;
                 };
                 content: {
                     "application/json": components["schemas"]["JobPublic"];
                 };
             };
-            /** @description the request body cannot be parsed (not JSON, or broken multipart) */
+            /** @description the body cannot be parsed, or the Idempotency-Key header is malformed */
             400: {
                 headers: {
                     [name: string]: unknown;
@@ -2661,7 +2668,7 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorPublic"];
                 };
             };
-            /** @description the request or its file is not valid; the sentence says why */
+            /** @description the request is not valid, or its Idempotency-Key was used with another request */
             422: {
                 headers: {
                     [name: string]: unknown;
@@ -2901,6 +2908,17 @@ export interface operations {
                     "application/json": components["schemas"]["ResultPublic"];
                 };
             };
+            /** @description a plan job: what it made is its plan, at `Location` (/api/v1/plans/{plan_id}) */
+            303: {
+                headers: {
+                    /** @description the plan's URL */
+                    Location?: string;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorPublic"];
+                };
+            };
             /** @description missing or wrong API key */
             401: {
                 headers: {
@@ -3129,6 +3147,15 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorPublic"];
                 };
             };
+            /** @description a plan job has no single trajectory: the sentence names its plan */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorPublic"];
+                };
+            };
             /** @description the request or its file is not valid; the sentence says why */
             422: {
                 headers: {
@@ -3189,6 +3216,15 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorPublic"];
                 };
             };
+            /** @description a plan job has no single trajectory: the sentence names its plan */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorPublic"];
+                };
+            };
             /** @description the request or its file is not valid; the sentence says why */
             422: {
                 headers: {
@@ -3240,6 +3276,15 @@ export interface operations {
             };
             /** @description no such resource, or this key may not see it */
             404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorPublic"];
+                };
+            };
+            /** @description a plan job has no single trajectory: the sentence names its plan */
+            409: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -4554,7 +4599,10 @@ export interface operations {
     create_plan: {
         parameters: {
             query?: never;
-            header?: never;
+            header?: {
+                /** @description A key of the client's choosing for this request (draft-ietf-httpapi-idempotency-key-header). A retry with the same key from the same API key answers with the first request's job (the same id, status and Location, and `Idempotent-Replayed: true`), never a second job. The same key with another request is a 422. Keys are remembered for WORKSITE_IDEMPOTENCY_RETENTION_S (default 24 hours) and compared character for character, quotes included. */
+                "Idempotency-Key"?: string;
+            };
             path: {
                 site_id: number;
             };
@@ -4566,16 +4614,20 @@ export interface operations {
             };
         };
         responses: {
-            /** @description Successful Response */
+            /** @description the plan, its job queued */
             202: {
                 headers: {
+                    /** @description `true` when the answer replays an earlier request with the same Idempotency-Key */
+                    "Idempotent-Replayed"?: "true";
+                    /** @description the job's (or plan's) URL */
+                    Location?: string;
                     [name: string]: unknown;
                 };
                 content: {
                     "application/json": components["schemas"]["PlanPublic"];
                 };
             };
-            /** @description the request body cannot be parsed (not JSON, or broken multipart) */
+            /** @description the body cannot be parsed, or the Idempotency-Key header is malformed */
             400: {
                 headers: {
                     [name: string]: unknown;
@@ -4618,7 +4670,7 @@ export interface operations {
                 };
                 content?: never;
             };
-            /** @description the request or its file is not valid; the sentence says why */
+            /** @description the request is not valid, or its Idempotency-Key was used with another request */
             422: {
                 headers: {
                     [name: string]: unknown;
@@ -5057,7 +5109,7 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorPublic"];
                 };
             };
-            /** @description the CAN address is taken */
+            /** @description the CAN address is taken on the site's bus */
             409: {
                 headers: {
                     [name: string]: unknown;
