@@ -85,6 +85,7 @@ UPLOAD_RULES = {
     "class_property": "the GeoJSON features carry the named property",
     "class_mapping": "the text is a JSON object naming soil classes the planner knows",
 }
+IDEMPOTENCY_RULE = "an Idempotency-Key is used with one request only (decided by the requests before it)"
 INEXPRESSIBLE_RULES: dict[str, dict[str | None, str]] = {
     "create_site": {"crs": "the CRS is one PROJ's database knows"},
     "create_scenario": {
@@ -93,6 +94,9 @@ INEXPRESSIBLE_RULES: dict[str, dict[str | None, str]] = {
         "machine": "the machine is one GET /machines lists (the installed vehicle/models files)",
     },
     "create_vehicle": {"machine": "the machine is one GET /machines lists (the installed vehicle/models files)"},
+    # A key names one request: whether its reuse is refused depends on what was sent with it before (state).
+    "create_job": {"Idempotency-Key": IDEMPOTENCY_RULE},
+    "create_plan": {"Idempotency-Key": IDEMPOTENCY_RULE},
     "upload_terrain": UPLOAD_RULES,
     "upload_material_map": UPLOAD_RULES,
     "upload_design": UPLOAD_RULES,

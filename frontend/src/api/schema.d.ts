@@ -2639,7 +2639,10 @@ export interface operations {
     create_job: {
         parameters: {
             query?: never;
-            header?: never;
+            header?: {
+                /** @description A key of the client's choosing for this request (draft-ietf-httpapi-idempotency-key-header). A retry with the same key from the same API key answers with the first request's job (the same id, status and Location, and `Idempotent-Replayed: true`), never a second job. The same key with another request is a 422. Keys are remembered for WORKSITE_IDEMPOTENCY_RETENTION_S (default 24 hours) and compared character for character, quotes included. */
+                "Idempotency-Key"?: string;
+            };
             path?: never;
             cookie?: never;
         };
@@ -2649,16 +2652,20 @@ export interface operations {
             };
         };
         responses: {
-            /** @description Successful Response */
+            /** @description the job, queued */
             202: {
                 headers: {
+                    /** @description `true` when the answer replays an earlier request with the same Idempotency-Key */
+                    "Idempotent-Replayed"?: "true";
+                    /** @description the job's (or plan's) URL */
+                    Location?: string;
                     [name: string]: unknown;
                 };
                 content: {
                     "application/json": components["schemas"]["JobPublic"];
                 };
             };
-            /** @description the request body cannot be parsed (not JSON, or broken multipart) */
+            /** @description the body cannot be parsed, or the Idempotency-Key header is malformed */
             400: {
                 headers: {
                     [name: string]: unknown;
@@ -2694,7 +2701,7 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorPublic"];
                 };
             };
-            /** @description the request or its file is not valid; the sentence says why */
+            /** @description the request is not valid, or its Idempotency-Key was used with another request */
             422: {
                 headers: {
                     [name: string]: unknown;
@@ -3011,6 +3018,17 @@ export interface operations {
                     "application/json": components["schemas"]["ResultPublic"];
                 };
             };
+            /** @description a plan job: what it made is its plan, at `Location` (/api/v1/plans/{plan_id}) */
+            303: {
+                headers: {
+                    /** @description the plan's URL */
+                    Location?: string;
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorPublic"];
+                };
+            };
             /** @description missing or wrong API key */
             401: {
                 headers: {
@@ -3283,6 +3301,15 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorPublic"];
                 };
             };
+            /** @description a plan job has no single trajectory: the sentence names its plan */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorPublic"];
+                };
+            };
             /** @description the request or its file is not valid; the sentence says why */
             422: {
                 headers: {
@@ -3354,6 +3381,15 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorPublic"];
                 };
             };
+            /** @description a plan job has no single trajectory: the sentence names its plan */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorPublic"];
+                };
+            };
             /** @description the request or its file is not valid; the sentence says why */
             422: {
                 headers: {
@@ -3416,6 +3452,15 @@ export interface operations {
             };
             /** @description no such resource, or this key may not see it */
             404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorPublic"];
+                };
+            };
+            /** @description a plan job has no single trajectory: the sentence names its plan */
+            409: {
                 headers: {
                     [name: string]: unknown;
                 };
@@ -4994,7 +5039,10 @@ export interface operations {
     create_plan: {
         parameters: {
             query?: never;
-            header?: never;
+            header?: {
+                /** @description A key of the client's choosing for this request (draft-ietf-httpapi-idempotency-key-header). A retry with the same key from the same API key answers with the first request's job (the same id, status and Location, and `Idempotent-Replayed: true`), never a second job. The same key with another request is a 422. Keys are remembered for WORKSITE_IDEMPOTENCY_RETENTION_S (default 24 hours) and compared character for character, quotes included. */
+                "Idempotency-Key"?: string;
+            };
             path: {
                 site_id: number;
             };
@@ -5006,16 +5054,20 @@ export interface operations {
             };
         };
         responses: {
-            /** @description Successful Response */
+            /** @description the plan, its job queued */
             202: {
                 headers: {
+                    /** @description `true` when the answer replays an earlier request with the same Idempotency-Key */
+                    "Idempotent-Replayed"?: "true";
+                    /** @description the job's (or plan's) URL */
+                    Location?: string;
                     [name: string]: unknown;
                 };
                 content: {
                     "application/json": components["schemas"]["PlanPublic"];
                 };
             };
-            /** @description the request body cannot be parsed (not JSON, or broken multipart) */
+            /** @description the body cannot be parsed, or the Idempotency-Key header is malformed */
             400: {
                 headers: {
                     [name: string]: unknown;
@@ -5058,7 +5110,7 @@ export interface operations {
                 };
                 content?: never;
             };
-            /** @description the request or its file is not valid; the sentence says why */
+            /** @description the request is not valid, or its Idempotency-Key was used with another request */
             422: {
                 headers: {
                     [name: string]: unknown;
@@ -5596,7 +5648,7 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorPublic"];
                 };
             };
-            /** @description the CAN address is taken */
+            /** @description the CAN address is taken on the site's bus */
             409: {
                 headers: {
                     [name: string]: unknown;
