@@ -237,6 +237,9 @@ def _fuzz_settings(run_jobs: bool) -> Settings:
         workers=1,
         job_poll_interval_s=0.05,
         run_jobs=run_jobs,
+        # The fuzz sends thousands of writes with one key, as fast as it can: the write limit
+        # (tests/service/test_back_pressure.py) would answer most of them 429 instead of checking them.
+        write_burst_per_key=100_000,
     )
 
 

@@ -37,7 +37,9 @@ METHODS = ("GET", "HEAD", "POST", "PUT", "PATCH", "DELETE", "OPTIONS")
 @pytest.fixture
 def contract(tmp_path: Path, database_url: str) -> Iterator[Service]:
     keys: list[str] = []
-    settings = make_settings(tmp_path / "data", database_url, run_jobs=False)
+    # Every method of every path, quickly, with one key: more writes than the write limit lets through
+    # (its own test is tests/service/test_back_pressure.py).
+    settings = make_settings(tmp_path / "data", database_url, run_jobs=False, write_burst_per_key=100_000)
     with TestClient(create_app(settings, announce=keys.append)) as client:
         yield Service(client, keys[0], settings)
 
