@@ -52,6 +52,7 @@ from worksite_engine.site.cut_fill import (
     heatmap_document,
     volumes,
 )
+from worksite_engine.site.decoded_size import UNBOUNDED, DecodedSizeError, DecodedSizeLimits
 from worksite_engine.site.earthwork_volumes import earthwork_balance
 from worksite_engine.site.material_formats import parse_material_map
 from worksite_engine.site.material_map import MaterialMap, check_material_extent, summarize_material
@@ -87,6 +88,8 @@ __all__ = [
     "pareto",
     "simulate",
     "ScenarioFileError",
+    "DecodedSizeLimits",
+    "DecodedSizeError",
 ]
 
 
@@ -144,13 +147,15 @@ def summarize_terrain_upload(
     datum_m: float | None = None,
     crs: str | None = None,
     site_crs: SiteCrs = UNREFERENCED_SITE,
+    limits: DecodedSizeLimits = UNBOUNDED,
 ) -> dict[str, Any]:
     """Parse an uploaded terrain file, transform it into the site's CRS and describe it.
 
     The summary gives the extent, areas, elevations and volume above a datum, ``crs`` (the CRS it was
     transformed from; None for site coordinates) and ``site_crs`` (what the site's x and y are).
     Raises a :class:`~worksite_engine.site.errors.TerrainFileError` naming the line or field at fault,
-    or a :class:`~worksite_engine.site.errors.CrsError` for a CRS that is unknown or cannot be placed.
+    or a :class:`~worksite_engine.site.errors.CrsError` for a CRS that is unknown or cannot be placed,
+    or a :class:`DecodedSizeError` for a file that decodes to more cells, points or faces than ``limits``.
     """
     surface = parse_terrain(
         filename,
@@ -161,6 +166,7 @@ def summarize_terrain_upload(
         linear_unit=linear_unit,
         crs=crs,
         site_crs=site_crs,
+        limits=limits,
     )
     summary: dict[str, Any] = summarize(surface, datum_m).as_dict()
     summary.update(
@@ -185,13 +191,18 @@ def parse_stored_material_map(filename: str, data: bytes, options: dict[str, Any
 
 
 def summarize_design_upload(
-    filename: str, data: bytes, options: dict[str, Any], terrain: TerrainSurface
+    filename: str,
+    data: bytes,
+    options: dict[str, Any],
+    terrain: TerrainSurface,
+    limits: DecodedSizeLimits = UNBOUNDED,
 ) -> dict[str, Any]:
     """Parse a design surface, compare it with the site's terrain, and describe both it and the cut/fill.
 
-    A design that does not overlap the terrain is refused with both extents (DesignSurfaceError).
+    A design that does not overlap the terrain is refused with both extents (DesignSurfaceError); one
+    that decodes to more than ``limits`` with a :class:`DecodedSizeError`.
     """
-    design = parse_terrain(filename, data, **options)
+    design = parse_terrain(filename, data, **options, limits=limits)
     cut_fill = compute_cut_fill(terrain, design)
     summary: dict[str, Any] = summarize(design).as_dict()
     summary.update(
@@ -237,11 +248,13 @@ def summarize_material_upload(
     terrain_summary: dict[str, Any] | None = None,
     crs: str | None = None,
     site_crs: SiteCrs = UNREFERENCED_SITE,
+    limits: DecodedSizeLimits = UNBOUNDED,
 ) -> dict[str, Any]:
     """Parse an uploaded material (soil-class) map and give each class's area and share.
 
     With the site's terrain summary given, the map must cover the terrain's extent (else
     :class:`~worksite_engine.site.errors.ExtentMismatchError`) and only the part inside it counts.
+    A grid of more cells than ``limits`` allow is refused with a :class:`DecodedSizeError`.
     """
     material = parse_material_map(
         filename,
@@ -253,6 +266,7 @@ def summarize_material_upload(
         class_mapping=class_mapping,
         crs=crs,
         site_crs=site_crs,
+        limits=limits,
     )
     terrain = None
     if terrain_summary is not None:

@@ -11,10 +11,23 @@ from __future__ import annotations
 import csv
 import io
 
+from worksite_engine.site.decoded_size import UNBOUNDED, DecodedSizeLimits
 from worksite_engine.site.errors import ErrorType
 
+_DELIMITERS = (",", ";", "\t")
 
-def read_csv_cells(data: bytes, label: str, error: ErrorType) -> tuple[list[list[str]], list[int]]:
+
+def _declared_shape(data: bytes) -> tuple[int, int]:
+    """Rows (lines, trailing blank ones too) and the first line's cells, counted on the bytes before decoding."""
+    lines = data.count(b"\n") + (0 if data.endswith(b"\n") else 1)
+    first_line = data.split(b"\n", 1)[0]
+    delimiter = next((d.encode() for d in _DELIMITERS if d.encode() in first_line), b",")
+    return lines, first_line.count(delimiter) + 1
+
+
+def read_csv_cells(
+    data: bytes, label: str, error: ErrorType, limits: DecodedSizeLimits = UNBOUNDED
+) -> tuple[list[list[str]], list[int]]:
     """The cells of a rectangular CSV (stripped strings) and the file line of each row.
 
     Parameters
@@ -25,13 +38,18 @@ def read_csv_cells(data: bytes, label: str, error: ErrorType) -> tuple[list[list
         What the file is, for messages ("The height grid CSV").
     error
         Error class to raise (a :class:`SiteFileError` subclass).
+    limits
+        The most cells the grid may hold: its lines times its first line's cells are checked before
+        the cells are read.
     """
+    lines_count, width_guess = _declared_shape(data)
+    limits.check_cells(lines_count, width_guess, label)
     try:
         text = data.decode("utf-8-sig")
     except UnicodeDecodeError as problem:
         raise error(f"{label} is not UTF-8 text (byte {problem.start}); save it as a plain CSV file.") from None
     first_line = text.split("\n", 1)[0]
-    delimiter = next((d for d in (",", ";", "\t") if d in first_line), ",")
+    delimiter = next((d for d in _DELIMITERS if d in first_line), ",")
     reader = csv.reader(io.StringIO(text), delimiter=delimiter)
     rows: list[list[str]] = []
     lines: list[int] = []

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from worksite_engine.site.decoded_size import UNBOUNDED, DecodedSizeLimits
 from worksite_engine.site.errors import TerrainFileError
 from worksite_engine.site.linear_units import metres_per_unit
 from worksite_engine.site.terrain_checks import check_grid
@@ -22,7 +23,11 @@ _GDAL_CELL_KEYS = ("dx", "dy")  # GDAL writes these instead of cellsize for non-
 
 
 def parse_esri_ascii_grid(
-    data: bytes, *, nodata: float | None = None, linear_unit: str | None = None
+    data: bytes,
+    *,
+    nodata: float | None = None,
+    linear_unit: str | None = None,
+    limits: DecodedSizeLimits = UNBOUNDED,
 ) -> TerrainSurface:
     """Read an ESRI ASCII grid into a terrain grid in metres.
 
@@ -34,6 +39,8 @@ def parse_esri_ascii_grid(
         A further value meaning "no data" besides the header's ``NODATA_value``.
     linear_unit
         Unit of coordinates, cell size and elevations; default metre.
+    limits
+        The most cells the grid may hold: the header's ncols x nrows is checked before any value is read.
 
     Returns
     -------
@@ -45,11 +52,14 @@ def parse_esri_ascii_grid(
     TerrainFileError
         A missing or bad header, a non-numeric, NaN or infinite value (with its
         line), more or fewer values than the header declares, or no valid cell.
+    DecodedSizeError
+        The header declares more cells than ``limits`` allow.
     """
     lines = data.decode("latin-1").splitlines()
     header, first_data_line = _header(lines)
     ncols = _count(header, "ncols")
     nrows = _count(header, "nrows")
+    limits.check_cells(nrows, ncols, "The ESRI ASCII grid's header")
     cell_size = _cell_size(header)
     unit = linear_unit or "meter"
     factor = metres_per_unit(unit)

@@ -30,7 +30,8 @@ from typing import Any
 import numpy as np
 import tifffile
 
-from worksite_engine.site.errors import TerrainFileError
+from worksite_engine.site.decoded_size import UNBOUNDED, DecodedSizeLimits
+from worksite_engine.site.errors import SiteFileError, TerrainFileError
 from worksite_engine.site.grid_resampling import PlacedGrid, SourceGrid, place_grid
 from worksite_engine.site.linear_units import M_PER_FOOT, M_PER_US_SURVEY_FOOT, metres_per_unit
 from worksite_engine.site.site_crs import SITE_COORDINATES, axis_metres_per_unit
@@ -73,6 +74,7 @@ def parse_geotiff(
     x0_m: float | None = None,
     y0_m: float | None = None,
     placement: Placement | None = None,
+    limits: DecodedSizeLimits | None = None,
 ) -> TerrainSurface:
     """Read a single-band GeoTIFF DEM into a terrain grid in site metres.
 
@@ -91,6 +93,9 @@ def parse_geotiff(
         when the file is georeferenced.
     placement
         The site's CRS and the upload's ``crs``; default an unreferenced site, no ``crs``.
+    limits
+        The most cells the raster may hold, checked from its tags before it is decompressed, and again
+        on the grid it is resampled onto; default unbounded.
 
     Returns
     -------
@@ -104,7 +109,10 @@ def parse_geotiff(
         Not a readable TIFF, several bands, a rotated raster, an unsupported unit, or no valid cell.
     CrsError
         An unknown CRS, or one the site cannot place (see :mod:`.site_placement`).
+    DecodedSizeError
+        More cells than ``limits`` allow.
     """
+    limits = limits or UNBOUNDED
     try:
         with tifffile.TiffFile(io.BytesIO(data)) as tif:
             page = tif.pages[0]
@@ -112,17 +120,27 @@ def parse_geotiff(
                 raise ValueError("the first image is not a full TIFF page")
             tags = {tag.code: tag.value for tag in page.tags.values()}
             samples = int(page.samplesperpixel)
-            raster = page.asarray() if samples == 1 else None
+            if samples != 1:
+                raise TerrainFileError(
+                    f"The GeoTIFF has {samples} bands; a DEM has one band of elevations "
+                    "(is this an image rather than a DEM?)."
+                )
+            # The shape and type come from the page's tags: nothing is decompressed before they are checked.
+            shape, dtype = tuple(int(n) for n in page.shape), page.dtype
+            if len(shape) != 2 or dtype is None or dtype.kind not in "iuf":
+                raise TerrainFileError(
+                    f"The GeoTIFF holds {dtype} values in shape {shape}; a DEM is one 2D band of numbers."
+                )
+            limits.check_cells(shape[0], shape[1], "The GeoTIFF")
+            raster = page.asarray()
+    except SiteFileError:
+        raise
     except Exception as error:  # tifffile raises many types for damaged or unsupported files
         raise TerrainFileError(
             f"The file could not be read as a TIFF ({type(error).__name__}: {error}); export the DEM again "
             "as an uncompressed or Deflate-compressed GeoTIFF."
         ) from None
-    if raster is None:
-        raise TerrainFileError(
-            f"The GeoTIFF has {samples} bands; a DEM has one band of elevations (is this an image rather than a DEM?)."
-        )
-    if raster.ndim != 2 or raster.dtype.kind not in "iuf":
+    if raster.shape != shape or raster.dtype.kind not in "iuf":
         raise TerrainFileError(
             f"The GeoTIFF holds {raster.dtype} values in shape {raster.shape}; a DEM is one 2D band of numbers."
         )
@@ -131,7 +149,8 @@ def parse_geotiff(
     elevation = _elevations(raster, tags, nodata, notes)
     placement = placement or Placement()
     placing_notes: list[str] = []
-    source, placed = _placement(tags, keys, elevation, (cell_size_m, x0_m, y0_m), placement, placing_notes)
+    given = (cell_size_m, x0_m, y0_m)
+    source, placed = _placement(tags, keys, elevation, given, placement, placing_notes, limits)
     z_unit, z_factor = _vertical_unit(keys, linear_unit, source, notes)
     notes.extend(placing_notes)
     notes.append(source.note)
@@ -253,6 +272,7 @@ def _placement(
     given: tuple[float | None, float | None, float | None],
     placement: Placement,
     notes: list[str],
+    limits: DecodedSizeLimits,
 ) -> tuple[SourceCrs, PlacedGrid]:
     """The source CRS and the grid in site metres; ``given`` is the caller's cell size and origin."""
     cell_size_m, x0_m, y0_m = given
@@ -285,7 +305,7 @@ def _placement(
     factor = _coordinate_factor(keys, source, notes)
     x_ul, y_ul, scale_x, scale_y = corner
     grid = SourceGrid(elevation_m, x_ul, y_ul, scale_x, scale_y)
-    return source, place_grid(grid, source.transform, factor, "The GeoTIFF")
+    return source, place_grid(grid, source.transform, factor, "The GeoTIFF", limits)
 
 
 def _declared_crs(keys: dict[int, Any], notes: list[str]) -> str | None:

@@ -27,7 +27,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from worksite_engine.site.decoded_size import UNBOUNDED, DecodedSizeLimits
 from worksite_engine.site.errors import TerrainFileError
+from worksite_engine.site.grid_upload import MIN_GRID_CELL_SIZE_M
 from worksite_engine.site.site_crs import SiteTransform
 
 MAX_RESAMPLED_CELLS = 40_000_000  # about 1.3 GB of float64 working arrays at most; a site DEM is far smaller
@@ -59,11 +61,18 @@ class PlacedGrid:
     note: str | None
 
 
-def place_grid(grid: SourceGrid, transform: SiteTransform | None, m_per_unit: float, label: str) -> PlacedGrid:
+def place_grid(
+    grid: SourceGrid,
+    transform: SiteTransform | None,
+    m_per_unit: float,
+    label: str,
+    limits: DecodedSizeLimits = UNBOUNDED,
+) -> PlacedGrid:
     """Place ``grid`` on the site.
 
     ``transform`` None: the grid is in site coordinates, in units of ``m_per_unit`` metres. Otherwise its
-    source CRS is the transform's, and ``m_per_unit`` is not used.
+    source CRS is the transform's, and ``m_per_unit`` is not used. A resampled grid is bounded by
+    ``limits``' cells (and always by ``MAX_RESAMPLED_CELLS``) before it is built.
     """
     nrows = grid.elevation_m.shape[0]
     if transform is None or transform.is_similarity:
@@ -79,14 +88,19 @@ def place_grid(grid: SourceGrid, transform: SiteTransform | None, m_per_unit: fl
                 f"{label} has non-square cells ({grid.dx:g} x {grid.dy:g}) and no CRS to resample it in; "
                 "give its CRS in the upload's crs, or resample it to square cells."
             )
-    return _resampled(grid, transform, label)
+    return _resampled(grid, transform, label, limits)
 
 
-def _resampled(grid: SourceGrid, transform: SiteTransform, label: str) -> PlacedGrid:
+def _resampled(grid: SourceGrid, transform: SiteTransform, label: str, limits: DecodedSizeLimits) -> PlacedGrid:
     nrows, ncols = grid.elevation_m.shape
     cell_m = _ground_cell_size_m(grid, transform)
     if not (math.isfinite(cell_m) and cell_m > 0.0):
         raise TerrainFileError(f"{label}'s cells have no size once transformed into the site's CRS; check its CRS.")
+    if cell_m < MIN_GRID_CELL_SIZE_M:  # also keeps the target grid's row and column counts finite
+        raise TerrainFileError(
+            f"{label}'s cells are {cell_m:.3g} m once transformed into the site's CRS; the planner reads cells of "
+            f"at least {MIN_GRID_CELL_SIZE_M:g} m: check the raster's pixel size and its CRS."
+        )
     # The outline of the raster's cell centres, transformed, bounds the target grid.
     cols = np.arange(ncols, dtype=np.float64)
     rows = np.arange(nrows, dtype=np.float64)
@@ -102,6 +116,7 @@ def _resampled(grid: SourceGrid, transform: SiteTransform, label: str) -> Placed
             f"{label} would need {out_rows:,} x {out_cols:,} cells of {cell_m:.3g} m in the site's CRS, more than "
             f"the planner resamples ({MAX_RESAMPLED_CELLS:,}); clip it to the site, or reproject it in a GIS."
         )
+    limits.check_cells(out_rows, out_cols, f"{label}, resampled onto {cell_m:.3g} m cells in the site's CRS,")
     centre_x = x0_m + (np.arange(out_cols) + 0.5) * cell_m
     centre_y = y0_m + (out_rows - np.arange(out_rows) - 0.5) * cell_m  # row 0 north
     target_x, target_y = np.meshgrid(centre_x, centre_y)

@@ -18,6 +18,7 @@ import math
 import numpy as np
 
 from worksite_engine.site.csv_grid import read_csv_cells
+from worksite_engine.site.decoded_size import UNBOUNDED, DecodedSizeLimits
 from worksite_engine.site.errors import TerrainFileError
 from worksite_engine.site.file_type import file_type_of
 from worksite_engine.site.grid_upload import check_grid_placement, load_npy_grid
@@ -37,6 +38,7 @@ def parse_height_grid(
     y0_m: float = 0.0,
     nodata: float | None = None,
     linear_unit: str | None = None,
+    limits: DecodedSizeLimits = UNBOUNDED,
 ) -> TerrainSurface:
     """Read a CSV or .npy height grid into a terrain grid in metres.
 
@@ -54,6 +56,8 @@ def parse_height_grid(
         Value that marks a cell without data (NaN allowed); other non-finite cells are refused.
     linear_unit
         Unit of the elevations; default metre.
+    limits
+        The most cells the grid may hold, checked before its cells are read.
 
     Returns
     -------
@@ -69,7 +73,7 @@ def parse_height_grid(
     file_type = file_type_of(filename_or_type, HEIGHT_GRID_FILE_TYPES, "height grid file", TerrainFileError)
     cell_size_m = check_grid_placement(cell_size_m, x0_m, y0_m, "height grid", TerrainFileError)
     label = f"The height grid {file_type.upper()}"
-    values = _csv_values(data, label) if file_type == "csv" else _npy_values(data, label)
+    values = _csv_values(data, label, limits) if file_type == "csv" else _npy_values(data, label, limits)
     nodata_is_nan = nodata is not None and math.isnan(nodata)
     bad = ~np.isfinite(values)
     if nodata_is_nan:
@@ -105,8 +109,8 @@ def parse_height_grid(
     )
 
 
-def _csv_values(data: bytes, label: str) -> np.ndarray:
-    rows, lines = read_csv_cells(data, label, TerrainFileError)
+def _csv_values(data: bytes, label: str, limits: DecodedSizeLimits) -> np.ndarray:
+    rows, lines = read_csv_cells(data, label, TerrainFileError, limits)
     values = np.empty((len(rows), len(rows[0])), dtype=np.float64)
     for index, (row, line) in enumerate(zip(rows, lines, strict=True)):
         for column, cell in enumerate(row):
@@ -129,6 +133,6 @@ def _csv_values(data: bytes, label: str) -> np.ndarray:
     return values
 
 
-def _npy_values(data: bytes, label: str) -> np.ndarray:
-    array = load_npy_grid(data, label, "iuf", "a height grid is a 2D array of numbers", TerrainFileError)
+def _npy_values(data: bytes, label: str, limits: DecodedSizeLimits) -> np.ndarray:
+    array = load_npy_grid(data, label, "iuf", "a height grid is a 2D array of numbers", TerrainFileError, limits)
     return array.astype(np.float64)

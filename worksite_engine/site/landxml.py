@@ -21,10 +21,12 @@ them, and refusing them closes the entity-expansion attacks on an upload form.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Literal
 from xml.parsers import expat
 
 import numpy as np
 
+from worksite_engine.site.decoded_size import UNBOUNDED, DecodedSizeLimits
 from worksite_engine.site.errors import SurfaceChoiceRequiredError, TerrainFileError
 from worksite_engine.site.linear_units import metres_per_unit
 from worksite_engine.site.terrain_checks import check_tin
@@ -50,9 +52,12 @@ class _SurfaceData:
 class _LandXmlReader:
     """Expat handlers that collect the units, CRS, surface names and the one surface wanted."""
 
-    def __init__(self, parser: expat.XMLParserType, surface_name: str | None) -> None:
+    def __init__(
+        self, parser: expat.XMLParserType, surface_name: str | None, limits: DecodedSizeLimits = UNBOUNDED
+    ) -> None:
         self.parser = parser
         self.wanted_name = surface_name
+        self.limits = limits
         self.stack: list[str] = []
         self.root: str | None = None
         self.linear_unit: str | None = None
@@ -122,17 +127,32 @@ class _LandXmlReader:
                 self.current.point_ids.append(self.element_id.strip())
                 self.current.point_texts.append(text)
                 self.current.point_lines.append(self.element_line)
+                self._check_count("points", len(self.current.point_ids))
             else:
                 self.current.face_texts.append(text)
                 self.current.face_lines.append(self.element_line)
+                self._check_count("faces", len(self.current.face_texts))
             self.text = None
+
+    def _check_count(self, unit: Literal["points", "faces"], count: int) -> None:
+        """Stop reading as soon as the surface holds one more point or face than the limit allows."""
+        limit = self.limits.limit(unit)
+        if limit is not None and count > limit and self.current is not None:
+            subject = f"LandXML surface {self.current.name!r} (line {self.current.line})"
+            self.limits.check(unit, count, subject, at_least=True)
 
     def characters(self, data: str) -> None:
         if self.text is not None:
             self.text.append(data)
 
 
-def parse_landxml(data: bytes, *, surface_name: str | None = None, linear_unit: str | None = None) -> TerrainSurface:
+def parse_landxml(
+    data: bytes,
+    *,
+    surface_name: str | None = None,
+    linear_unit: str | None = None,
+    limits: DecodedSizeLimits = UNBOUNDED,
+) -> TerrainSurface:
     """Read one TIN surface from a LandXML file, in metres.
 
     Parameters
@@ -144,6 +164,9 @@ def parse_landxml(data: bytes, *, surface_name: str | None = None, linear_unit: 
     linear_unit
         Unit of the coordinates if the file has no ``<Units>`` element; if the
         file declares one, this must agree with it.
+    limits
+        The most points and faces the surface may hold; counted while the file is read, which stops
+        at the first one over.
 
     Returns
     -------
@@ -158,11 +181,13 @@ def parse_landxml(data: bytes, *, surface_name: str | None = None, linear_unit: 
         Malformed XML (with its line), no or unknown surface, undefined points,
         non-finite coordinates, unknown or conflicting units, no faces, or a
         surface with no plan extent.
+    DecodedSizeError
+        The surface holds more points or faces than ``limits`` allow.
     """
     parser = expat.ParserCreate(namespace_separator=" ")
     parser.buffer_text = True
     parser.buffer_size = 1 << 16
-    reader = _LandXmlReader(parser, surface_name)
+    reader = _LandXmlReader(parser, surface_name, limits)
     parser.StartElementHandler = reader.start
     parser.EndElementHandler = reader.end
     parser.CharacterDataHandler = reader.characters

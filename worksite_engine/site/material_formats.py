@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from pathlib import PurePath
 
+from worksite_engine.site.decoded_size import UNBOUNDED, DecodedSizeLimits
 from worksite_engine.site.errors import MaterialMapError
 from worksite_engine.site.material_geojson import parse_material_geojson
 from worksite_engine.site.material_grid import parse_material_grid
@@ -34,6 +35,7 @@ def parse_material_map(
     class_mapping: Mapping[str, str | None] | None = None,
     crs: str | None = None,
     site_crs: SiteCrs = UNREFERENCED_SITE,
+    limits: DecodedSizeLimits = UNBOUNDED,
 ) -> MaterialMap:
     """Parse an uploaded material map into a :class:`MaterialMap` in site metres.
 
@@ -53,6 +55,8 @@ def parse_material_map(
         GeoJSON: the file's CRS when it declares none (default RFC 7946 lon/lat), or ``"site"``.
     site_crs
         The site's CRS, into which polygons are transformed; default an unreferenced local grid.
+    limits
+        Grids: the most cells they may hold, checked before their cells are read; default unbounded.
 
     Raises
     ------
@@ -93,6 +97,7 @@ def parse_material_map(
             x0_m=0.0 if x0_m is None else x0_m,
             y0_m=0.0 if y0_m is None else y0_m,
             class_mapping=grid_mapping,
+            limits=limits,
         )
     return parse_material_geojson(
         data,

@@ -14,6 +14,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from worksite_engine.site.csv_grid import read_csv_cells
+from worksite_engine.site.decoded_size import UNBOUNDED, DecodedSizeLimits
 from worksite_engine.site.errors import MaterialMapError, UnknownSoilClassError
 from worksite_engine.site.file_type import file_type_of
 from worksite_engine.site.grid_upload import check_grid_placement, load_npy_grid
@@ -32,6 +33,7 @@ def parse_material_grid(
     x0_m: float = 0.0,
     y0_m: float = 0.0,
     class_mapping: Mapping[str, str] | None = None,
+    limits: DecodedSizeLimits = UNBOUNDED,
 ) -> MaterialMap:
     """Read a CSV or .npy grid of soil classes.
 
@@ -47,6 +49,8 @@ def parse_material_grid(
         Lower-left corner of the grid in site metres.
     class_mapping
         File value (as text, e.g. ``"3"`` or ``"CL"``) -> soil-class id.
+    limits
+        The most cells the grid may hold, checked before its cells are read.
 
     Returns
     -------
@@ -64,7 +68,7 @@ def parse_material_grid(
     cell_size_m = check_grid_placement(cell_size_m, x0_m, y0_m, "material grid", MaterialMapError)
     mapping = _checked_mapping(class_mapping)
     label = f"The material grid {file_type.upper()}"
-    cells = _csv_cells(data, label) if file_type == "csv" else _npy_cells(data, label)
+    cells = _csv_cells(data, label, limits) if file_type == "csv" else _npy_cells(data, label, limits)
     values, first_cell, inverse = np.unique(cells, return_index=True, return_inverse=True)
     codes_of_values = np.empty(len(values), dtype=np.int8)
     unknown: list[int] = []
@@ -130,8 +134,8 @@ def _refuse_unknown(label: str, values: np.ndarray, unknown: list[int], inverse:
     )
 
 
-def _csv_cells(data: bytes, label: str) -> np.ndarray:
-    rows, lines = read_csv_cells(data, label, MaterialMapError)
+def _csv_cells(data: bytes, label: str, limits: DecodedSizeLimits) -> np.ndarray:
+    rows, lines = read_csv_cells(data, label, MaterialMapError, limits)
     for index, (row, line) in enumerate(zip(rows, lines, strict=True)):
         for column, cell in enumerate(row):
             if not cell:
@@ -143,6 +147,6 @@ def _csv_cells(data: bytes, label: str) -> np.ndarray:
     return np.array(rows, dtype=str)
 
 
-def _npy_cells(data: bytes, label: str) -> np.ndarray:
+def _npy_cells(data: bytes, label: str, limits: DecodedSizeLimits) -> np.ndarray:
     expected = "a material grid is a 2D array of integer codes or class names"
-    return load_npy_grid(data, label, "iuU", expected, MaterialMapError).astype(str)
+    return load_npy_grid(data, label, "iuU", expected, MaterialMapError, limits).astype(str)

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 from pyproj import CRS
 
+from worksite_engine.site.decoded_size import UNBOUNDED, DecodedSizeLimits
 from worksite_engine.site.errors import CrsError
 from worksite_engine.site.grid_resampling import SourceGrid, place_grid
 from worksite_engine.site.linear_units import metres_per_unit
@@ -181,10 +182,13 @@ def _horizontal(source: CRS, label: str) -> tuple[CRS, str]:
     return source, ""
 
 
-def place_terrain(surface: TerrainSurface, source: SourceCrs, label: str) -> TerrainSurface:
+def place_terrain(
+    surface: TerrainSurface, source: SourceCrs, label: str, limits: DecodedSizeLimits = UNBOUNDED
+) -> TerrainSurface:
     """``surface`` (as its parser read it: x, y in its file unit times that unit's metres) in site metres.
 
-    A TIN's points are transformed one by one; a grid is placed by :func:`~.grid_resampling.place_grid`.
+    A TIN's points are transformed one by one; a grid is placed by :func:`~.grid_resampling.place_grid`
+    (a resampled grid bounded by ``limits``' cells).
     With a CRS, the CRS's axis unit governs x and y (the file's unit still governs elevations).
     """
     notes = [*surface.notes, source.note]
@@ -215,7 +219,7 @@ def place_terrain(surface: TerrainSurface, source: SourceCrs, label: str) -> Ter
         cell,
         cell,
     )
-    placed = place_grid(grid, transform, file_m_per_unit, label)
+    placed = place_grid(grid, transform, file_m_per_unit, label, limits)
     if placed.note:
         notes.append(placed.note)
     notes.extend(source.operation_notes())

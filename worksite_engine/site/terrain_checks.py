@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from worksite_engine.site.errors import TerrainFileError
+from worksite_engine.site.grid_upload import check_cell_size
 from worksite_engine.site.tin_geometry import FloatArray, IndexArray, plan_areas_m2
 
 # Below this a surface is a sliver, not a site; real exports are never this thin.
@@ -43,11 +44,13 @@ def check_tin(vertices_m: FloatArray, faces: IndexArray, label: str) -> None:
 
 
 def check_grid(elevation_m: FloatArray, cell_size_m: float, label: str) -> None:
-    """Refuse a grid (already in metres, NaN = nodata) that is empty, all nodata, or has a bad cell size."""
+    """Refuse a grid (already in metres, NaN = nodata) that is empty, all nodata, or has a bad cell size.
+
+    A cell size outside what :func:`~worksite_engine.site.grid_upload.check_cell_size` reads is refused too.
+    """
     if elevation_m.ndim != 2 or elevation_m.size == 0:
         raise TerrainFileError(f"{label} holds no cells.")
-    if not (np.isfinite(cell_size_m) and cell_size_m > 0.0):
-        raise TerrainFileError(f"{label} has cell size {cell_size_m} m; it must be a positive number.")
+    check_cell_size(cell_size_m, label, TerrainFileError)
     if np.isinf(elevation_m).any():
         raise TerrainFileError(f"{label} holds infinite elevations; replace them with the nodata value.")
     if np.isnan(elevation_m).all():

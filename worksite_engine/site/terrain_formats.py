@@ -19,6 +19,7 @@ from __future__ import annotations
 
 from pathlib import PurePath
 
+from worksite_engine.site.decoded_size import UNBOUNDED, DecodedSizeLimits
 from worksite_engine.site.errors import TerrainFileError
 from worksite_engine.site.esri_ascii_grid import parse_esri_ascii_grid
 from worksite_engine.site.geotiff import parse_geotiff
@@ -65,6 +66,7 @@ def parse_terrain(
     y0_m: float | None = None,
     crs: str | None = None,
     site_crs: SiteCrs = UNREFERENCED_SITE,
+    limits: DecodedSizeLimits = UNBOUNDED,
 ) -> TerrainSurface:
     """Parse an uploaded terrain file into a surface in site metres.
 
@@ -88,6 +90,9 @@ def parse_terrain(
         The file's CRS where it declares none (``EPSG:32632``, ...), or ``"site"``: already site coordinates.
     site_crs
         The site's CRS, into which the upload is transformed; default an unreferenced local grid.
+    limits
+        The most cells, points and faces the file may decode to, checked from its header (or while it is
+        read) before the bulk of it is decoded; default unbounded (a file already accepted, or a local one).
 
     Returns
     -------
@@ -102,6 +107,8 @@ def parse_terrain(
         Unknown extension, an option the format does not take, or any problem with the file.
     CrsError
         An unknown CRS, or one that cannot be placed on the site (see :mod:`.site_placement`).
+    DecodedSizeError
+        The file declares or holds more cells, points or faces than ``limits`` allow.
     """
     extension = PurePath(filename).suffix.lower()
     file_format = _FORMAT_OF_EXTENSION.get(extension)
@@ -131,15 +138,18 @@ def parse_terrain(
             x0_m=x0_m,
             y0_m=y0_m,
             placement=placement,
+            limits=limits,
         )
     if file_format in ("LandXML", "ESRI ASCII grid", "mesh"):
         if file_format == "LandXML":
-            surface, label = parse_landxml(data, surface_name=surface_name, linear_unit=linear_unit), "The LandXML file"
+            label = "The LandXML file"
+            surface = parse_landxml(data, surface_name=surface_name, linear_unit=linear_unit, limits=limits)
         elif file_format == "ESRI ASCII grid":
-            surface, label = parse_esri_ascii_grid(data, nodata=nodata, linear_unit=linear_unit), "The ESRI ASCII grid"
+            label = "The ESRI ASCII grid"
+            surface = parse_esri_ascii_grid(data, nodata=nodata, linear_unit=linear_unit, limits=limits)
         else:
-            surface, label = parse_mesh(data, extension, linear_unit=linear_unit), "The mesh"
-        return place_terrain(surface, resolve_source_crs(placement, surface.crs, label=label), label)
+            surface, label = parse_mesh(data, extension, linear_unit=linear_unit, limits=limits), "The mesh"
+        return place_terrain(surface, resolve_source_crs(placement, surface.crs, label=label), label, limits)
     return parse_height_grid(
         data,
         extension,
@@ -148,4 +158,5 @@ def parse_terrain(
         y0_m=0.0 if y0_m is None else y0_m,
         nodata=nodata,
         linear_unit=linear_unit,
+        limits=limits,
     )
