@@ -1,7 +1,9 @@
 """Every error leaves the service as JSON ``{"detail": sentence, "field": ..., "line": ...}``.
 
-Engine input errors become 422 with the engine's own sentence; request validation errors name
-the field; anything unexpected is a 500 with a plain sentence, never a traceback.
+Engine input errors become 422 with the engine's own sentence, except an upload that would decode
+to more cells, points or faces than the service takes: 413, naming the setting that bounds it
+(decision #602). Request validation errors name the field; anything unexpected is a 500 with a
+plain sentence, never a traceback.
 """
 
 from __future__ import annotations
@@ -18,9 +20,17 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from api_schemas.http_errors import ErrorPublic
 from api_schemas.scenario import ScenarioFileError
 from backend.allowed_methods import method_not_allowed
+from worksite_engine.api import DecodedSizeError
 from worksite_engine.errors import WorksiteInputError
 
 log = logging.getLogger("worksite.service")
+
+# The setting that bounds each unit of a decoded upload (backend/settings.py).
+DECODED_SIZE_SETTINGS = {
+    "cells": "WORKSITE_MAX_UPLOAD_CELLS",
+    "points": "WORKSITE_MAX_UPLOAD_POINTS",
+    "faces": "WORKSITE_MAX_UPLOAD_FACES",
+}
 
 
 class ServiceError(HTTPException):
@@ -102,6 +112,11 @@ def install_error_handlers(app: FastAPI) -> None:
     @app.exception_handler(ScenarioFileError)
     async def _scenario_error(_request: Request, exc: ScenarioFileError) -> JSONResponse:
         return JSONResponse(_body(str(exc)), status_code=422)
+
+    @app.exception_handler(DecodedSizeError)
+    async def _decoded_size_error(_request: Request, exc: DecodedSizeError) -> JSONResponse:
+        detail = f"{exc} Nothing was stored; the operator can raise {DECODED_SIZE_SETTINGS[exc.unit]}."
+        return JSONResponse(_body(detail, exc.field), status_code=413)
 
     @app.exception_handler(WorksiteInputError)
     async def _input_error(_request: Request, exc: WorksiteInputError) -> JSONResponse:

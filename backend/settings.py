@@ -27,6 +27,14 @@ class Settings(BaseSettings):
     # False: this process only queues jobs, and a separate ``worksite worker`` process runs them.
     run_jobs: bool = True
     max_upload_mb: float = Field(default=50.0, gt=0.0, le=10_000.0)
+    # What one upload may decode to, checked from its header before it is decoded (decisions #601-#604):
+    # a 249 KB Deflate GeoTIFF inflates to 64 million cells. 16 million cells is a 2 km square at 0.5 m
+    # (measured: 1.8 s and 440 MB to read a GeoTIFF of that size).
+    max_upload_cells: int = Field(default=16_000_000, ge=1, le=1_000_000_000)
+    # Points and faces of a TIN or mesh: a 1 km square triangulated at 1 m (measured: a binary PLY of 1
+    # million points and 2 million faces takes 16 s and 870 MB; a 50 MB LandXML holds about half that).
+    max_upload_points: int = Field(default=1_000_000, ge=1, le=1_000_000_000)
+    max_upload_faces: int = Field(default=2_000_000, ge=1, le=1_000_000_000)
     # How often the dispatcher looks for queued jobs and checks running ones.
     job_poll_interval_s: float = Field(default=0.2, gt=0.0, le=10.0)
     # A job found running at start (the service stopped under it) is queued again this many times,

@@ -20,7 +20,7 @@ from backend.downloads import content_disposition
 from backend.errors import COMMON_ERRORS, ServiceError
 from backend.file_store import FileStore
 from backend.optional_fields import optional_form
-from backend.routes.site_files import CRS_DESCRIPTION, UPLOAD_ERRORS, _read, _store, file_public
+from backend.routes.site_files import CRS_DESCRIPTION, UPLOAD_ERRORS, _store, decoded_limits, file_public, read_upload
 from backend.site_surfaces import latest_file, latest_inputs, load_surface, projected_epsg
 from worksite_engine import api
 from worksite_engine.site.cut_fill_export import cut_fill_csv, cut_fill_geotiff
@@ -55,7 +55,7 @@ def upload_design(
 ) -> SiteFilePublic:
     site = visible_site(session, caller, site_id)
     require_write(caller)
-    filename, data = _read(file)
+    upload = read_upload(file)
     terrain_row = latest_file(session, site.id, "terrain")
     if terrain_row is None:
         raise ServiceError(409, f"site {site.id} has no terrain yet: upload the terrain before its design")
@@ -71,10 +71,17 @@ def upload_design(
         }.items()
         if value is not None
     }
-    summary = api.summarize_design_upload(filename, data, options | {"site_crs": api.site_crs(site.crs)}, terrain)
+    summary = api.summarize_design_upload(
+        upload.filename,
+        upload.data,
+        options | {"site_crs": api.site_crs(site.crs)},
+        terrain,
+        limits=decoded_limits(settings),
+    )
     summary["upload_options"] = options
     summary["compared_with_terrain_file_id"] = terrain_row.id
-    return file_public(_store(session, FileStore(settings.upload_dir), site.id, "design", filename, data, summary))
+    store = FileStore(settings.upload_dir)
+    return file_public(_store(session, store, site.id, "design", upload.filename, upload.data, upload.noted(summary)))
 
 
 @router.get(

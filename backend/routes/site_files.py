@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+from dataclasses import dataclass
 from typing import Annotated, Any
 
 from fastapi import APIRouter, File, UploadFile, status
@@ -17,15 +18,18 @@ from fastapi.responses import FileResponse
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
+from api_schemas.http_errors import ErrorPublic
 from api_schemas.site_resource import SiteFilePublic, SiteFilesPublic
 from backend.access import visible_site
 from backend.dependencies import CallerDep, RowId, SessionDep, SettingsDep, require_write
 from backend.downloads import content_disposition
 from backend.errors import COMMON_ERRORS, WRITE_ERRORS, ServiceError, not_found
+from backend.file_names import normalized_filename
 from backend.file_store import FileStore
 from backend.optional_fields import optional_form
 from backend.orm import SiteFile
 from backend.paging import LIST_RESPONSES, PageDep, paged
+from backend.settings import Settings
 from worksite_engine import api
 
 router = APIRouter(prefix="/sites/{site_id}", tags=["site files"])
@@ -35,7 +39,10 @@ CRS_DESCRIPTION = (
 )
 UPLOAD_ERRORS: dict[int | str, dict[str, Any]] = {
     **WRITE_ERRORS,
-    413: {"description": "the file is larger than the service's upload limit"},
+    413: {
+        "model": ErrorPublic,
+        "description": "the file, as sent or once decoded (cells, points, faces), is larger than the service's limit",
+    },
 }
 
 
@@ -52,14 +59,38 @@ def file_public(row: SiteFile) -> SiteFilePublic:
     )
 
 
-def _read(upload: UploadFile) -> tuple[str, bytes]:
-    filename = upload.filename or ""
-    if not filename:
-        raise ServiceError(422, "the uploaded file has no name; its extension tells its format", field="file")
+def decoded_limits(settings: Settings) -> api.DecodedSizeLimits:
+    """The most cells, points and faces one upload may decode to (WORKSITE_MAX_UPLOAD_CELLS, ...)."""
+    return api.DecodedSizeLimits(
+        max_cells=settings.max_upload_cells,
+        max_points=settings.max_upload_points,
+        max_faces=settings.max_upload_faces,
+    )
+
+
+@dataclass(frozen=True)
+class Upload:
+    """An uploaded file: its normalized name, its bytes, and whether the name lost control characters."""
+
+    filename: str
+    data: bytes
+    renamed: bool
+
+    def noted(self, summary: dict[str, Any]) -> dict[str, Any]:
+        """``summary`` with a note when the name was normalized, so the change is not silent."""
+        if self.renamed:
+            note = "Control characters were removed from the file's name (decision #611)."
+            summary["notes"] = [*summary.get("notes", []), note]
+        return summary
+
+
+def read_upload(upload: UploadFile) -> Upload:
+    """The upload's normalized name and its bytes; refuses a NUL in the name (400), no name or no bytes (422)."""
+    filename, renamed = normalized_filename(upload.filename or "")
     data = upload.file.read()
     if not data:
         raise ServiceError(422, f"{filename} is empty", field="file")
-    return filename, data
+    return Upload(filename, data, renamed)
 
 
 def _store(
@@ -127,10 +158,10 @@ def upload_terrain(
 ) -> SiteFilePublic:
     site = visible_site(session, caller, site_id)
     require_write(caller)
-    filename, data = _read(file)
+    upload = read_upload(file)
     summary = api.summarize_terrain_upload(
-        filename,
-        data,
+        upload.filename,
+        upload.data,
         surface_name=surface_name,
         cell_size_m=cell_size_m,
         nodata=nodata,
@@ -138,6 +169,7 @@ def upload_terrain(
         datum_m=datum_m,
         crs=crs,
         site_crs=api.site_crs(site.crs),
+        limits=decoded_limits(settings),
     )
     given = {
         "surface_name": surface_name,
@@ -147,7 +179,8 @@ def upload_terrain(
         "crs": crs,
     }
     summary["upload_options"] = {key: value for key, value in given.items() if value is not None}
-    return file_public(_store(session, FileStore(settings.upload_dir), site.id, "terrain", filename, data, summary))
+    store = FileStore(settings.upload_dir)
+    return file_public(_store(session, store, site.id, "terrain", upload.filename, upload.data, upload.noted(summary)))
 
 
 @router.post(
@@ -179,7 +212,7 @@ def upload_material_map(
 ) -> SiteFilePublic:
     site = visible_site(session, caller, site_id)
     require_write(caller)
-    filename, data = _read(file)
+    upload = read_upload(file)
     mapping: dict[str, str | None] | None = None
     if class_mapping:
         try:
@@ -195,8 +228,8 @@ def upload_material_map(
                 field="class_mapping",
             )
     summary = api.summarize_material_upload(
-        filename,
-        data,
+        upload.filename,
+        upload.data,
         cell_size_m=cell_size_m,
         origin_x_m=origin_x_m,
         origin_y_m=origin_y_m,
@@ -205,6 +238,7 @@ def upload_material_map(
         terrain_summary=_latest_terrain_summary(session, site.id),
         crs=crs,
         site_crs=api.site_crs(site.crs),
+        limits=decoded_limits(settings),
     )
     given = {
         "cell_size_m": cell_size_m,
@@ -215,7 +249,9 @@ def upload_material_map(
         "crs": crs,
     }
     summary["upload_options"] = {key: value for key, value in given.items() if value is not None}
-    return file_public(_store(session, FileStore(settings.upload_dir), site.id, "materials", filename, data, summary))
+    store = FileStore(settings.upload_dir)
+    row = _store(session, store, site.id, "materials", upload.filename, upload.data, upload.noted(summary))
+    return file_public(row)
 
 
 @router.get("/files", response_model=SiteFilesPublic, operation_id="list_site_files", responses=LIST_RESPONSES)
