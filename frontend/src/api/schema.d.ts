@@ -4586,12 +4586,14 @@ export interface operations {
                 };
                 content?: never;
             };
-            /** @description the file is larger than the service's upload limit */
+            /** @description the file, as sent or once decoded (cells, points, faces), is larger than the service's limit */
             413: {
                 headers: {
                     [name: string]: unknown;
                 };
-                content?: never;
+                content: {
+                    "application/json": components["schemas"]["ErrorPublic"];
+                };
             };
             /** @description the request or its file is not valid; the sentence says why */
             422: {
@@ -4911,12 +4913,14 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorPublic"];
                 };
             };
-            /** @description the file is larger than the service's upload limit */
+            /** @description the file, as sent or once decoded (cells, points, faces), is larger than the service's limit */
             413: {
                 headers: {
                     [name: string]: unknown;
                 };
-                content?: never;
+                content: {
+                    "application/json": components["schemas"]["ErrorPublic"];
+                };
             };
             /** @description the request or its file is not valid; the sentence says why */
             422: {
@@ -5466,12 +5470,14 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorPublic"];
                 };
             };
-            /** @description the file is larger than the service's upload limit */
+            /** @description the file, as sent or once decoded (cells, points, faces), is larger than the service's limit */
             413: {
                 headers: {
                     [name: string]: unknown;
                 };
-                content?: never;
+                content: {
+                    "application/json": components["schemas"]["ErrorPublic"];
+                };
             };
             /** @description the request or its file is not valid; the sentence says why */
             422: {
