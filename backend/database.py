@@ -48,9 +48,7 @@ def make_engine(url: str, pool_size: int = 40) -> Engine:
             cursor.close()
 
         return engine
-    return create_engine(
-        url, pool_size=pool_size, max_overflow=0, pool_timeout=POOL_TIMEOUT_S, pool_pre_ping=True
-    )
+    return create_engine(url, pool_size=pool_size, max_overflow=0, pool_timeout=POOL_TIMEOUT_S, pool_pre_ping=True)
 
 
 def worker_engine(url: str) -> Engine:
