@@ -6,6 +6,7 @@ cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 bash scripts/ensure_postgres.sh
 .venv/bin/ruff check .
+.venv/bin/ruff format --check .
 .venv/bin/mypy worksite_engine api_schemas backend
 .venv/bin/python -m pytest "$@"
 # The dashboard: client in step with the OpenAPI, Vitest, and the Playwright specs in Debian's Chromium.
