@@ -23,6 +23,11 @@ from api_schemas.common import (
     WireInt,
 )
 
+# Points of a polyline pile: every vertex adds a term to the pile height at every collocation point
+# of the NLP, so its size drives the problem's memory. 200 is a 100 m section at 0.5 m steps, twelve
+# times the 17-point section a plan's face gives (decision #630).
+MAX_POLYLINE_POINTS = 200
+
 
 class PileSpec(StrictModel):
     """Where the pile is and its cross-section along the loader's approach.
@@ -47,8 +52,8 @@ class PileSpec(StrictModel):
     crest_height_m: PositiveFloat | None = None
     toe_slope_rad: PositiveFloat | None = None
     max_height_m: PositiveFloat | None = None
-    distances_m: list[FiniteFloat] | None = None
-    heights_m: list[FiniteFloat] | None = None
+    distances_m: list[FiniteFloat] | None = Field(None, max_length=MAX_POLYLINE_POINTS)
+    heights_m: list[FiniteFloat] | None = Field(None, max_length=MAX_POLYLINE_POINTS)
 
     def profile_spec(self) -> dict[str, object]:
         """The profile alone, as :func:`worksite_engine.soil.pile_profiles.pile_profile_from_spec` reads it."""

@@ -27,6 +27,7 @@ from backend.database import make_engine, migrate, session_factory
 from backend.errors import BUSY_ERROR, install_error_handlers
 from backend.event_streams import StreamHub
 from backend.jobs import job_store
+from backend.jobs.job_budget import PlanBudget
 from backend.jobs.local_pool import DatabaseQueue, LocalProcessPool
 from backend.jobs.runner import JobRunner
 from backend.routes import (
@@ -182,6 +183,7 @@ def make_runner(settings: Settings, sessions: sessionmaker[Session]) -> JobRunne
         upload_dir=settings.upload_dir,
         lease_s=settings.job_lease_s,
         max_attempts=settings.job_max_attempts,
+        plan_budget=PlanBudget.from_settings(settings),
     )
 
 

@@ -38,6 +38,15 @@ class Settings(BaseSettings):
     # (its process is gone) is queued again. Long enough to ride out a database hiccup, short enough
     # that a crashed server's jobs restart soon (decision #401).
     job_lease_s: float = Field(default=30.0, ge=1.0, le=3600.0)
+    # A plan job's safety nets (backend/jobs/job_budget.py): past either, the job fails with the reason
+    # and its worker carries on. The demo plan (22 cycle solves) took 5 minutes on a fresh 2-core
+    # machine; an hour is twelve times that, room for a loaded machine and for the largest plan a
+    # request may ask for (200 cycle solves, most of them usually found stored) (decision #632).
+    plan_job_wall_clock_s: float = Field(default=3600.0, ge=1.0, le=7 * 86_400.0)
+    # What a plan job may add to its worker's resident memory, MB: the one-mound test plan added
+    # 100 MB (decision #633); 4 GB leaves room for plans with tens of problem structures, and two
+    # workers at their budget stay inside the 8 GB of a small server.
+    plan_job_memory_mb: int = Field(default=4096, ge=1, le=1_048_576)
     # Where jobs run: "local" (worker processes of this one) or "dask" (a Dask distributed cluster).
     job_engine: Literal["local", "dask"] = "local"
     # The Dask scheduler's address, with WORKSITE_JOB_ENGINE=dask (tcp://host:8786).

@@ -39,9 +39,9 @@ from worksite_engine.optimal_control.problem import StageValues
 from worksite_engine.optimal_control.solution import CycleSolution
 from worksite_engine.optimal_control.stage import Stage
 from worksite_engine.optimal_control.transport import build_transport_problem, check_transport_scenario, solve_transport
-from worksite_engine.scheduling.cycle_costs import CycleCost, CycleCostStore
+from worksite_engine.scheduling.cycle_costs import CycleCost, CycleCostStore, StopCheck
 from worksite_engine.scheduling.instance import PlanInputError
-from worksite_engine.scheduling.shift_plan import plan_shift
+from worksite_engine.scheduling.shift_plan import check_plan_size, plan_shift
 from worksite_engine.scheduling.site_candidates import candidate_specs, prepare_site
 from worksite_engine.site.cut_fill import (
     DEFAULT_CELL_SIZE_M,
@@ -369,21 +369,39 @@ def _solver_for(scenario: Scenario) -> Callable[..., CycleSolution]:
     return lambda s, warm, listener: solve_transport(s, warm_start=warm, on_iteration=listener)
 
 
-def solve_cost_group(group: list[tuple[str, dict[str, Any]]]) -> list[dict[str, Any]]:
+def _stopping_listener(should_stop: StopCheck) -> ProgressListener:
+    """A progress listener that hears nothing but asks, at each IPOPT iteration, whether to stop."""
+
+    def listener(_fraction: float, _message: str) -> bool:
+        return should_stop()
+
+    return listener
+
+
+def solve_cost_group(
+    group: list[tuple[str, dict[str, Any]]], should_stop: StopCheck | None = None
+) -> list[dict[str, Any]]:
     """Solve candidate cycles of one NLP structure in order, each warm-started from the last verified one.
 
     Runs in a worker process for :func:`worksite_engine.scheduling.cycle_costs.solve_cycle_costs`; a
     candidate the optimizer refuses or fails is reported with its reason, and priced by nothing.
+    ``should_stop`` is asked before each solve and at each IPOPT iteration: once it says stop, the
+    solves finished so far are returned, and the one it cut short is not (its figures mean nothing).
     """
     warm: CycleSolution | None = None
-    out = []
+    out: list[dict[str, Any]] = []
+    listener = None if should_stop is None else _stopping_listener(should_stop)
     for key, document in group:
+        if should_stop is not None and should_stop():
+            break
         scenario = CycleScenario.model_validate(document)
         try:
-            solution = solve(scenario, warm_start=warm)
+            solution = solve(scenario, warm_start=warm, progress=listener)
         except WorksiteInputError as exc:
             out.append(CycleCost(key, "failed", str(exc), None, None, 0.0, None).as_dict())
             continue
+        if should_stop is not None and should_stop():
+            break
         wire = to_schema(scenario, solution)
         ok = wire.status == "optimal"
         warm = solution if ok else warm
@@ -424,8 +442,9 @@ def read_site_surfaces(site: SitePlanFile, folder: Path) -> tuple[TerrainSurface
 def check_plan_request(
     request: PlanRequest, terrain: TerrainSurface, design: TerrainSurface, materials: MaterialMap | None
 ) -> None:
-    """Refuse, with a sentence, a request its site cannot carry (machines, regions, goals, faces)."""
-    candidate_specs(request, prepare_site(request, terrain, design, materials))
+    """Refuse, with a sentence, a request its site cannot carry (machines, regions, goals, faces), or one
+    larger than a plan job may run (cycle solves, allocation variables)."""
+    check_plan_size(request, candidate_specs(request, prepare_site(request, terrain, design, materials)))
 
 
 def plan(

@@ -29,6 +29,7 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from backend.jobs import job_store
 from backend.jobs.dispatch_loop import DispatchLoop
+from backend.jobs.job_budget import PlanBudget
 from backend.jobs.job_store import Lease
 from backend.settings import Settings
 
@@ -77,15 +78,21 @@ class DaskMapExecutor(Executor):
             yield future.result()
 
 
-def run_on_dask_worker(database_url: str, lease: Lease, lease_s: float, upload_dir: str) -> str:
-    """The task: one attempt at a job on a Dask worker, its plan's candidate solves fanned out on the cluster."""
+def run_on_dask_worker(
+    database_url: str, lease: Lease, lease_s: float, upload_dir: str, plan_budget: PlanBudget | None = None
+) -> str:
+    """The task: one attempt at a job on a Dask worker, its plan's candidate solves fanned out on the cluster.
+
+    Its plan's memory is not watched here (``plan_budget.memory_mb`` is None): the worker's threads share
+    one process, and the Dask worker's own ``--memory-limit`` guards it.
+    """
     from backend.jobs.worker import is_plan_job, run_job  # imported in the worker, not shipped with the task
 
     if not is_plan_job(database_url, lease.job_id):  # one solve: it keeps its worker thread
         return run_job(database_url, lease, lease_s, Path(upload_dir))
     # A plan secedes from the worker's threads while it waits, so its fanned-out solves may use this one.
     with worker_client(separate_thread=True) as client:
-        return run_job(database_url, lease, lease_s, Path(upload_dir), DaskMapExecutor(client))
+        return run_job(database_url, lease, lease_s, Path(upload_dir), DaskMapExecutor(client), plan_budget)
 
 
 class DaskRunner(DispatchLoop):
@@ -145,6 +152,7 @@ class DaskRunner(DispatchLoop):
                 lease,
                 self._settings.job_lease_s,
                 str(self._settings.upload_dir),
+                PlanBudget.from_settings(self._settings, watch_memory=False),
                 key=f"worksite-job-{lease.job_id}-attempt-{lease.token}",
                 pure=False,
                 priority=JOB_TASK_PRIORITY,

@@ -19,11 +19,14 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from backend.jobs import job_store
 from backend.jobs.dispatch_loop import DispatchLoop, cancel_in_database
+from backend.jobs.job_budget import PlanBudget
 from backend.jobs.warm_worker import WarmWorker
 
 log = logging.getLogger("worksite.jobs")
-# A running job asked to stop gets this long to stop at its next IPOPT iteration before it is killed.
-CANCEL_GRACE_S = 5.0
+# A running job asked to stop gets this long to stop by itself before its worker is killed. Jobs stop
+# at their next check (an IPOPT iteration, a plan's next candidate solve or allocation pass, whose
+# HiGHS solves end within 8 s each), so a worker is killed only if it hangs (decision #635).
+CANCEL_GRACE_S = 60.0
 
 
 class DatabaseQueue:
@@ -57,9 +60,11 @@ class LocalProcessPool(DispatchLoop):
         upload_dir: Path | None = None,
         lease_s: float = 30.0,
         max_attempts: int = 2,
+        plan_budget: PlanBudget | None = None,
     ) -> None:
         super().__init__(sessions, poll_interval_s, max_attempts, "worksite-job-dispatcher")
         self._upload_dir = upload_dir
+        self._plan_budget = plan_budget
         self._lease_s = lease_s
         self._owner = job_store.process_owner("local-pool")
         self._url = database_url
@@ -93,7 +98,9 @@ class LocalProcessPool(DispatchLoop):
     # -- dispatcher ---------------------------------------------------------
     def _spawn(self) -> WarmWorker:
         self._spawned += 1
-        return WarmWorker(self._context, self._url, self._spawned, self._warm_up, self._lease_s, self._upload_dir)
+        return WarmWorker(
+            self._context, self._url, self._spawned, self._warm_up, self._lease_s, self._upload_dir, self._plan_budget
+        )
 
     def _step(self) -> None:
         self._reap()

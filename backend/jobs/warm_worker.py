@@ -23,6 +23,7 @@ from multiprocessing.connection import Connection
 from multiprocessing.process import BaseProcess
 from pathlib import Path
 
+from backend.jobs.job_budget import PlanBudget
 from backend.jobs.job_store import Lease
 from backend.jobs.parent_watch import die_with_parent
 from backend.jobs.worker import run_job
@@ -52,6 +53,7 @@ def serve_jobs(
     parent_pid: int,
     lease_s: float,
     upload_dir: Path | None = None,
+    plan_budget: PlanBudget | None = None,
 ) -> None:
     """Entry point of a warm worker process: run the leases the pool sends, until told to stop or orphaned."""
     # Ctrl-C in a terminal reaches the whole process group: the server stops its workers itself (a busy
@@ -69,7 +71,7 @@ def serve_jobs(
             return
         if lease is None:
             return
-        outcome = run_job(database_url, lease, lease_s, upload_dir)
+        outcome = run_job(database_url, lease, lease_s, upload_dir, plan_budget=plan_budget)
         log.info("job %s attempt %s: %s", lease.job_id, lease.token, outcome)
         connection.send(lease.job_id)
 
@@ -85,11 +87,12 @@ class WarmWorker:
         warm: bool,
         lease_s: float,
         upload_dir: Path | None = None,
+        plan_budget: PlanBudget | None = None,
     ):
         self._connection, child = context.Pipe()
         self.process: BaseProcess = context.Process(
             target=serve_jobs,
-            args=(database_url, child, warm, os.getpid(), lease_s, upload_dir),
+            args=(database_url, child, warm, os.getpid(), lease_s, upload_dir, plan_budget),
             name=f"worksite-worker-{number}",
             daemon=True,
         )

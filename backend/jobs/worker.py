@@ -25,6 +25,7 @@ from sqlalchemy.orm import Session, sessionmaker
 from api_schemas.solution import TransportSolution
 from backend.database import worker_engine
 from backend.jobs import job_store
+from backend.jobs.job_budget import JobBudget, PlanBudget
 from backend.jobs.job_store import Lease, LeaseLostError
 from backend.jobs.lease_keeper import LeaseKeeper, lose_lease
 from backend.orm import Job, JobAttempt, Plan, Result, Scenario, Site, SiteFile
@@ -60,15 +61,22 @@ def result_row(job_id: int, solution: TransportSolution) -> Result:
 class ProgressWriter:
     """The engine's progress listener for one job: writes to its row (throttled) and hears cancellation.
 
-    A write refused because the lease is gone stops the process: another attempt owns the job.
+    A write refused because the lease is gone stops the process: another attempt owns the job. With
+    a ``budget``, every report also asks it, and a job over its budget is told to stop
+    (``over_budget`` then says why).
     """
 
-    def __init__(self, session: Session, lease: Lease) -> None:
-        self._session, self._lease = session, lease
+    def __init__(self, session: Session, lease: Lease, budget: JobBudget | None = None) -> None:
+        self._session, self._lease, self._budget = session, lease, budget
         self._last_write = 0.0
         self.cancelled = False
+        self.over_budget: str | None = None
 
     def __call__(self, fraction: float, message: str) -> bool:
+        if self._budget is not None and self.over_budget is None:
+            self.over_budget = self._budget.exceeded()
+        if self.over_budget is not None:
+            return True
         now = time.monotonic()
         if not self.cancelled and (now - self._last_write >= PROGRESS_WRITE_INTERVAL_S or fraction >= 1.0):
             self._last_write = now
@@ -89,6 +97,8 @@ class Attempt:
     upload_dir: Path | None = None
     # Where a plan's candidate solves run (a Dask client's executor); None: in this process.
     executor: Executor | None = None
+    # A plan job's budgets (the settings'); None: the defaults of Settings().
+    plan_budget: PlanBudget | None = None
 
     def finish(
         self, status: str, message: str, result: Result | None = None, on_win: Callable[[], None] | None = None
@@ -126,7 +136,12 @@ def execute(attempt: Attempt) -> None:
 
 
 def run_job(
-    database_url: str, lease: Lease, lease_s: float, upload_dir: Path | None = None, executor: Executor | None = None
+    database_url: str,
+    lease: Lease,
+    lease_s: float,
+    upload_dir: Path | None = None,
+    executor: Executor | None = None,
+    plan_budget: PlanBudget | None = None,
 ) -> str:
     """Run one attempt at a job in this process; returns how the attempt ended (for the runner's log).
 
@@ -140,7 +155,7 @@ def run_job(
             if not job_store.start_attempt(session, lease, lease_s, socket.gethostname(), os.getpid()):
                 return "not run: the lease is no longer held, or another process started this attempt"
         with sessions() as session, LeaseKeeper(sessions, lease, lease_s) as keeper:
-            attempt = Attempt(session, lease, keeper, upload_dir, executor)
+            attempt = Attempt(session, lease, keeper, upload_dir, executor, plan_budget)
             try:
                 execute(attempt)
             except Exception as exc:  # the job fails with the reason; the process carries on
@@ -188,18 +203,24 @@ def execute_plan(attempt: Attempt, job: Job) -> None:
         return
     inputs = load_inputs(upload_dir, site, terrain_row, design_row, material_row)
     store = DatabaseCycleCostStore(sessionmaker(bind=session.get_bind(), expire_on_commit=False))
+    job_budget = JobBudget(attempt.plan_budget or PlanBudget.from_settings(Settings()))
+    progress = ProgressWriter(session, attempt.lease, job_budget)
     try:
-        document = api.plan(
-            PlanRequest.model_validate(plan.request),
-            inputs.terrain,
-            inputs.design,
-            inputs.materials,
-            store,
-            executor=attempt.executor,
-            progress=ProgressWriter(session, attempt.lease),
-        )
+        with job_budget:
+            document = api.plan(
+                PlanRequest.model_validate(plan.request),
+                inputs.terrain,
+                inputs.design,
+                inputs.materials,
+                store,
+                executor=attempt.executor,
+                progress=progress,
+            )
     except PlanCancelledError:
-        attempt.finish("cancelled", "cancelled while running")
+        if progress.over_budget is not None:  # this run's failure, not the request's (nothing of it is kept)
+            attempt.finish("failed", progress.over_budget)
+        else:
+            attempt.finish("cancelled", "cancelled while running")
         return
     except WorksiteInputError as exc:
         attempt.finish("failed", f"the plan cannot be made: {exc}")

@@ -200,16 +200,20 @@ def _add_hours_rows(instance: PlanInstance, model: AllocationModel) -> None:
     stands: dict[tuple[str, int], list[str]] = {}
     for v, f, b in model.y:
         stands.setdefault((v, b), []).append(f)
+    # Each (vehicle, block)'s cycle variables, found once: scanning every n per (vehicle, block) made
+    # the build grow with the square of vehicles x blocks (57 s at 240 blocks of 10 loaders).
+    cycles_of: dict[tuple[str, int], list[tuple[str, int]]] = {}
+    for (nv, cid, nb), var in model.n.items():
+        cycles_of.setdefault((nv, nb), []).append((cid, var))
     for (v, b), faces in stands.items():
         block_s = shift.block_hours(b) * SECONDS_PER_HOUR
         # Cycles and the arrival's move share the block.
         hours: dict[int, float] = {model.s[v, f, b]: model.reserve_s[v, f] for f in faces}
         at_face: dict[str, dict[int, float]] = {f: {model.y[v, f, b]: -block_s} for f in faces}
-        for (nv, cid, nb), var in model.n.items():
-            if nv == v and nb == b:
-                c = by_id[cid]
-                hours[var] = c.cycle_time_s
-                at_face[c.face_id][var] = c.cycle_time_s
+        for cid, var in cycles_of.get((v, b), []):
+            c = by_id[cid]
+            hours[var] = c.cycle_time_s
+            at_face[c.face_id][var] = c.cycle_time_s
         lp.add_row(("vehicle_hours", v, b), hours, -math.inf, block_s)
         for f, row in at_face.items():
             lp.add_row(("stand", v, f, b), row, -math.inf, 0.0)  # cycles only at the face it stands at

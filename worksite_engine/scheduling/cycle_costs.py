@@ -89,10 +89,15 @@ def structure_group(scenario: CycleScenario) -> str:
 
 
 ProgressCallback = Callable[[int, int], None]  # (solved or found, total)
+# Asked between solves and at every IPOPT iteration of an in-process solve; True: stop (a cancellation,
+# or the job's budget spent).
+StopCheck = Callable[[], bool]
 # Solves one structure group in order, warm-starting each from the last, in a worker process: takes
-# [(key, scenario document)], returns CycleCost.as_dict() documents. The engine's front door
-# (worksite_engine.api.solve_cost_group) provides it, as it owns judging and serializing a solve.
-GroupSolver = Callable[[list[tuple[str, dict[str, Any]]]], list[dict[str, Any]]]
+# [(key, scenario document)] and, in this process, a StopCheck; returns CycleCost.as_dict() documents
+# (with a StopCheck that said stop, only those solved before it: a solve cut short is never returned).
+# The engine's front door (worksite_engine.api.solve_cost_group) provides it, as it owns judging and
+# serializing a solve.
+GroupSolver = Callable[..., list[dict[str, Any]]]
 
 
 def solve_cycle_costs(
@@ -101,8 +106,13 @@ def solve_cycle_costs(
     solve_group: GroupSolver,
     executor: Executor | None = None,
     progress: ProgressCallback | None = None,
+    should_stop: StopCheck | None = None,
 ) -> dict[str, CycleCost]:
-    """Every scenario's cost, by key: from the store where known, else solved (in parallel on ``executor``)."""
+    """Every scenario's cost, by key: from the store where known, else solved (in parallel on ``executor``).
+
+    Once ``should_stop`` says stop, the costs solved so far are kept in the store and returned, and no
+    further group is started: the caller, who asked to stop, does not read the missing ones.
+    """
     by_key = {cycle_key(s): s for s in scenarios}
     costs: dict[str, CycleCost] = {}
     missing: dict[str, list[tuple[str, dict[str, Any]]]] = {}
@@ -117,9 +127,11 @@ def solve_cycle_costs(
         progress(len(costs), total)
     groups = list(missing.values())
     results: Iterable[list[dict[str, Any]]]
-    if executor is None:
+    if executor is None and should_stop is not None:
+        results = (solve_group(group, should_stop) for group in groups)
+    elif executor is None:
         results = map(solve_group, groups)
-    else:
+    else:  # solved elsewhere: stopped between groups only
         results = executor.map(solve_group, groups)
     for solved in results:
         for document in solved:
@@ -128,6 +140,8 @@ def solve_cycle_costs(
             costs[cost.key] = cost
         if progress:
             progress(len(costs), total)
+        if should_stop is not None and should_stop():
+            break
     return costs
 
 

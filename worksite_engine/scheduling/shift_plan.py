@@ -67,6 +67,13 @@ TRAVEL_MODEL = (
 )
 # Progress shares: the solves dominate a plan's time.
 SOLVE_SHARE = 0.8
+# Cycle solves one plan may need (candidates at every advance point, and the held-out checks): the
+# demo's 22 solves took 5 minutes on a fresh 2-core machine, so 200 fit the default hour of
+# WORKSITE_PLAN_JOB_WALL_CLOCK_S with room for a loaded machine (decision #627).
+MAX_CANDIDATE_SOLVES = 200
+# The allocation's variables (cycle counts, stands and arrivals per vehicle and block): 220,000 for
+# 100 loaders over 100 blocks of the benchmark site, built in 2.4 s and 250 MB (decision #627).
+MAX_ALLOCATION_VARIABLES = 250_000
 
 PlanProgress = Callable[[float, str], bool]  # (fraction, message); True asks to stop
 
@@ -90,15 +97,20 @@ def plan_shift(
     timings: dict[str, float] = {}
     started = time.perf_counter()
 
+    last: list[tuple[float, str]] = [(0.0, "")]  # the latest report, repeated when the solves ask to stop
+
     def report(fraction: float, message: str) -> None:
+        last[0] = (fraction, message)
         if progress is not None and progress(fraction, message):
             raise PlanCancelledError(message)
+
+    def should_stop() -> bool:
+        return progress is not None and progress(*last[0])
 
     report(0.0, "reading the site: cut/fill, regions and faces")
     prepared = prepare_site(request, terrain, design, materials)
     specs = candidate_specs(request, prepared)
-    if not specs:
-        raise PlanInputError("no goal pairs a face with a dump point: each goal needs a region with a face and a dump")
+    check_plan_size(request, specs)
     checks = held_out_specs(specs)
     timings["site_s"] = time.perf_counter() - started
 
@@ -114,7 +126,9 @@ def plan_shift(
     def on_solved(done: int, total: int) -> None:
         report(SOLVE_SHARE * done / max(total, 1), f"candidate cycles solved: {done} of {total}")
 
-    costs = solve_cycle_costs([scenarios[i] for i in along_advance], store, solve_group, executor, on_solved)
+    costs = solve_cycle_costs(
+        [scenarios[i] for i in along_advance], store, solve_group, executor, on_solved, should_stop
+    )
     timings["candidate_costs_s"] = time.perf_counter() - started
     by_index = {i: costs[keys[i]] for i in range(len(specs))}
     tables, left_out = advance_tables(specs, by_index)
@@ -135,6 +149,7 @@ def plan_shift(
     instance = _instance(request, prepared, vehicles, constraints, tables, spec_of, full)
     allocation = allocate(instance)
     if allocation.ok:
+        report(0.85, "allocating again, priced over the volume the first allocation takes from each face")
         planned = planned_volumes_m3(instance, allocation)
         repriced = _instance(request, prepared, vehicles, constraints, tables, spec_of, planned)
         second = allocate(repriced)
@@ -172,6 +187,34 @@ def plan_shift(
     document = build_plan_document(facts)
     report(1.0, document.message)
     return document
+
+
+def check_plan_size(request: PlanRequest, specs: list[CandidateSpec]) -> None:
+    """Refuse, with a sentence, a plan with nothing to solve, or whose solves or allocation would be larger
+    than one job may run."""
+    if not specs:
+        raise PlanInputError("no goal pairs a face with a dump point: each goal needs a region with a face and a dump")
+    solves = len(specs) + len(held_out_specs(specs))
+    if solves > MAX_CANDIDATE_SOLVES:
+        raise PlanInputError(
+            f"this plan needs {solves} cycle solves ({len({s.candidate_id for s in specs})} pairings of face, dump "
+            f"point and machine model at {request.options.advance_points} advance points, and the checks), more "
+            f"than the {MAX_CANDIDATE_SOLVES} one plan may run: give goals fewer dump points, place fewer faces, "
+            "or lower options.advance_points"
+        )
+    shift = request.shift
+    blocks = ShiftConstraints(shift.shift_length_h, shift.block_length_h).block_count
+    variables = 0
+    for entry in request.fleet:
+        mine = {(s.candidate_id, s.face.face_id) for s in specs if s.machine_model == entry.machine_model}
+        faces = {face_id for _, face_id in mine}
+        variables += entry.count * blocks * (len(mine) + 2 * len(faces))
+    if variables > MAX_ALLOCATION_VARIABLES:
+        raise PlanInputError(
+            f"this plan's allocation would have {variables:,} variables ({blocks} blocks of the shift for "
+            f"{sum(e.count for e in request.fleet)} loaders), more than the {MAX_ALLOCATION_VARIABLES:,} one plan "
+            "may have: use longer blocks, fewer loaders, or fewer dump points per goal"
+        )
 
 
 def held_out_specs(specs: list[CandidateSpec]) -> list[CandidateSpec]:
