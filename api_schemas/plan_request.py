@@ -139,7 +139,7 @@ class GoalSpec(StrictModel):
 
     goal_id: str = ID_FIELD
     region_id: str = ID_FIELD
-    dump_ids: list[str] = Field(min_length=1, max_length=MAX_DUMPS)
+    dump_ids: list[str] = Field(min_length=1, max_length=MAX_DUMPS, json_schema_extra={"uniqueItems": True})
     tonnes: FiniteFloat = Field(ge=MIN_GOAL_TONNES, le=MAX_GOAL_TONNES)
 
     @model_validator(mode="after")

@@ -96,7 +96,13 @@ INEXPRESSIBLE_RULES: dict[str, dict[str | None, str]] = {
     "create_vehicle": {"machine": "the machine is one GET /machines lists (the installed vehicle/models files)"},
     # A key names one request: whether its reuse is refused depends on what was sent with it before (state).
     "create_job": {"Idempotency-Key": IDEMPOTENCY_RULE},
-    "create_plan": {"Idempotency-Key": IDEMPOTENCY_RULE},
+    "create_plan": {
+        "Idempotency-Key": IDEMPOTENCY_RULE,
+        # Rules across items and fields (decision #626): ids unique by a property, a goal's dump ids among
+        # the request's dumps, no two goals of one region and dump point, at most 100 loaders in all.
+        "body": "ids are unique, references resolve, goals do not overlap, the fleet's counts sum to 100 at most",
+        "body.shift": "the block is no longer than the shift, and the shift has at most 100 blocks (a ratio)",
+    },
     "upload_terrain": UPLOAD_RULES,
     "upload_material_map": UPLOAD_RULES,
     "upload_design": UPLOAD_RULES,
