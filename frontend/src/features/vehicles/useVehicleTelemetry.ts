@@ -8,6 +8,8 @@ import { storedKey } from "../../api/session";
 type Telemetry = Schemas["VehicleTelemetry"];
 // The service closes each stream after 10 minutes (`end`); open a new one after this pause.
 const REOPEN_AFTER_END_MS = 1_000;
+// A busy service (503) or this key's stream limit (429) refuses a stream with Retry-After: try again later.
+const REOPEN_AFTER_REFUSAL_MS = 5_000;
 
 export interface TelemetryStream {
   telemetry: Telemetry | null;
@@ -39,6 +41,9 @@ export function useVehicleTelemetry(vehicleId: number, initial: Telemetry | null
       if (code === 404 || code === 401 || code === 403) {
         source.close();
         setState((previous) => ({ ...previous, error: code === 404 ? "the vehicle is gone" : "the key was refused" }));
+      } else if (code === 429 || code === 503) {
+        source.close();
+        reopen = setTimeout(() => setGeneration((n) => n + 1), REOPEN_AFTER_REFUSAL_MS);
       }
     };
     return () => {
