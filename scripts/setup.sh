@@ -18,9 +18,9 @@ stamp=.venv/.worksite-installed
 wanted="$(cat requirements.lock pyproject.toml | sha256sum | cut -d' ' -f1)"
 if [ "$(cat "$stamp" 2>/dev/null)" != "$wanted" ] || ! .venv/bin/python -c "import backend, worksite_engine" 2>/dev/null; then
   echo "setup: installing the Python packages from requirements.lock" >&2
-  .venv/bin/python -m pip install --quiet --require-hashes --only-binary=:all: -r requirements.lock
+  .venv/bin/python -m pip install -qq --require-hashes --only-binary=:all: -r requirements.lock
   # The project itself: its dependencies are all in the lock, its build backend too (no isolated download).
-  .venv/bin/python -m pip install --quiet --no-deps --no-build-isolation -e .
+  .venv/bin/python -m pip install -qq --no-deps --no-build-isolation -e .
   .venv/bin/python -m pip check >&2
   echo "$wanted" > "$stamp"
 fi
