@@ -26,7 +26,10 @@ from backend.errors import COMMON_ERRORS, ServiceError
 from backend.orm import Job, Result, Scenario, Site
 from worksite_engine.trajectory_files import columns_csv
 
-router = APIRouter(prefix="/jobs/{job_id}/result", tags=["results"], responses=COMMON_ERRORS)
+NOT_FINISHED: dict[int | str, dict[str, Any]] = {
+    409: {"model": ErrorPublic, "description": "the job has not finished: its result is not ready yet"},
+}
+router = APIRouter(prefix="/jobs/{job_id}/result", tags=["results"], responses={**COMMON_ERRORS, **NOT_FINISHED})
 
 
 def _plan_url(job: Job) -> str:
@@ -45,7 +48,8 @@ def _result(session: Session, job: Job) -> Result:
         raise ServiceError(409, _plan_job_sentence(job))
     result = session.scalar(select(Result).where(Result.job_id == job.id))
     if result is None:
-        raise ServiceError(404, _no_result(job))
+        # Not yet is not "not found": the job exists and its result is coming (409, the job's state).
+        raise ServiceError(409 if job.status in ("queued", "running") else 404, _no_result(job))
     return result
 
 
@@ -55,7 +59,10 @@ def _no_result(job: Job) -> str:
         return f"job {job.id} was cancelled, so it has no result; submit the scenario again to solve it"
     if job.status == "failed":
         return f"job {job.id} failed before it produced a result: {job.message}"
-    return f"job {job.id} has no result yet (it is {job.status}: {job.message})"
+    return (
+        f"job {job.id} has no result yet (it is {job.status}: {job.message}); it comes when the job finishes: "
+        f"follow /api/v1/jobs/{job.id} or /api/v1/jobs/{job.id}/events"
+    )
 
 
 def _trajectory(result: Result, job: Job) -> bytes:
@@ -85,7 +92,11 @@ PLAN_JOB_RESPONSES: dict[int | str, dict[str, Any]] = {
     },
 }
 PLAN_JOB_REFUSAL: dict[int | str, dict[str, Any]] = {
-    409: {"model": ErrorPublic, "description": "a plan job has no single trajectory: the sentence names its plan"},
+    409: {
+        "model": ErrorPublic,
+        "description": "the job has not finished yet, or is a plan job, which has no single trajectory "
+        "(the sentence names its plan)",
+    },
 }
 
 

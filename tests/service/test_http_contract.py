@@ -489,3 +489,15 @@ def test_the_document_states_the_paging_of_every_list_route(contract: Service) -
             page = operation["responses"]["200"]["content"]["application/json"]["schema"]["$ref"].rsplit("/", 1)[1]
             assert {"data", "count", "total", "next"} <= set(document["components"]["schemas"][page]["properties"])
     assert sorted(found) == sorted(listed)
+
+
+def test_a_queued_jobs_result_is_not_ready_not_missing(contract: Service) -> None:
+    # It once answered 404, which Schemathesis' linked requests read as "created resource not found".
+    site_id = _site(contract)
+    scenario = contract.post(f"/api/v1/sites/{site_id}/scenarios", json=reference_scenario()).json()
+    job = contract.post("/api/v1/jobs", json={"scenario_id": scenario["id"]}).json()
+    for part in ("", "/trajectory", "/trajectory.csv", "/solution.json"):
+        answer = contract.get(f"/api/v1/jobs/{job['id']}/result{part}")
+        assert answer.status_code == 409, (part, answer.text)
+        assert "no result yet" in answer.json()["detail"] and f"/api/v1/jobs/{job['id']}" in answer.json()["detail"]
+    assert contract.get("/api/v1/jobs/999/result").status_code == 404

@@ -3047,6 +3047,15 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorPublic"];
                 };
             };
+            /** @description the job has not finished: its result is not ready yet */
+            409: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorPublic"];
+                };
+            };
             /** @description the request or its file is not valid; the sentence says why */
             422: {
                 headers: {
@@ -3301,7 +3310,7 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorPublic"];
                 };
             };
-            /** @description a plan job has no single trajectory: the sentence names its plan */
+            /** @description the job has not finished yet, or is a plan job, which has no single trajectory (the sentence names its plan) */
             409: {
                 headers: {
                     [name: string]: unknown;
@@ -3381,7 +3390,7 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorPublic"];
                 };
             };
-            /** @description a plan job has no single trajectory: the sentence names its plan */
+            /** @description the job has not finished yet, or is a plan job, which has no single trajectory (the sentence names its plan) */
             409: {
                 headers: {
                     [name: string]: unknown;
@@ -3459,7 +3468,7 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorPublic"];
                 };
             };
-            /** @description a plan job has no single trajectory: the sentence names its plan */
+            /** @description the job has not finished yet, or is a plan job, which has no single trajectory (the sentence names its plan) */
             409: {
                 headers: {
                     [name: string]: unknown;
