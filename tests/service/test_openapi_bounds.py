@@ -11,6 +11,7 @@ from collections.abc import Iterator
 from typing import Any
 
 from api_schemas.json_schema_bounds import with_json_schema_bounds
+from api_schemas.plan_request import MAX_GOAL_TONNES, MIN_GOAL_TONNES
 from tests.service.conftest import Service
 
 # pydantic's constraint names, none of which JSON Schema (2020-12) or OpenAPI 3.1 knows.
@@ -64,9 +65,13 @@ def test_the_served_document_has_no_keyword_json_schema_ignores(service: Service
     strays = [f"{where}: {key}" for where, key in _keywords(document) if key in NOT_JSON_SCHEMA]
     assert not strays, "keywords JSON Schema ignores:\n" + "\n".join(strays)
     schemas = document["components"]["schemas"]
-    # Bounds inside a shared alias (PositiveFloat), and bounds a field adds to a nullable number.
+    # Bounds a field adds to a number alias, bounds inside a shared alias (PositiveFloat), and bounds a
+    # field adds to a nullable number.
     tonnes = schemas["GoalSpec"]["properties"]["tonnes"]
-    assert tonnes["type"] == "number" and tonnes["exclusiveMinimum"] == 0
+    assert tonnes["type"] == "number"
+    assert (tonnes["minimum"], tonnes["maximum"]) == (MIN_GOAL_TONNES, MAX_GOAL_TONNES)
+    (peak_height, _) = schemas["PileSpec"]["properties"]["peak_height_m"]["anyOf"]
+    assert peak_height["type"] == "number" and peak_height["exclusiveMinimum"] == 0
     (resistance, null) = schemas["CycleScenario"]["properties"]["rolling_resistance"]["anyOf"]
     assert null == {"type": "null"}
     assert (resistance["minimum"], resistance["maximum"]) == (0.005, 0.3)
