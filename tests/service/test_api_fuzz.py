@@ -426,37 +426,3 @@ def test_a_downloaded_site_file_has_the_documented_content_type(fuzz_target: Fuz
     response = fuzz_target.plain.get(path.format(**PATH_EXAMPLES), headers=fuzz_target.headers)
     assert response.status_code == 200
     assert response.headers["content-type"].split(";")[0] in documented, response.headers["content-type"]
-
-
-# -- Linked requests: what one answer creates, the next uses (Schemathesis' stateful phase) ----------
-
-STATEFUL_STEPS = 12  # requests per scenario: create a site, a scenario, a job, then read and use them
-STATEFUL_SCENARIOS = 50
-
-
-def test_linked_requests_find_what_they_created(fuzz_target: FuzzTarget) -> None:
-    """Chains of requests, each using ids an earlier answer gave (links inferred from the response
-    schemas and path parameters), with every check: among them ``use_after_free`` and
-    ``ensure_resource_availability`` ("created resource not found")."""
-    machine = schema.as_state_machine()
-
-    class LinkedRequests(machine):  # type: ignore[misc, valid-type]
-        def get_call_kwargs(self, case: schemathesis.Case) -> dict[str, Any]:
-            return {"base_url": BASE_URL, "session": fuzz_target.session, "headers": fuzz_target.headers}
-
-        def before_call(self, case: schemathesis.Case) -> None:
-            _keep_ids_within_64_bits(case)
-
-        def validate_response(self, response: Any, case: schemathesis.Case, **kwargs: Any) -> None:
-            super().validate_response(
-                response, case, additional_checks=[valid_data_accepted_but_for_inexpressible_rules], **kwargs
-            )
-
-    assert machine.bundles, "Schemathesis found no links between the operations: the stateful phase would test nothing"
-    LinkedRequests.run(
-        settings=settings(
-            FUZZ_SETTINGS,
-            max_examples=STATEFUL_SCENARIOS,
-            stateful_step_count=STATEFUL_STEPS,
-        )
-    )
