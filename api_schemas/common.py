@@ -66,6 +66,9 @@ GearSelection = Literal["fixed", "search"]
 
 
 class Solver(StrictModel):
+    # The iteration budget of a cold solve: with the warm starts' it decides whether a solve converges.
     max_iterations: WireInt = Field(500, ge=1, le=10_000)
     tolerance: FiniteFloat = Field(1e-6, gt=0.0, lt=1.0)
-    max_wall_time_s: FiniteFloat = Field(60.0, gt=0.0, le=3600.0)
+    # A wall-clock safety net per IPOPT call, never the deciding budget: a solve it stops is a transient
+    # failure of that run, never stored (the engine's SAFETY_WALL_TIME_S, decisions #781-#782).
+    max_wall_time_s: FiniteFloat = Field(600.0, gt=0.0, le=3600.0)

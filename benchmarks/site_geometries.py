@@ -53,8 +53,6 @@ def random_cycle(rng: random.Random, index: int) -> CycleScenario:
             "machine": MACHINE,
             "payload_kg": payload,
             "material": material,
-            # Solvability is what the sweep counts; its times are printed, not capped.
-            "solver": {"max_wall_time_s": 600},
             "pile": {**profile, "x_m": origin[0], "y_m": origin[1], "heading_rad": pile_heading},
             "dump": {
                 "x_m": origin[0] + distance * math.cos(bearing),

@@ -191,9 +191,6 @@ def _random_cycle(rng: random.Random) -> CycleScenario:
         "machine": "reference-midsize",
         "payload_kg": rng.uniform(1000.0, 4000.0),
         "material": rng.choice(material_ids()),
-        # Solvability, not speed, is under test here (benchmarks/cycle_solve.py measures speed): a wall-time
-        # limit would make the result depend on how busy the shared machine is.
-        "solver": {"max_wall_time_s": 600},
         "pile": {"profile": "parabola", "x_m": pile_x, "y_m": pile_y, "heading_rad": pile_heading},
         "dump": {
             "x_m": pile_x + distance * math.cos(bearing),

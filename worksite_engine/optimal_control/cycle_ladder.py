@@ -14,6 +14,13 @@ geometry must not leave a hole. The ladder, in the pile's frame (:mod:`.pile_fra
 
 It gives up only with every rung's reason. Impossible cycles never reach it: they are refused
 first, with a sentence, by :func:`.loading_cycle.check_cycle_scenario`.
+
+Iteration budgets decide every rung (the scenario's ``solver.max_iterations`` cold,
+:data:`.problem.WARM_MAX_ITERATIONS` warm), so the ladder's result depends on its inputs alone. The
+wall-clock safety net (``solver.max_wall_time_s`` per IPOPT call) only catches a machine slowed past
+all reason: a rung it stops ends the climb (a later rung's answer would then depend on the load), and
+the whole ladder is climbed once more from the same inputs; a second stop is handed back as a transient
+failure (:attr:`.solution.CycleSolution.safety_stopped`), which callers never store (decision #781).
 """
 
 from __future__ import annotations
@@ -25,7 +32,7 @@ from api_schemas.cycle_scenario import CycleScenario
 from worksite_engine.optimal_control.gears import CumulativeIterations
 from worksite_engine.optimal_control.loading_cycle import check_cycle_scenario, solve_cycle_in_frame
 from worksite_engine.optimal_control.pile_frame import PileFrame
-from worksite_engine.optimal_control.problem import IterationListener
+from worksite_engine.optimal_control.problem import WARM_MAX_ITERATIONS, IterationListener
 from worksite_engine.optimal_control.solution import CycleSolution
 
 # The report's scene (sec. 4.2.2) in the pile's frame: the truck 14 m back and 4 m to the side of the
@@ -35,6 +42,16 @@ HOME_DUMP_BACK_M, HOME_DUMP_SIDE_M = 14.0, 4.0
 # the whole continuation stops after this many solves.
 CONTINUATION_STEPS = 3
 MAX_CONTINUATION_SOLVES = 10
+# Climbs of the whole ladder after one the safety net stopped: the same inputs, so the same answer if it
+# finishes; a second stop means the machine is overloaded, and the caller hears it (decision #783).
+SAFETY_RETRIES = 1
+# What, besides a scenario, decides the ladder's answer: stored answers are keyed with it, so a change
+# here makes them miss and be solved again rather than reused.
+LADDER_BUDGETS = {
+    "warm_max_iterations": WARM_MAX_ITERATIONS,
+    "continuation_steps": CONTINUATION_STEPS,
+    "max_continuation_solves": MAX_CONTINUATION_SOLVES,
+}
 
 
 def _wrapped_rad(angle_rad: float) -> float:
@@ -86,8 +103,9 @@ def _continue(
     listener: IterationListener | None,
 ) -> tuple[CycleSolution | None, str]:
     """Walk from a solved ``seed`` to ``target`` (both in the pile's frame): the target's verified solution,
-    or None if the walk did not reach it, and what happened. A solution of a point short of the target is
-    never handed back as the target's."""
+    or None if the walk did not reach it, and what happened; a step that was stopped (cancelled, or by the
+    safety net) is handed back as it is. A solution of a point short of the target is never handed back
+    as the target's."""
     reached, previous, step = 0.0, seed, 1.0 / CONTINUATION_STEPS
     solves, message = 0, ""
     while solves < MAX_CONTINUATION_SOLVES:
@@ -95,8 +113,9 @@ def _continue(
         scenario = target if share >= 1.0 else _between(seed_scenario, target, share)
         trial = solve_cycle_in_frame(scenario, warm_start=previous, on_iteration=listener, fall_back=False)
         solves += 1
-        if trial.stopped:
-            return None, f"continuation stopped at {100 * reached:.0f} % of the way: {trial.message}"
+        if trial.stopped:  # handed back as it is: the caller must see why it stopped
+            trial.message = f"continuation stopped at {100 * reached:.0f} % of the way: {trial.message}"
+            return trial, "stopped"
         if trial.verified:
             if share >= 1.0:
                 return trial, f"continuation from a solved neighbour in {solves} solves"
@@ -124,26 +143,49 @@ def solve_cycle(
     frame = PileFrame.of(scenario)
     target = frame.scenario_in_frame(scenario)
     listener = CumulativeIterations(on_iteration) if on_iteration is not None else None
+    solution = _climb(target, warm_start, listener, neighbour)
+    for retry in range(SAFETY_RETRIES):
+        if not solution.safety_stopped:
+            break
+        first = solution.message
+        solution = _climb(target, warm_start, listener, neighbour)
+        solution.message = f"{solution.message} (on climb {retry + 2} of the ladder; climb {retry + 1}: {first})"
+    return _placed(solution, frame, started)
+
+
+def _climb(
+    target: CycleScenario,
+    warm_start: CycleSolution | None,
+    listener: IterationListener | None,
+    neighbour: tuple[CycleScenario, CycleSolution] | None,
+) -> CycleSolution:
+    """One climb of the ladder for ``target`` (in the pile's frame)."""
     direct = solve_cycle_in_frame(target, warm_start=warm_start, on_iteration=listener)
     if direct.verified or direct.stopped:
-        return _placed(direct, frame, started)
+        return direct
     reasons = [f"direct starts: {direct.message}"]
     if neighbour is not None and neighbour[1].verified:
         seed_scenario, seed = PileFrame.of(neighbour[0]).scenario_in_frame(neighbour[0]), neighbour[1]
     else:
         seed_scenario = home_scenario(target)
         seed = solve_cycle_in_frame(seed_scenario, on_iteration=listener)
+        if seed.stopped:
+            seed.message = f"{'; '.join(reasons)}; the neighbour with the truck at the report's place: {seed.message}"
+            return seed
         if not seed.verified:
             reasons.append(f"the neighbour with the truck at the report's place did not solve: {seed.message}")
             direct.message = "; ".join(reasons)
-            return _placed(direct, frame, started)
+            return direct
     final, how = _continue(seed_scenario, seed, target, listener)
+    if final is not None and final.stopped:
+        final.message = f"{'; '.join(reasons)}; {final.message}"
+        return final
     if final is not None:
         final.message = f"{final.message} by {how} (the direct starts failed: {direct.message})"
-        return _placed(final, frame, started)
+        return final
     reasons.append(how)
     direct.message = "; ".join(reasons)
-    return _placed(direct, frame, started)
+    return direct
 
 
 def _placed(solution: CycleSolution, frame: PileFrame, started_s: float) -> CycleSolution:

@@ -145,7 +145,10 @@ def search_gears(
                 trial = solve(candidate, best)
                 better = trial.verified and trial.raw.cost < best.raw.cost * (1.0 - IMPROVEMENT_FRACTION)
                 trials.append(GearTrial(numbers, _trial_status(trial), trial.raw.cost if trial.ok else None, better))
-                if trial.stopped:  # cancelled, or out of time: hand back the best so far
+                if trial.safety_stopped:  # the best so far would depend on the load: the search failed
+                    trial.gear_trials = trials
+                    return trial
+                if trial.stopped:  # cancelled: hand back the best so far
                     best.gear_trials = trials
                     return best
                 if better:

@@ -51,7 +51,7 @@ from worksite_engine.optimal_control.reachability import (
     check_reachable,
     min_turning_radius_m,
 )
-from worksite_engine.optimal_control.solution import CycleSolution
+from worksite_engine.optimal_control.solution import STOPPED_STATUSES, CycleSolution
 from worksite_engine.optimal_control.stage import Interval, Stage
 from worksite_engine.optimal_control.transport import initial_guess as transport_guess
 from worksite_engine.optimal_control.transport import (
@@ -453,10 +453,12 @@ def solved_phases(
     parameters: dict[str, float],
     gears: StageGears,
     listener: IterationListener | None = None,
-) -> list[StageValues]:
+) -> tuple[list[StageValues], RawSolve | None]:
     """Each phase solved on its own, from where the previous one ended, starting from ``guess``: the
     starting point the report uses for the combined problem (sec. 2.2.3). A phase that does not
-    converge still hands on its last iterate; only the combined solve is judged."""
+    converge still hands on its last iterate; only the combined solve is judged. A phase that was
+    stopped (cancelled, or by the wall-clock safety net) ends the walk: it is handed back second, and
+    the phases after it keep ``guess``, since a start built on it would depend on the machine's load."""
     names = stages[0].model.state_names
     values: list[StageValues] = []
     state = dict(start)
@@ -471,8 +473,10 @@ def solved_phases(
             stage_parameters=gears[first:last],
         )
         values += raw.stages
+        if raw.return_status in STOPPED_STATUSES:
+            return values + list(guess[last:]), raw
         state = dict(zip(names, (float(v) for v in raw.stages[-1].states[-1]), strict=True))
-    return values
+    return values, None
 
 
 def boundary_conditions(
@@ -740,7 +744,14 @@ def solve_cycle_in_frame(
             rescued = restarted(gears, first)
             if rescued.verified or rescued.stopped:
                 return rescued
-        phases = solved_phases(key, stages, start, ends, guess(), parameters, with_dump(gears), listener)
+        phases, halted = solved_phases(key, stages, start, ends, guess(), parameters, with_dump(gears), listener)
+        if halted is not None:  # not judged as the cycle's own solve: it says why the phase was stopped
+            stop = dataclasses.replace(
+                problem.primal_start(start, ends, phases, stages),
+                return_status=halted.return_status,
+                message=f"a separately solved phase was stopped: {halted.message}",
+            )
+            return judged_solution(stages, stop, scenario.payload_kg, construction_time_s, started)
         second = run(gears, phases, problem.primal_start(start, ends, phases, stages))
         if first is not None and second.ok:
             second.message = (

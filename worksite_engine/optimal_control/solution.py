@@ -12,7 +12,7 @@ from worksite_engine.optimal_control.pile_frame import SITE_FRAME, PileFrame
 from worksite_engine.optimal_control.problem import RawSolve
 from worksite_engine.optimal_control.stage import Stage
 
-# IPOPT statuses after which a caller should not try again: a cancellation or a spent time budget.
+# IPOPT statuses after which a caller should not try again: a cancellation, or the wall-clock safety net.
 STOPPED_STATUSES = {"User_Requested_Stop", "Maximum_WallTime_Exceeded", "Maximum_CpuTime_Exceeded"}
 
 if TYPE_CHECKING:
@@ -50,8 +50,15 @@ class CycleSolution:
 
     @property
     def stopped(self) -> bool:
-        """IPOPT was told to stop (cancelled) or ran out of its time: nothing more should be tried."""
+        """IPOPT was told to stop (cancelled) or hit the wall-clock safety net: nothing more should be tried
+        on this rung's way, since any later result would depend on the machine's load, not the inputs."""
         return self.raw.return_status in STOPPED_STATUSES
+
+    @property
+    def safety_stopped(self) -> bool:
+        """The wall-clock safety net, not the iteration budget, ended the solve: a transient failure, never
+        stored and never a verdict on the input (decision #781)."""
+        return self.raw.safety_stopped
 
     @property
     def cycle_time_s(self) -> float:
