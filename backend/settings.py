@@ -55,6 +55,11 @@ class Settings(BaseSettings):
     # 100 MB (decision #633); 4 GB leaves room for plans with tens of problem structures, and two
     # workers at their budget stay inside the 8 GB of a small server.
     plan_job_memory_mb: int = Field(default=4096, ge=1, le=1_048_576)
+    # The optimizer's wall-clock safety net per IPOPT call of a plan's cycle solves, s. Iteration budgets
+    # decide a solve; this only stops one the machine has slowed past all reason, and such a stop fails the
+    # job as the solver's failure and is never stored (decisions #781-#782: the engine's 600 s is over
+    # 10x the longest call the budgets allow here). Lower it only to test that path.
+    solve_safety_wall_time_s: float = Field(default=600.0, gt=0.0, le=7 * 86_400.0)
     # Where jobs run: "local" (worker processes of this one) or "dask" (a Dask distributed cluster).
     job_engine: Literal["local", "dask"] = "local"
     # The Dask scheduler's address, with WORKSITE_JOB_ENGINE=dask (tcp://host:8786).

@@ -26,7 +26,7 @@ from api_schemas.solution import (
     StageSummary,
     TransportSolution,
 )
-from worksite_engine.errors import ScenarioError, WorksiteInputError
+from worksite_engine.errors import ScenarioError, SolverTimeoutError, WorksiteInputError
 from worksite_engine.optimal_control.cycle_ladder import solve_cycle
 from worksite_engine.optimal_control.gears import gear_number, stage_gear_ratio
 from worksite_engine.optimal_control.loading_cycle import (
@@ -88,6 +88,7 @@ __all__ = [
     "pareto",
     "simulate",
     "ScenarioFileError",
+    "SolverTimeoutError",
     "DecodedSizeLimits",
     "DecodedSizeError",
 ]
@@ -398,7 +399,8 @@ def solve_cost_group(
     """Solve candidate cycles of one NLP structure in order, each warm-started from the last verified one.
 
     Runs in a worker process for :func:`worksite_engine.scheduling.cycle_costs.solve_cycle_costs`; a
-    candidate the optimizer refuses or fails is reported with its reason, and priced by nothing.
+    candidate the optimizer refuses or fails is reported with its reason, and priced by nothing; one the
+    wall-clock safety net stopped (after the ladder's retry) is reported ``transient``, never to be stored.
     ``should_stop`` is asked before each solve and at each IPOPT iteration: once it says stop, the
     solves finished so far are returned, and the one it cut short is not (its figures mean nothing).
     """
@@ -427,6 +429,7 @@ def solve_cost_group(
             fuel_g=wire.fuel_g,
             solve_time_s=wire.solve_time_s,
             solution=wire.model_dump(mode="json") if ok else None,
+            transient=solution.stopped,
         )
         out.append(cost.as_dict())
     return out
@@ -470,10 +473,23 @@ def plan(
     *,
     executor: Executor | None = None,
     progress: ProgressListener | None = None,
+    solve_safety_s: float | None = None,
 ) -> PlanDocument:
-    """A shift plan for the fleet (report sec. 2.1.3): every cycle priced by a verified optimizer solve."""
+    """A shift plan for the fleet (report sec. 2.1.3): every cycle priced by a verified optimizer solve.
+
+    Raises :class:`SolverTimeoutError` when the wall-clock safety net (``solve_safety_s`` per IPOPT call,
+    else the solver's default) stopped a candidate's solve: the solver's failure, not the input's.
+    """
     return plan_shift(
-        request, terrain, design, materials, store, solve_cost_group, executor=executor, progress=progress
+        request,
+        terrain,
+        design,
+        materials,
+        store,
+        solve_cost_group,
+        executor=executor,
+        progress=progress,
+        solve_safety_s=solve_safety_s,
     )
 
 

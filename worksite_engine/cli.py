@@ -7,6 +7,7 @@ Exit codes: 0 success, 1 the optimizer failed (the message says why),
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -17,13 +18,24 @@ from api_schemas.scenario import ScenarioFileError
 from api_schemas.solution import ParetoCurve, TransportSolution
 from worksite_engine import api
 from worksite_engine.bridge.vehicle_command import add_vehicle_parser
-from worksite_engine.errors import WorksiteInputError
+from worksite_engine.errors import SolverTimeoutError, WorksiteInputError
+from worksite_engine.optimal_control.problem import SAFETY_WALL_TIME_S
 from worksite_engine.trajectory_files import write_pareto, write_simulation, write_solution
 from worksite_engine.vehicle.commands import load_command_file
 from worksite_engine.vehicle.params import available_machines, load_machine
 from worksite_engine.vehicle.simulation import SimulationError
 
 EXIT_OK, EXIT_SOLVE_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+
+
+def _positive_seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0.0):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds above zero")
+    return value
 
 
 def _gear_label(gear: int | None, ratio: float | None) -> str:
@@ -217,7 +229,16 @@ def _plan(args: argparse.Namespace) -> int:
         return False
 
     with ProcessPoolExecutor(max_workers=args.workers) as executor:
-        document = api.plan(request, terrain, design, materials, store, executor=executor, progress=progress)
+        document = api.plan(
+            request,
+            terrain,
+            design,
+            materials,
+            store,
+            executor=executor,
+            progress=progress,
+            solve_safety_s=args.solve_safety_s,
+        )
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "plan.json").write_text(document.model_dump_json(indent=1), encoding="utf-8")
     print(f"plan       {document.status}: {document.message}")
@@ -300,6 +321,12 @@ def build_parser(more_commands: CommandAdder | None = None) -> argparse.Argument
     plan.add_argument("--out", type=Path, default=Path("out"))
     plan.add_argument("--cache", type=Path, default=None, help="folder of solved cycles (default OUT/cycle_costs)")
     plan.add_argument("--workers", type=int, default=2, help="worker processes for the cycle solves (default 2)")
+    plan.add_argument(
+        "--solve-safety-s",
+        type=_positive_seconds,
+        default=None,
+        help=f"wall-clock safety limit per optimizer call, s (default {SAFETY_WALL_TIME_S:g}); it decides no result",
+    )
     plan.set_defaults(run=_plan)
     machines = commands.add_parser("machines", help="list the machine models")
     machines.set_defaults(run=_machines)
@@ -318,6 +345,9 @@ def main(argv: Sequence[str] | None = None, more_commands: CommandAdder | None =
         return EXIT_BAD_INPUT
     except SimulationError as exc:
         print(f"worksite: simulation failed: {exc}", file=sys.stderr)
+        return EXIT_SOLVE_FAILED
+    except SolverTimeoutError as exc:  # the machine's load, not the input: the solver's failure
+        print(f"worksite: the optimizer failed: {exc}", file=sys.stderr)
         return EXIT_SOLVE_FAILED
 
 

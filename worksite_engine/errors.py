@@ -34,3 +34,11 @@ class UnknownMachineError(WorksiteInputError):
 
 class ScenarioError(WorksiteInputError):
     """A scenario is valid JSON of the right shape but cannot be planned as given."""
+
+
+class SolverTimeoutError(WorksiteError):
+    """The optimizer was stopped by its wall-clock safety net on a solve the request needs.
+
+    The machine's load decided it, not the input: the CLI exits 1 (the solver failed, not 2), a job
+    fails with this sentence, and nothing of the stopped solve is stored, so a later run solves it.
+    """

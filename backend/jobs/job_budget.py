@@ -33,6 +33,7 @@ from pathlib import Path
 from types import TracebackType
 
 from backend.settings import Settings
+from worksite_engine.optimal_control.problem import SAFETY_WALL_TIME_S
 
 MIB = 1024 * 1024
 # How often the memory watch reads the resident set: reading /proc/self/statm costs microseconds,
@@ -43,14 +44,17 @@ STATM = Path("/proc/self/statm")
 
 @dataclass(frozen=True)
 class PlanBudget:
-    """The settings' budgets for one plan job; ``memory_mb`` None: not watched in this process."""
+    """The settings' budgets for one plan job; ``memory_mb`` None: not watched in this process.
+    ``solve_safety_s`` is the optimizer's wall-clock safety net per IPOPT call, handed to the engine."""
 
     wall_clock_s: float
     memory_mb: int | None
+    solve_safety_s: float = SAFETY_WALL_TIME_S
 
     @classmethod
     def from_settings(cls, settings: Settings, watch_memory: bool = True) -> PlanBudget:
-        return cls(settings.plan_job_wall_clock_s, settings.plan_job_memory_mb if watch_memory else None)
+        memory_mb = settings.plan_job_memory_mb if watch_memory else None
+        return cls(settings.plan_job_wall_clock_s, memory_mb, settings.solve_safety_wall_time_s)
 
 
 def resident_bytes() -> int:

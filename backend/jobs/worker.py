@@ -30,7 +30,7 @@ from backend.jobs.job_store import Lease, LeaseLostError
 from backend.jobs.lease_keeper import LeaseKeeper, lose_lease
 from backend.orm import Job, JobAttempt, Plan, Result, Scenario, Site, SiteFile
 from worksite_engine import api
-from worksite_engine.errors import WorksiteInputError
+from worksite_engine.errors import SolverTimeoutError, WorksiteInputError
 from worksite_engine.scheduling.shift_plan import PlanCancelledError
 from worksite_engine.trajectory_files import rounded_columns
 
@@ -215,12 +215,16 @@ def execute_plan(attempt: Attempt, job: Job) -> None:
                 store,
                 executor=attempt.executor,
                 progress=progress,
+                solve_safety_s=job_budget.budget.solve_safety_s,
             )
     except PlanCancelledError:
         if progress.over_budget is not None:  # this run's failure, not the request's (nothing of it is kept)
             attempt.finish("failed", progress.over_budget)
         else:
             attempt.finish("cancelled", "cancelled while running")
+        return
+    except SolverTimeoutError as exc:  # this run's failure, not the request's (nothing of it is stored)
+        attempt.finish("failed", f"the optimizer failed: {exc}")
         return
     except WorksiteInputError as exc:
         attempt.finish("failed", f"the plan cannot be made: {exc}")

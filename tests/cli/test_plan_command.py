@@ -1,4 +1,4 @@
-"""``worksite plan --site FILE``: the plan's files from a site file, and refusals with exit 2."""
+"""``worksite plan --site FILE``: the plan's files from a site file, refusals with exit 2, solver stops with exit 1."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import json
 from pathlib import Path
 
 from tests.scheduling.plan_factories import MOUND_SITE, plan_request_document
-from worksite_engine.cli import EXIT_BAD_INPUT, EXIT_OK, main
+from worksite_engine.cli import EXIT_BAD_INPUT, EXIT_OK, EXIT_SOLVE_FAILED, main
 from worksite_engine.site.synthetic_site import esri_ascii_text
 
 
@@ -48,3 +48,20 @@ def test_bad_site_files_exit_2_with_a_sentence(tmp_path: Path, capsys) -> None:
     missing = site_file(tmp_path, design={"path": "nowhere.asc"})
     assert main(["plan", "--site", str(missing), "--out", str(tmp_path / "out")]) == EXIT_BAD_INPUT
     assert "cannot read" in capsys.readouterr().err
+
+
+def test_a_plan_the_safety_net_stops_exits_1_stores_nothing_and_the_next_run_plans_it(tmp_path: Path, capsys) -> None:
+    """The safety limit is set tiny on the command line (rather than by loading the machine): the stop is
+    the solver's failure (exit 1, never 2), its sentence blames nothing in the site file, nothing of it
+    is stored, and the same command without the tiny limit then plans from the same cache folder."""
+    site, out = site_file(tmp_path), tmp_path / "out"
+    command = ["plan", "--site", str(site), "--out", str(out), "--workers", "1"]
+    assert main([*command, "--solve-safety-s", "0.001"]) == EXIT_SOLVE_FAILED
+    err = capsys.readouterr().err
+    assert "worksite: the optimizer failed: the optimizer was stopped by its wall-clock safety limit" in err, err
+    assert "too busy" in err and "add candidates" not in err and "has no candidate cycle" not in err
+    assert not list((out / "cycle_costs").glob("*.json")), "a stopped solve is never stored"
+    assert not (out / "plan.json").exists()
+    assert main(command) == EXIT_OK
+    assert json.loads((out / "plan.json").read_text())["status"] == "planned"
+    assert list((out / "cycle_costs").glob("*.json")), "the next run's solves are stored"

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from api_schemas.common import Solver
 from api_schemas.cycle_scenario import CycleScenario, CycleWeights, DumpPose, PileSpec
 from worksite_engine.scheduling.dig_faces import FaceGeometry
 from worksite_engine.scheduling.instance import DumpPoint
@@ -46,9 +47,13 @@ class CandidateSpec:
         return load_machine(self.machine_model).mass.rated_payload_kg * PAYLOAD_SHARE_OF_RATED
 
 
-def cycle_scenario(spec: CandidateSpec, weights: CycleWeights | None = None) -> CycleScenario:
-    """The six-stage cycle scenario of a candidate at its face advance."""
+def cycle_scenario(
+    spec: CandidateSpec, weights: CycleWeights | None = None, safety_wall_time_s: float | None = None
+) -> CycleScenario:
+    """The six-stage cycle scenario of a candidate at its face advance; ``safety_wall_time_s`` replaces the
+    solver's wall-clock safety net per IPOPT call (it decides no stored result: not in the cycle's key)."""
     toe = spec.face.toe_after(spec.removed_bank_m3)
+    solver = Solver() if safety_wall_time_s is None else Solver(max_wall_time_s=safety_wall_time_s)
     return CycleScenario(
         kind="cycle",
         name=f"{spec.candidate_id}@{spec.removed_bank_m3:.0f}m3",
@@ -68,4 +73,5 @@ def cycle_scenario(spec: CandidateSpec, weights: CycleWeights | None = None) -> 
         ),
         dump=DumpPose(x_m=spec.dump.pose.x_m, y_m=spec.dump.pose.y_m, heading_rad=spec.dump.pose.heading_rad),
         weights=weights or CycleWeights(),
+        solver=solver,
     )

@@ -6,6 +6,11 @@ face and machine model, because those fix the NLP's structure (pile profile, mat
 inside a group each solve is warm-started from the last one, and groups run in parallel on the
 caller's executor (worker processes). A store (in memory here; the service keeps one in its database)
 answers repeated inputs without solving.
+
+Only what the inputs decide is stored: verified costs, and structural verdicts (an unreachable or
+refused cycle, an infeasible one, an iteration budget spent). A solve the wall-clock safety net
+stopped is ``transient``: it is handed to the caller but never stored, so the next run solves it
+afresh instead of finding the failure (decision #781).
 """
 
 from __future__ import annotations
@@ -20,10 +25,13 @@ from pathlib import Path
 from typing import Any, Protocol
 
 from api_schemas.cycle_scenario import CycleScenario
+from worksite_engine.optimal_control.cycle_ladder import LADDER_BUDGETS
 
 # Bump when a model, a solver setting or the cost's meaning changes: stored costs of older models
-# then miss, and are solved again, instead of being priced as if they were today's.
-COST_MODEL_VERSION = "cycle-costs-1"
+# then miss, and are solved again, instead of being priced as if they were today's. 2: iteration
+# budgets decide a solve, and a wall-clock stop is never stored (decision #784); the stores of version
+# 1 hold such stops as if they were verdicts.
+COST_MODEL_VERSION = "cycle-costs-2"
 FUEL_MODEL = (
     "optimizer plan on the control-oriented cycle model (report eq. 29-51, 92-117); "
     "see the plan's fuel_note for its gap to the full-order replay"
@@ -41,17 +49,21 @@ class CycleCost:
     fuel_g: float | None
     solve_time_s: float
     solution: dict[str, Any] | None  # the TransportSolution document (trajectory included) when optimal
+    # The wall-clock safety net (or a cancellation) stopped the solve: the machine's load decided it, so
+    # it is never stored, and a plan that needs it fails as the solver's failure, not the input's.
+    transient: bool = False
 
     @property
     def ok(self) -> bool:
-        return self.status == "optimal"
+        return self.status == "optimal" and not self.transient
 
     def as_dict(self) -> dict[str, Any]:
         return dict(self.__dict__)
 
     @classmethod
     def from_dict(cls, document: Mapping[str, Any]) -> CycleCost:
-        return cls(**{name: document[name] for name in cls.__dataclass_fields__})
+        defaults = {"transient": False}
+        return cls(**{name: document.get(name, defaults.get(name)) for name in cls.__dataclass_fields__})
 
 
 class CycleCostStore(Protocol):
@@ -76,9 +88,14 @@ class MemoryCycleCostStore:
 
 
 def cycle_key(scenario: CycleScenario) -> str:
-    """SHA-256 of what decides a cycle's solution: the scenario less its name, and the cost model's version."""
-    document = scenario.model_dump(mode="json", exclude={"name", "description"})
-    canonical = json.dumps({"version": COST_MODEL_VERSION, "scenario": document}, sort_keys=True)
+    """SHA-256 of what decides a cycle's solution: the scenario less its name and its wall-clock safety net
+    (which decides nothing that is stored), the cost model's version and the solve ladder's budgets."""
+    document = scenario.model_dump(
+        mode="json", exclude={"name": True, "description": True, "solver": {"max_wall_time_s"}}
+    )
+    canonical = json.dumps(
+        {"version": COST_MODEL_VERSION, "ladder": LADDER_BUDGETS, "scenario": document}, sort_keys=True
+    )
     return hashlib.sha256(canonical.encode()).hexdigest()
 
 
@@ -111,7 +128,8 @@ def solve_cycle_costs(
     """Every scenario's cost, by key: from the store where known, else solved (in parallel on ``executor``).
 
     Once ``should_stop`` says stop, the costs solved so far are kept in the store and returned, and no
-    further group is started: the caller, who asked to stop, does not read the missing ones.
+    further group is started: the caller, who asked to stop, does not read the missing ones. A
+    ``transient`` cost is returned and never stored.
     """
     by_key = {cycle_key(s): s for s in scenarios}
     costs: dict[str, CycleCost] = {}
@@ -136,7 +154,8 @@ def solve_cycle_costs(
     for solved in results:
         for document in solved:
             cost = CycleCost.from_dict(document)
-            store.put(cost)
+            if not cost.transient:
+                store.put(cost)
             costs[cost.key] = cost
         if progress:
             progress(len(costs), total)

@@ -23,6 +23,7 @@ from dataclasses import replace
 
 from api_schemas.plan_document import PlanDocument
 from api_schemas.plan_request import PlanRequest
+from worksite_engine.errors import SolverTimeoutError
 from worksite_engine.scheduling.allocation import Allocation, allocate
 from worksite_engine.scheduling.candidate_scenarios import CandidateSpec, cycle_scenario
 from worksite_engine.scheduling.cycle_costs import (
@@ -92,8 +93,14 @@ def plan_shift(
     *,
     executor: Executor | None = None,
     progress: PlanProgress | None = None,
+    solve_safety_s: float | None = None,
 ) -> PlanDocument:
-    """The whole plan; an infeasible goal gives a document with status ``infeasible`` and its sentence."""
+    """The whole plan; an infeasible goal gives a document with status ``infeasible`` and its sentence.
+
+    ``solve_safety_s`` replaces the optimizer's wall-clock safety net per IPOPT call. A candidate solve it
+    stops raises :class:`SolverTimeoutError` once every solve has run: a plan priced without it would
+    depend on the machine's load, and the missing candidate is the solver's failure, not the request's.
+    """
     timings: dict[str, float] = {}
     started = time.perf_counter()
 
@@ -116,7 +123,7 @@ def plan_shift(
 
     started = time.perf_counter()
     points = specs + checks
-    scenarios = [cycle_scenario(s) for s in points]
+    scenarios = [cycle_scenario(s, safety_wall_time_s=solve_safety_s) for s in points]
     keys = [cycle_key(s) for s in scenarios]
     # Solved along each candidate's advance, held-out points in their places: each solve warm-starts
     # from its neighbour on the face, so one candidate's points follow one branch of local optima
@@ -130,6 +137,7 @@ def plan_shift(
         [scenarios[i] for i in along_advance], store, solve_group, executor, on_solved, should_stop
     )
     timings["candidate_costs_s"] = time.perf_counter() - started
+    check_no_safety_stop(points, [costs[k] for k in keys])
     by_index = {i: costs[keys[i]] for i in range(len(specs))}
     tables, left_out = advance_tables(specs, by_index)
     interpolation = interpolation_check(checks, [costs[k] for k in keys[len(specs) :]], tables)
@@ -187,6 +195,21 @@ def plan_shift(
     document = build_plan_document(facts)
     report(1.0, document.message)
     return document
+
+
+def check_no_safety_stop(points: list[CandidateSpec], costs: list[CycleCost]) -> None:
+    """Raise :class:`SolverTimeoutError` if the wall-clock safety net stopped any candidate's solve."""
+    stopped = sorted(
+        {f"{s.candidate_id}@{s.removed_bank_m3:.0f}m3" for s, c in zip(points, costs, strict=True) if c.transient}
+    )
+    if not stopped:
+        return
+    raise SolverTimeoutError(
+        f"the optimizer was stopped by its wall-clock safety limit on {len(stopped)} of {len(costs)} candidate "
+        f"cycle solves ({', '.join(stopped)}), twice each: the machine was too busy for them to finish. None "
+        "of them was stored, so running the plan again solves them afresh; on a busy machine, run it when "
+        "fewer jobs share it, or raise the safety limit"
+    )
 
 
 def check_plan_size(request: PlanRequest, specs: list[CandidateSpec]) -> None:
