@@ -988,7 +988,7 @@ export interface components {
             /**
              * @default {
              *       "max_iterations": 500,
-             *       "max_wall_time_s": 60,
+             *       "max_wall_time_s": 600,
              *       "tolerance": 0.000001
              *     }
              */
@@ -1950,7 +1950,7 @@ export interface components {
             max_iterations?: number;
             /**
              * Max Wall Time S
-             * @default 60
+             * @default 600
              */
             max_wall_time_s?: number;
             /**
@@ -2196,7 +2196,7 @@ export interface components {
             /**
              * @default {
              *       "max_iterations": 500,
-             *       "max_wall_time_s": 60,
+             *       "max_wall_time_s": 600,
              *       "tolerance": 0.000001
              *     }
              */
