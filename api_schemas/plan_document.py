@@ -18,15 +18,25 @@ class PoseOut(BaseModel):
 
 
 class PlanTotals(BaseModel):
+    """The plan's money by the simulation's own rule: paid from the shift's start to each vehicle's release.
+
+    ``cost`` = ``cycle_cost`` (the rows) + ``move_cost`` (moves' hours and fuel) + ``wait_cost``
+    (paid hours between, and their idle fuel). Fields that default to None are absent from plans made
+    before they existed.
+    """
+
     tonnes: float
     bank_m3: float
     cycle_count: int
     cost: float
     cycle_cost: float
     move_cost: float
-    fuel_l: float
+    wait_cost: float | None = None
+    fuel_l: float  # cycles, moves and idle
+    cycle_fuel_l: float | None = None  # the cycles' alone (the optimizer's figures)
     co2_kg: float
-    machine_hours: float
+    machine_hours: float  # cycles and moves
+    paid_hours: float | None = None  # shift start to release, summed over vehicles
 
 
 class GoalOutcome(BaseModel):
@@ -102,10 +112,11 @@ class CycleOut(BaseModel):
     dig_pose: PoseOut
     dump_pose: PoseOut
     tonnes: float
-    cycle_time_s: float
+    cycle_time_s: float  # its time at the face's advance: end_s - start_s
     fuel_g: float
     cost: float
     trajectory_key: str  # the solved cycle nearest this one's advance
+    removed_bank_m3: float | None = None  # the face's advance when it begins (bank m3 already dug)
 
 
 class VehicleEventOut(BaseModel):
@@ -125,12 +136,16 @@ class VehicleOut(BaseModel):
     cycle_hours: float
     move_hours: float
     wait_hours: float
-    fuel_l: float
-    cost: float
-    machine_cost: float
-    operator_cost: float
+    fuel_l: float  # cycles, moves and idle
+    cost: float  # machine_cost + operator_cost + fuel_cost
+    machine_cost: float  # paid hours at the machine rate
+    operator_cost: float  # paid hours at the operator rate
     fuel_cost: float
     events: list[VehicleEventOut]
+    paid_hours: float | None = None  # shift start to release (its last event's end)
+    cycle_cost: float | None = None  # its rows
+    move_cost: float | None = None  # its moves' hours and fuel
+    wait_cost: float | None = None  # its paid waiting: hours and idle fuel
 
 
 class PolicyOutcome(BaseModel):
@@ -145,6 +160,12 @@ class PolicyOutcome(BaseModel):
     idle_hours_long: float
     truck_wait_hours: float
     goals_met: bool
+    # Like for like with the plan's totals: paid from the shift's start to each vehicle's release.
+    paid_hours: float | None = None
+    hours_cost: float | None = None
+    fuel_cost: float | None = None
+    # The plan's policies: the plan's own money by the same rule (None for a dispatcher).
+    planned_cost: float | None = None
 
 
 class PlanDocument(BaseModel):

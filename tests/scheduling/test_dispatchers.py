@@ -81,7 +81,7 @@ def test_the_plan_and_the_baselines_on_one_site() -> None:
     instance = site(goal_t=60.0)
     plans = (timeline(instance, "L1", [("F1-T", 15)]), timeline(instance, "L2", [("F3-Z", 15)]))
     results = simulate_policies(instance, plans, seed=2, options=EXACT)
-    assert set(results) == {"plan", "nearest_face", "shortest_queue", "fixed_assignment"}
+    assert set(results) == {"plan", "plan_early_start", "nearest_face", "shortest_queue", "fixed_assignment"}
     assert results["plan"].goals_met()
     for name, result in results.items():
         summary = f"{result.achieved_tonnes:.0f} t, {result.fuel_l:.2f} L, {result.cost:.2f} EUR"

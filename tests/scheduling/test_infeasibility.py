@@ -54,7 +54,7 @@ def test_cost_limit_gives_the_least_the_goals_cost() -> None:
     found = allocation.infeasibility
     assert found is not None and found.kind == "cost"
     assert found.minimum_cost == pytest.approx(cheapest.cost, rel=1e-3)
-    assert f"meeting the goals costs at least {found.minimum_cost:,.0f} EUR" in found.sentence
+    assert f"meet the goals cost at least {found.minimum_cost:,.0f} EUR" in found.sentence
     assert "the limit is 150 EUR" in found.sentence
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from api_schemas.plan_request import PlanRequest
@@ -9,6 +10,7 @@ from tests.scheduling.plan_factories import MOUND_SITE, plan_request_document
 from worksite_engine import api
 from worksite_engine.scheduling.cycle_costs import MemoryCycleCostStore
 from worksite_engine.scheduling.instance import PlanInputError
+from worksite_engine.scheduling.plan_exports import vehicle_trajectory
 
 SITE = MOUND_SITE
 
@@ -46,6 +48,15 @@ def test_the_plans_money_and_tonnes_are_the_sums_of_its_rows(planned) -> None:
     assert totals.tonnes >= 150.0
     assert planned.goals[0].tonnes_planned >= 150.0
     assert "control" in planned.fuel_model and planned.fuel_note
+
+
+def test_rows_last_their_cycle_time_and_the_trajectory_file_runs_forward(planned, store) -> None:
+    for row in planned.cycles:
+        assert row.end_s - row.start_s == pytest.approx(row.cycle_time_s, abs=1e-9)
+    solutions = {c.trajectory_key: store.get(c.trajectory_key).solution for c in planned.cycles}
+    times = np.array(vehicle_trajectory(planned, planned.vehicles[0].vehicle_id, solutions)["t_s"])
+    assert times.size > 0 and np.all(np.diff(times) > 0.0)  # real solves: six stages joined end to end
+    assert times[-1] == pytest.approx(planned.cycles[-1].end_s)
 
 
 def test_the_face_advances_and_the_interpolation_is_checked_against_a_direct_solve(planned) -> None:

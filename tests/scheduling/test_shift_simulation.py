@@ -145,7 +145,10 @@ def test_fuel_emissions_and_money_follow_the_stated_rules() -> None:
     assert v.active_h == pytest.approx((20.0 + 400.0) / 3600.0)
     assert v.cost == pytest.approx(v.fuel_l * 1.5 + v.active_h * 120.0)
     cycle_cost = FUEL_G / 1000.0 / DIESEL_DENSITY_KG_PER_L * 1.5 + CYCLE_S / 3600 * 120
-    assert result.planned_cost == pytest.approx(10 * cycle_cost)
+    move_cost = move_fuel_g / 1000.0 / DIESEL_DENSITY_KG_PER_L * 1.5 + 20.0 / 3600 * 120
+    # The plan's money by the simulation's rule: replayed exactly, the two are the same money.
+    assert result.planned_cost == pytest.approx(10 * cycle_cost + move_cost)
+    assert result.planned_cost == pytest.approx(v.cost)
 
 
 def test_idle_burns_idle_fuel_and_is_paid() -> None:
@@ -158,8 +161,9 @@ def test_idle_burns_idle_fuel_and_is_paid() -> None:
             TimelineEvent("cycle", 620.0, 660.0, candidate_id="F1-T"),
         ),
     )
-    asap = simulate_plan(instance, (late_start,), options=EXACT)
-    held = simulate_plan(instance, (late_start,), options=SimulationOptions(0.0, 0.0, 0.0, hold_to_plan=True))
+    asap = simulate_plan(instance, (late_start,), options=SimulationOptions(0.0, 0.0, 0.0, hold_to_plan=False))
+    held = simulate_plan(instance, (late_start,), options=EXACT)  # the plan's own clock, the default
+    assert asap.policy == "plan_early_start" and held.policy == "plan"
     assert asap.vehicles[0].idle.total_s == 0.0 and asap.end_s == 60.0
     assert held.vehicles[0].wait_plan_s == 600.0 and held.vehicles[0].idle.medium_count == 1
     assert held.fuel_g - asap.fuel_g == pytest.approx(600.0 * 3.0 * 0.835 / 3.6)

@@ -3,7 +3,8 @@
 ``allocate(instance)`` builds the program of ``allocation_model.py``, solves it with HiGHS to a
 relative gap of 1 % at most, and returns an :class:`Allocation` that says what it is: optimal
 (within the gap), infeasible (with the diagnosis's sentence, ``infeasibility.py``), or failed.
-The money is ``cycle_cost`` per cycle plus the conservative move reserve per arrival (#100).
+The money is ``cycle_cost`` per cycle plus the conservative move reserve per arrival (#100): the
+plan's work. The plan document adds paid waiting (``shift_money.py``).
 """
 
 from __future__ import annotations
@@ -51,7 +52,7 @@ class Allocation:
     cycle_counts: dict[tuple[str, str, int], int]
     # (vehicle_id, block) -> the face the vehicle stands at (where it arrives at the block's start).
     stands: dict[tuple[str, int], str]
-    cost: float | None = None  # cycles and move reserves, currency
+    cost: float | None = None  # cycles and move reserves (work; paid waiting is not priced), currency
     cycle_cost: float | None = None
     move_reserve_cost: float | None = None  # an upper bound on the moves' cost (#100)
     fuel_l: float | None = None  # cycles only: a move has no fuel figure
@@ -101,10 +102,11 @@ def _read_plan(
     counts = {k: int(x[var]) for k, var in model.n.items() if x[var] > 0.5}
     stands = {(v, b): f for (v, f, b), var in model.y.items() if x[var] > 0.5}
     stands = _trim_stands(stands, counts)
-    cycles_money = sum(model.cycle_cost[v, c] * k for (v, c, _), k in counts.items())
+    cycles_money = sum(model.cycle_cost[key] * k for key, k in counts.items())
     moves_money = sum(model.move_cost[v, f] for (v, f, b), var in model.s.items() if x[var] > 0.5)
-    fuel_l = sum(by_id[c].fuel_g / 1000.0 / DIESEL_DENSITY_KG_PER_L * k for (_, c, _), k in counts.items())
-    hours = sum(by_id[c].cycle_time_s * k for (_, c, _), k in counts.items()) / SECONDS_PER_HOUR
+    figures = {(c, b): instance.figures_in_block(by_id[c], b) for (_, c, b) in counts}
+    fuel_l = sum(figures[c, b][1] / 1000.0 / DIESEL_DENSITY_KG_PER_L * k for (_, c, b), k in counts.items())
+    hours = sum(figures[c, b][0] * k for (_, c, b), k in counts.items()) / SECONDS_PER_HOUR
     production = {g.goal_id: model.lp.activity(("goal", g.goal_id), x) for g in instance.goals}
     gap = outcome.mip_gap if outcome.mip_gap is not None else 0.0
     within = gap <= options.mip_rel_gap + 1e-9

@@ -6,6 +6,15 @@ Variables
     s[v, f, b]  binary: v arrives at f in block b (it stood elsewhere, or nowhere, in block b - 1)
     u[g]        tonnes goal g falls short (only in the elastic variant the diagnosis solves)
 
+A cycle's time and money in a block are the instance's figures for that block
+(``PlanInstance.figures_in_block``): the face's advance there, once an earlier pass has placed it.
+
+The objective prices work: each cycle's hours and fuel, each arrival's move reserve. Paid waiting
+(a vehicle between its blocks, up to its release) is in the plan's money (``shift_money.py``) but not
+here: pricing it (paid-through-block variables) weakens the relaxation so far that the generated
+site of 10 loaders and 6 faces over 3 h ended 14.7 % from its bound after 8 s, not within 1 %
+(decision #744).
+
 A move is charged where the vehicle arrives, at the start of the block, for the longest travel
 into that face from anywhere the vehicle could come from (``reserve_s``): the allocation does not
 know the origin without pairwise transition variables, and the reserve bounds every origin, so
@@ -26,7 +35,7 @@ from worksite_engine.scheduling.instance import (
     PlanInstance,
     ShiftConstraints,
     Vehicle,
-    cycle_cost,
+    cycle_cost_of,
 )
 from worksite_engine.scheduling.linear_rows import LinearModel
 
@@ -58,7 +67,9 @@ class AllocationModel:
     s: dict[tuple[str, str, int], int] = field(default_factory=dict)
     shortfall: dict[str, int] = field(default_factory=dict)
     reserve_s: dict[tuple[str, str], float] = field(default_factory=dict)
-    cycle_cost: dict[tuple[str, str], float] = field(default_factory=dict)  # (vehicle, candidate) -> money
+    # (vehicle, candidate, block) -> one cycle's time s and money, at the face's advance in that block
+    cycle_time_s: dict[tuple[str, str, int], float] = field(default_factory=dict)
+    cycle_cost: dict[tuple[str, str, int], float] = field(default_factory=dict)
     move_cost: dict[tuple[str, str], float] = field(default_factory=dict)  # (vehicle, face) -> money per arrival
 
     @property
@@ -111,14 +122,15 @@ def build_allocation_model(instance: PlanInstance, variant: ModelVariant) -> All
         faces = sorted({c.face_id for c in candidates})
         rate_per_s = (vehicle.machine_rate_per_h + vehicle.operator_rate_per_h) / SECONDS_PER_HOUR
         reserve = move_reserve_s(instance, vehicle, faces) if variant.with_hours else {}
-        for c in candidates:
-            model.cycle_cost[vehicle.vehicle_id, c.candidate_id] = cycle_cost(c, vehicle, shift)
         for b in blocks:
             block_s = shift.block_hours(b) * SECONDS_PER_HOUR
             for c in candidates:
-                most = math.floor(block_s / c.cycle_time_s) if variant.with_hours else math.inf
-                price = model.cycle_cost[vehicle.vehicle_id, c.candidate_id] if priced else 0.0
-                model.n[vehicle.vehicle_id, c.candidate_id, b] = lp.add_variable(0.0, most, True, price)
+                time_s, fuel_g = instance.figures_in_block(c, b)
+                key = (vehicle.vehicle_id, c.candidate_id, b)
+                model.cycle_time_s[key] = time_s
+                model.cycle_cost[key] = cycle_cost_of(time_s, fuel_g, vehicle, shift)
+                most = math.floor(block_s / time_s) if variant.with_hours else math.inf
+                model.n[key] = lp.add_variable(0.0, most, True, model.cycle_cost[key] if priced else 0.0)
             if not variant.with_hours:
                 continue
             for face_id in faces:
@@ -139,7 +151,7 @@ def build_allocation_model(instance: PlanInstance, variant: ModelVariant) -> All
     if variant.with_hours:
         _add_hours_rows(instance, model)
     if variant.with_cost_limit and shift.max_operating_cost is not None:
-        spend = {model.n[k]: model.cycle_cost[k[0], k[1]] for k in model.n}
+        spend = {model.n[k]: model.cycle_cost[k] for k in model.n}
         spend.update({model.s[k]: model.move_cost[k[0], k[1]] for k in model.s})
         lp.add_row(("cost_limit",), spend, -math.inf, shift.max_operating_cost)
     return model
@@ -148,7 +160,7 @@ def build_allocation_model(instance: PlanInstance, variant: ModelVariant) -> All
 def _shortfall_price_per_t(instance: PlanInstance, model: AllocationModel) -> float:
     """A price per tonne short a hundred times any cycle's cost per tonne moved, moves included."""
     by_id = {c.candidate_id: c for c in instance.candidates}
-    per_t = [money / (by_id[c].payload_kg / 1000.0) for (_, c), money in model.cycle_cost.items()]
+    per_t = [money / (by_id[c].payload_kg / 1000.0) for (_, c, _), money in model.cycle_cost.items()]
     most_move = max(model.move_cost.values(), default=0.0)
     return 100.0 * (max(per_t, default=1.0) + most_move) + 1.0
 
@@ -211,9 +223,9 @@ def _add_hours_rows(instance: PlanInstance, model: AllocationModel) -> None:
         hours: dict[int, float] = {model.s[v, f, b]: model.reserve_s[v, f] for f in faces}
         at_face: dict[str, dict[int, float]] = {f: {model.y[v, f, b]: -block_s} for f in faces}
         for cid, var in cycles_of.get((v, b), []):
-            c = by_id[cid]
-            hours[var] = c.cycle_time_s
-            at_face[c.face_id][var] = c.cycle_time_s
+            time_s = model.cycle_time_s[v, cid, b]
+            hours[var] = time_s
+            at_face[by_id[cid].face_id][var] = time_s
         lp.add_row(("vehicle_hours", v, b), hours, -math.inf, block_s)
         for f, row in at_face.items():
             lp.add_row(("stand", v, f, b), row, -math.inf, 0.0)  # cycles only at the face it stands at

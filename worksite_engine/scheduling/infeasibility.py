@@ -12,7 +12,11 @@ The diagnosis relaxes the plan step by step and looks at what the relaxation can
    relaxation on the shift length, then whole plans tried upward from it, the shift that would do.
    Whether to add a loader or open a face: once the loaders can fill every face, another loader
    has nowhere to dig.
-3. Otherwise the cost limit: the cheapest plan without it, whose dual bound no plan beats.
+3. Otherwise the cost limit: the cheapest plan without it, whose dual bound no plan beats. The
+   instance is the one the plan was last priced on (each face's advance block by block,
+   ``advance_pricing.py``), so the figure is the final allocation's, not the first pass's.
+
+Every figure in a sentence is finite.
 """
 
 from __future__ import annotations
@@ -74,9 +78,9 @@ def diagnose(instance: PlanInstance, *, time_limit_s: float) -> Infeasibility:
         bound = max(outcome.dual_bound if outcome.dual_bound is not None else limit, limit)
         return Infeasibility(
             "cost",
-            f"meeting the goals costs at least {bound:,.0f} {shift.currency} (the cheapest plan found costs "
-            f"{outcome.objective:,.0f} {shift.currency}); the limit is {limit:,.0f} {shift.currency}: raise the "
-            "limit or lower the goals",
+            f"the cycles and moves that meet the goals cost at least {bound:,.0f} {shift.currency} (the cheapest "
+            f"plan found: {outcome.objective:,.0f} {shift.currency}); the limit is {limit:,.0f} {shift.currency}: "
+            "raise the limit or lower the goals",
             shortfall=bound - limit,
             unit=shift.currency,
             shortfall_t_by_goal={},
@@ -202,8 +206,9 @@ def _capacity_diagnosis(
             unit="t",
             shortfall_t_by_goal=by_goal,
         )
-    hauled = goal.tonnes - missing_t
-    needed_rate = goal.tonnes / hauled * rate if hauled > 0.0 else math.inf
+    # The trucks must also haul the tonnes short over the shift: finite even when this goal got no
+    # haul at all in the relaxation (another goal took it, or the stands have no trucks).
+    needed_rate = rate + missing_t / hours
     return Infeasibility(
         "truck_haul",
         f"the trucks at {', '.join(goal.dump_ids)} haul {rate:,.0f} t/h, {rate * hours:,.0f} t over the {hours:g} h "

@@ -11,9 +11,11 @@ cubic metres (what a face holds and a fill zone takes, before swell).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 from worksite_engine.errors import WorksiteInputError
+from worksite_engine.scheduling.advance_table import AdvanceTable
 
 # Diesel density at 15 degC: EN 590 allows 820-845 kg/m^3; 835 is the figure the issue and most
 # fuel-economy tables use.
@@ -158,6 +160,13 @@ class PlanInstance:
     # vehicle id; the sequencing prices moves with it. ``travel_model`` says where the figures came from.
     travel_time_s: dict[tuple[str, str], float] = field(default_factory=dict)
     travel_model: str = ""
+    # Per candidate id, its time and fuel along its face's advance: sequencing times each cycle at
+    # the face's advance when it runs. A candidate without a table runs at its own figures.
+    advance_tables: Mapping[str, AdvanceTable] = field(default_factory=dict)
+    # (candidate id, block) -> (cycle time s, fuel g) the allocation prices that block's cycles at:
+    # the face's advance there, read from an earlier allocation (``advance_pricing.py``). Missing:
+    # the candidate's own figures.
+    block_figures: Mapping[tuple[str, int], tuple[float, float]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if not self.vehicles:
@@ -195,6 +204,15 @@ class PlanInstance:
     def candidates_for(self, vehicle: Vehicle) -> tuple[CandidateCycle, ...]:
         return tuple(c for c in self.candidates if c.machine_model == vehicle.machine_model)
 
+    def figures_in_block(self, candidate: CandidateCycle, block: int) -> tuple[float, float]:
+        """(cycle time s, fuel g) the allocation prices the candidate's cycles at in ``block``."""
+        return self.block_figures.get((candidate.candidate_id, block), (candidate.cycle_time_s, candidate.fuel_g))
+
+    def figures_at(self, candidate: CandidateCycle, removed_bank_m3: float) -> tuple[float, float]:
+        """(cycle time s, fuel g) of one cycle when its face has given up ``removed_bank_m3``."""
+        table = self.advance_tables.get(candidate.candidate_id)
+        return table.at(removed_bank_m3) if table is not None else (candidate.cycle_time_s, candidate.fuel_g)
+
 
 def _unique(what: str, ids: list[str]) -> None:
     seen: set[str] = set()
@@ -206,6 +224,11 @@ def _unique(what: str, ids: list[str]) -> None:
 
 def cycle_cost(candidate: CandidateCycle, vehicle: Vehicle, constraints: ShiftConstraints) -> float:
     """Money one cycle costs: its fuel at the shift's price, and its hours at the vehicle's rates."""
-    litres = candidate.fuel_g / 1000.0 / DIESEL_DENSITY_KG_PER_L
-    hours = candidate.cycle_time_s / 3600.0
+    return cycle_cost_of(candidate.cycle_time_s, candidate.fuel_g, vehicle, constraints)
+
+
+def cycle_cost_of(cycle_time_s: float, fuel_g: float, vehicle: Vehicle, constraints: ShiftConstraints) -> float:
+    """Money of a cycle of ``cycle_time_s`` burning ``fuel_g``, at the shift's fuel price and the vehicle's rates."""
+    litres = fuel_g / 1000.0 / DIESEL_DENSITY_KG_PER_L
+    hours = cycle_time_s / 3600.0
     return litres * constraints.fuel_price_per_l + hours * (vehicle.machine_rate_per_h + vehicle.operator_rate_per_h)

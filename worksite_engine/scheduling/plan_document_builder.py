@@ -1,15 +1,16 @@
 """The plan's facts as the document a site manager reads: totals, goals, vehicles, cycles, simulation.
 
-Every cycle is priced at its face's advance when it runs: all vehicles' cycles are walked in start
-order, each face's dug volume accumulates, and the cycle's time and fuel are read from its
-candidate's advance table there. Totals are the sums of those cycles plus the moves at the vehicles'
-rates, so the document's money is what its own rows add up to.
+Every cycle is the timeline's: sequencing timed and fuelled it at its face's advance when it runs
+(``sequencing.py``), so a row's ``end_s - start_s`` is its ``cycle_time_s`` and its cost is priced at
+those figures. A vehicle's money is the simulation's rule (``shift_money.py``): paid from the
+shift's start to its release, cycles at their rows, moves and waits at the vehicle's rates with
+their fuel. Totals are the sums over vehicles, split into rows, moves and paid waiting.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any
 
 from api_schemas.plan_document import (
@@ -37,8 +38,9 @@ from worksite_engine.scheduling.instance import (
     PlanInstance,
     Pose,
     Vehicle,
-    cycle_cost,
+    cycle_cost_of,
 )
+from worksite_engine.scheduling.shift_money import move_fuel_rate_g_per_s, planned_fuel_g, shift_money
 from worksite_engine.scheduling.shift_outcome import ShiftSimulationResult
 from worksite_engine.scheduling.site_candidates import AdvanceTable, PreparedSite
 from worksite_engine.scheduling.timeline import VehicleTimeline
@@ -52,8 +54,21 @@ FUEL_NOTE = (
     "Cycle fuel is the optimizer's plan on its control model. Replayed on the full-order model, the "
     "report's reference cycle burns 36 % more than planned (78.1 g against 57.3 g, worksite evaluate-cycle): "
     "lowering and levelling the bucket, the lift's boom weight and the operator's gear shifts are not priced "
-    "(docs/known-limits.md). Relocation moves burn fuel that is not counted."
+    "(docs/known-limits.md). Moves are counted at the vehicle's mean cycle fuel rate and paid waiting at idle "
+    "(3 L/h), not from a solve."
 )
+
+
+# The document's message for an infeasible plan names what stops it; the infeasibility's sentence,
+# shown beside it, says by how much and what to do.
+INFEASIBLE_HEADLINES = {
+    "material": "its cut region holds too little material",
+    "fill_capacity": "its fill zones take too little",
+    "truck_haul": "its trucks haul too little",
+    "dump_points": "its dump points take too little",
+    "hours": "the shift is too short for the fleet",
+    "cost": "the cost limit is too low",
+}
 
 
 @dataclass(frozen=True)
@@ -72,11 +87,13 @@ class PlanFacts:
     fuel_model: str
     travel_model: str
     timings_s: dict[str, float] = field(default_factory=dict)
+    allocation_passes: int = 1  # allocations solved along the faces' advance (advance_pricing.py)
 
 
 def build_plan_document(facts: PlanFacts) -> PlanDocument:
     request, instance, allocation = facts.request, facts.instance, facts.allocation
     cycles, vehicles = _cycles_and_vehicles(facts) if allocation.ok else ([], [])
+    policies = [_policy(name, result) for name, result in facts.simulations.items()]
     planned_by_goal = _planned_by_goal(instance, cycles)
     simulated = facts.simulations.get("plan")
     goals = [
@@ -99,7 +116,8 @@ def build_plan_document(facts: PlanFacts) -> PlanDocument:
             f"({totals.fuel_l:,.0f} L of diesel, {totals.co2_kg:,.0f} kg CO2)"
         )
     elif infeasibility is not None:
-        message = infeasibility.sentence
+        # The sentence is the document's infeasibility, shown beside the message: not repeated here.
+        message = f"no plan meets every goal: {INFEASIBLE_HEADLINES.get(infeasibility.kind, 'see why below')}"
     else:
         message = f"the allocation did not reach a plan: {allocation.message}"
     return PlanDocument(
@@ -137,6 +155,7 @@ def build_plan_document(facts: PlanFacts) -> PlanDocument:
             "cost": allocation.cost,
             "solve_time_s": allocation.solve_time_s,
             "block_length_h": request.shift.block_length_h,
+            "passes": facts.allocation_passes,
         },
         earthworks=_earthworks(facts),
         faces=_faces(facts, cycles),
@@ -155,7 +174,7 @@ def build_plan_document(facts: PlanFacts) -> PlanDocument:
         interpolation_check=facts.interpolation,
         vehicles=vehicles,
         cycles=cycles,
-        simulation=[_policy(name, result) for name, result in facts.simulations.items()],
+        simulation=policies,
         timings_s=facts.timings_s,
     )
 
@@ -166,17 +185,15 @@ def _cycles_and_vehicles(facts: PlanFacts) -> tuple[list[CycleOut], list[Vehicle
     spec_points = _spec_points(facts)
     vehicles = {v.vehicle_id: v for v in instance.vehicles}
     face_of = {f.face_id: f for f in facts.prepared.faces}
-    dug = {f.face_id: 0.0 for f in facts.prepared.faces}
-    order = {t.vehicle_id: 0 for t in facts.timelines}
     rows: list[CycleOut] = []
     events = sorted(
         ((e.start_s, t.vehicle_id, e) for t in facts.timelines for e in t.cycles()), key=lambda item: item[:2]
     )
+    order = {t.vehicle_id: 0 for t in facts.timelines}
     for _, vehicle_id, event in events:
         candidate = by_id[event.candidate_id or ""]
-        table = facts.tables[candidate.candidate_id]
-        removed = dug[candidate.face_id]
-        time_s, fuel_g = table.at(removed)
+        removed = event.removed_bank_m3 if event.removed_bank_m3 is not None else 0.0
+        fuel_g = event.fuel_g if event.fuel_g is not None else candidate.fuel_g
         vehicle = vehicles[vehicle_id]
         order[vehicle_id] += 1
         rows.append(
@@ -191,37 +208,45 @@ def _cycles_and_vehicles(facts: PlanFacts) -> tuple[list[CycleOut], list[Vehicle
                 dig_pose=_pose(face_of[candidate.face_id].toe_after(removed)),
                 dump_pose=_pose(instance.dump(candidate.dump_id).pose),
                 tonnes=candidate.payload_kg / 1000.0,
-                cycle_time_s=time_s,
+                cycle_time_s=event.duration_s,
                 fuel_g=fuel_g,
-                cost=cycle_cost(replace(candidate, cycle_time_s=time_s, fuel_g=fuel_g), vehicle, instance.constraints),
+                cost=cycle_cost_of(event.duration_s, fuel_g, vehicle, instance.constraints),
                 trajectory_key=_nearest_key(spec_points[candidate.candidate_id], removed),
+                removed_bank_m3=removed,
             )
         )
-        dug[candidate.face_id] = removed + candidate.bank_m3_per_cycle
     return rows, [_vehicle(facts, t, vehicles[t.vehicle_id], rows) for t in facts.timelines]
 
 
 def _vehicle(facts: PlanFacts, timeline: VehicleTimeline, vehicle: Vehicle, cycles: list[CycleOut]) -> VehicleOut:
+    instance = facts.instance
     own = [c for c in cycles if c.vehicle_id == vehicle.vehicle_id]
-    cycle_h = sum(c.cycle_time_s for c in own) / SECONDS_PER_HOUR
-    move_h = timeline.busy_s("move") / SECONDS_PER_HOUR
-    fuel_l = sum(c.fuel_g for c in own) / 1000.0 / DIESEL_DENSITY_KG_PER_L
-    worked_h = cycle_h + move_h
-    machine, operator = worked_h * vehicle.machine_rate_per_h, worked_h * vehicle.operator_rate_per_h
-    fuel_cost = fuel_l * facts.instance.constraints.fuel_price_per_l
+    cycle_s = sum(c.cycle_time_s for c in own)
+    move_s = timeline.busy_s("move")
+    release_s = timeline.events[-1].end_s if timeline.events else 0.0
+    fuel_g = planned_fuel_g(instance, vehicle, release_s, [(c.cycle_time_s, c.fuel_g) for c in own], move_s)
+    money = shift_money(vehicle, instance, release_s, cycle_s + move_s, fuel_g)
+    price_per_g = instance.constraints.fuel_price_per_l / 1000.0 / DIESEL_DENSITY_KG_PER_L
+    rates_per_s = (vehicle.machine_rate_per_h + vehicle.operator_rate_per_h) / SECONDS_PER_HOUR
+    row_cost = sum(c.cost for c in own)
+    move_cost = move_s * (rates_per_s + move_fuel_rate_g_per_s(instance, vehicle) * price_per_g)
     return VehicleOut(
         vehicle_id=vehicle.vehicle_id,
         machine_model=vehicle.machine_model,
         cycle_count=len(own),
         tonnes=sum(c.tonnes for c in own),
-        cycle_hours=cycle_h,
-        move_hours=move_h,
-        wait_hours=timeline.busy_s("wait") / SECONDS_PER_HOUR,
-        fuel_l=fuel_l,
-        cost=machine + operator + fuel_cost,
-        machine_cost=machine,
-        operator_cost=operator,
-        fuel_cost=fuel_cost,
+        cycle_hours=cycle_s / SECONDS_PER_HOUR,
+        move_hours=move_s / SECONDS_PER_HOUR,
+        wait_hours=money.waited_h,
+        fuel_l=money.fuel_g / 1000.0 / DIESEL_DENSITY_KG_PER_L,
+        cost=money.cost,
+        machine_cost=money.paid_h * vehicle.machine_rate_per_h,
+        operator_cost=money.paid_h * vehicle.operator_rate_per_h,
+        fuel_cost=money.fuel_cost,
+        paid_hours=money.paid_h,
+        cycle_cost=row_cost,
+        move_cost=move_cost,
+        wait_cost=money.cost - row_cost - move_cost,
         events=[
             VehicleEventOut(
                 kind=e.kind,
@@ -238,18 +263,19 @@ def _vehicle(facts: PlanFacts, timeline: VehicleTimeline, vehicle: Vehicle, cycl
 
 def _totals(cycles: list[CycleOut], vehicles: list[VehicleOut], bank_per_cycle: dict[str, float]) -> PlanTotals:
     fuel_l = sum(v.fuel_l for v in vehicles)
-    cycle_cost = sum(c.cost for c in cycles)
-    cost = sum(v.cost for v in vehicles)
     return PlanTotals(
         tonnes=sum(c.tonnes for c in cycles),
         bank_m3=sum(bank_per_cycle[c.candidate_id] for c in cycles),
         cycle_count=len(cycles),
-        cost=cost,
-        cycle_cost=cycle_cost,
-        move_cost=cost - cycle_cost,
+        cost=sum(v.cost for v in vehicles),
+        cycle_cost=sum(c.cost for c in cycles),
+        move_cost=sum(v.move_cost or 0.0 for v in vehicles),
+        wait_cost=sum(v.wait_cost or 0.0 for v in vehicles),
         fuel_l=fuel_l,
+        cycle_fuel_l=sum(c.fuel_g for c in cycles) / 1000.0 / DIESEL_DENSITY_KG_PER_L,
         co2_kg=fuel_l * DIESEL_CO2_KG_PER_L,
         machine_hours=sum(v.cycle_hours + v.move_hours for v in vehicles),
+        paid_hours=sum(v.paid_hours or 0.0 for v in vehicles),
     )
 
 
@@ -364,6 +390,10 @@ def _policy(name: str, result: ShiftSimulationResult) -> PolicyOutcome:
         idle_hours_long=sum(i.long_s for i in idle) / SECONDS_PER_HOUR,
         truck_wait_hours=result.truck_wait_s / SECONDS_PER_HOUR,
         goals_met=result.goals_met(),
+        paid_hours=sum(v.active_h for v in result.vehicles),
+        hours_cost=sum(v.hours_cost for v in result.vehicles),
+        fuel_cost=sum(v.fuel_cost for v in result.vehicles),
+        planned_cost=result.planned_cost,
     )
 
 

@@ -1,8 +1,11 @@
 """A plan's downloads: the cycle table (CSV), each vehicle's trajectory (CSV and JSON), the paths (GeoJSON).
 
-A vehicle's trajectory strings its cycles' optimized trajectories together, each shifted to the
-cycle's planned start; ``cycle`` numbers them in the vehicle's order and ``face_advance_m3`` says which
-solved advance point the samples come from (the cycle nearest in advance, see ``trajectory_key``).
+A vehicle's trajectory strings its cycles' optimized trajectories together, in the vehicle's order,
+each laid on its cycle's planned span: the samples come from the solved advance point nearest the
+cycle's (``trajectory_key``), whose duration differs from the cycle's interpolated time by a few
+per cent, so their times are scaled onto ``start_s .. end_s``. Time then only runs forward: a
+sample at the instant the last one was written (a cycle's end, the next one's start) is written once.
+``cycle`` numbers the cycles in the vehicle's order.
 GeoJSON coordinates are site metres, with the site's CRS named where it has one.
 """
 
@@ -79,10 +82,17 @@ def vehicle_trajectory(
     """The vehicle's planned day as columns: ``t_s`` from the shift's start, ``cycle``, and the signals."""
     columns: dict[str, list[Any]] = {"t_s": [], "cycle": [], "stage": []}
     columns.update({name: [] for name in VEHICLE_SIGNALS})
-    for cycle in (c for c in document.cycles if c.vehicle_id == vehicle_id):
+    own = sorted((c for c in document.cycles if c.vehicle_id == vehicle_id), key=lambda c: c.order)
+    for cycle in own:
         trajectory = solutions[cycle.trajectory_key].get("trajectory") or {}
-        for k, t_s in enumerate(trajectory.get("t_s", [])):
-            columns["t_s"].append(cycle.start_s + float(t_s))
+        times_s = [float(t) for t in trajectory.get("t_s", [])]
+        solved_s = times_s[-1] - times_s[0] if times_s else 0.0
+        scale = (cycle.end_s - cycle.start_s) / solved_s if solved_s > 0.0 else 1.0
+        for k, t_s in enumerate(times_s):
+            at_s = cycle.start_s + (t_s - times_s[0]) * scale
+            if columns["t_s"] and at_s <= columns["t_s"][-1]:
+                continue
+            columns["t_s"].append(at_s)
             columns["cycle"].append(cycle.order)
             columns["stage"].append(trajectory["stage"][k])
             for name in VEHICLE_SIGNALS:

@@ -5,11 +5,18 @@ Block by block, a vehicle that stands at a new face moves there at the block's s
 start), then runs the block's cycles, grouped by candidate so that cycles to one dump point follow
 each other. Between blocks with work it waits for the next one to begin: the allocation budgets
 each block on its own, so starting early would borrow time the next block's move may need. The
-allocation's move reserve is the longest travel into the face, so the real move always fits; a
-block that overflows all the same is an error in the allocation, and refused.
+allocation's move reserve is the longest travel into the face, so the real move always fits.
+
+Each cycle lasts its candidate's time at the face's advance when it runs (``instance.advance_tables``),
+and burns its fuel there: the face's dug volume is counted block by block over every vehicle (one
+loader per face and block), so the schedule, the plan's rows and its money read one figure. The
+allocation prices a block at the advance an earlier pass placed there (``advance_pricing.py``); a
+block that overflows all the same is reported by :func:`lay_out`, and refused by :func:`sequence`.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 from worksite_engine.scheduling.allocation import Allocation
 from worksite_engine.scheduling.allocation_model import SECONDS_PER_HOUR
@@ -23,6 +30,15 @@ class SequencingError(RuntimeError):
     """The counts do not fit their blocks: a fault in the allocation, never the user's input."""
 
 
+@dataclass(frozen=True)
+class BlockOverrun:
+    """A vehicle's block whose move and cycles, timed at the face's advance, end past the block."""
+
+    vehicle_id: str
+    block: int
+    over_s: float
+
+
 def travel_s(instance: PlanInstance, from_id: str, to_id: str) -> float:
     travel = instance.travel_time_s.get((from_id, to_id))
     if travel is None:
@@ -32,13 +48,50 @@ def travel_s(instance: PlanInstance, from_id: str, to_id: str) -> float:
     return travel
 
 
+@dataclass(frozen=True)
+class Schedule:
+    """The allocation laid out: timelines, the blocks that overflow, and each cycle with its block."""
+
+    timelines: tuple[VehicleTimeline, ...]
+    overruns: tuple[BlockOverrun, ...]
+    cycles: tuple[tuple[int, TimelineEvent], ...]  # (block, cycle event), every vehicle's
+
+
 def sequence(instance: PlanInstance, allocation: Allocation) -> tuple[VehicleTimeline, ...]:
     """One :class:`VehicleTimeline` per vehicle of the fleet (empty for a vehicle with no work)."""
+    laid = lay_out(instance, allocation)
+    if laid.overruns:
+        worst = max(laid.overruns, key=lambda o: o.over_s)
+        raise SequencingError(f"{worst.vehicle_id}'s block {worst.block} runs {worst.over_s:.1f} s past its end")
+    return laid.timelines
+
+
+def dug_before_m3(instance: PlanInstance, allocation: Allocation) -> dict[tuple[str, int], float]:
+    """Bank m^3 each face has given up before each block begins, over every vehicle's counts."""
+    by_id = {c.candidate_id: c for c in instance.candidates}
+    per_block: dict[tuple[str, int], float] = {}
+    for (_, cid, b), k in allocation.cycle_counts.items():
+        c = by_id[cid]
+        per_block[c.face_id, b] = per_block.get((c.face_id, b), 0.0) + k * c.bank_m3_per_cycle
+    before: dict[tuple[str, int], float] = {}
+    for face in instance.faces:
+        dug = 0.0
+        for b in range(instance.constraints.block_count):
+            before[face.face_id, b] = dug
+            dug += per_block.get((face.face_id, b), 0.0)
+    return before
+
+
+def lay_out(instance: PlanInstance, allocation: Allocation) -> Schedule:
+    """The timelines at the faces' advance, and the blocks they overflow (none: the allocation is a schedule)."""
     if not allocation.ok:
         raise ValueError(f"the allocation is {allocation.status}, not a plan: {allocation.message}")
     shift = instance.constraints
     by_id = {c.candidate_id: c for c in instance.candidates}
+    dug = dug_before_m3(instance, allocation)  # advanced in place as the cycles are laid out
     timelines = []
+    overruns: list[BlockOverrun] = []
+    cycles: list[tuple[int, TimelineEvent]] = []
     for vehicle in instance.vehicles:
         v = vehicle.vehicle_id
         events: list[TimelineEvent] = []
@@ -53,6 +106,8 @@ def sequence(instance: PlanInstance, allocation: Allocation) -> tuple[VehicleTim
             now = block_start_s
             if events and events[-1].end_s < block_start_s:
                 events.append(TimelineEvent("wait", events[-1].end_s, block_start_s))
+            elif events:  # the last block overran (reported below): this one starts when it ends
+                now = events[-1].end_s
             face = allocation.stands.get((v, b))
             block_cycles = sorted(
                 (cid, k) for (vid, cid, bb), k in allocation.cycle_counts.items() if vid == v and bb == b
@@ -66,11 +121,18 @@ def sequence(instance: PlanInstance, allocation: Allocation) -> tuple[VehicleTim
                 now += duration
                 position = face
             for cid, count in block_cycles:
+                candidate = by_id[cid]
                 for _ in range(count):
-                    end = now + by_id[cid].cycle_time_s
-                    events.append(TimelineEvent("cycle", now, end, candidate_id=cid))
-                    now = end
+                    removed = dug[face, b]
+                    time_s, fuel_g = instance.figures_at(candidate, removed)
+                    event = TimelineEvent(
+                        "cycle", now, now + time_s, candidate_id=cid, fuel_g=fuel_g, removed_bank_m3=removed
+                    )
+                    events.append(event)
+                    cycles.append((b, event))
+                    now += time_s
+                    dug[face, b] = removed + candidate.bank_m3_per_cycle
             if now > block_end_s + OVERRUN_TOLERANCE_S:
-                raise SequencingError(f"{v}'s block {b} takes {now - block_start_s:.1f} s, past its end")
+                overruns.append(BlockOverrun(v, b, now - block_end_s))
         timelines.append(VehicleTimeline(v, tuple(events)))
-    return tuple(timelines)
+    return Schedule(tuple(timelines), tuple(overruns), tuple(cycles))

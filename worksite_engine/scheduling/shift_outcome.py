@@ -11,6 +11,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from worksite_engine.scheduling.instance import DIESEL_CO2_KG_PER_L, DIESEL_DENSITY_KG_PER_L, PlanInstance, Vehicle
+from worksite_engine.scheduling.shift_money import shift_money
 from worksite_engine.units import G_PER_KG
 
 # Idle-spell classes (decision #111). Under 2 min is the queueing that belongs to a working rhythm
@@ -143,7 +144,9 @@ class ShiftSimulationResult:
     events: tuple[SimEvent, ...]
     truck_visits: tuple[TruckVisit, ...]
     planned_tonnes: float | None  # the plan's timelines' total; None for a dispatcher
-    planned_cost: float | None  # the plan's cycles priced by cycle_cost; None for a dispatcher
+    # The plan's money by the same rule as ``cost`` (paid to release, moves' and idle fuel): like for
+    # like with the simulated ``cost``; None for a dispatcher.
+    planned_cost: float | None
     end_s: float  # when the last vehicle was released
 
     @property
@@ -215,15 +218,16 @@ def vehicle_outcome(
     max_start_lateness_s: float = 0.0,
     end_lateness_s: float = 0.0,
 ) -> VehicleOutcome:
-    """Sum one vehicle's log. Every paid hour (cycles, moves and waits up to release) costs both rates (#112)."""
+    """Sum one vehicle's log. Every paid hour (cycles, moves and waits up to release) costs both rates (#112,
+    ``shift_money.py``, the plan's rule too)."""
 
     def total(kind: str) -> float:
         return sum(e.duration_s for e in events if e.kind == kind)
 
     fuel_g = sum(e.fuel_g for e in events)
     litres = fuel_litres(fuel_g)
-    active_h = max((e.end_s for e in events), default=0.0) / SECONDS_PER_HOUR
-    rates_per_h = vehicle.machine_rate_per_h + vehicle.operator_rate_per_h
+    release_s = max((e.end_s for e in events), default=0.0)
+    money = shift_money(vehicle, instance, release_s, total("cycle") + total("move"), fuel_g)
     return VehicleOutcome(
         vehicle_id=vehicle.vehicle_id,
         cycles_run=sum(1 for e in events if e.kind == "cycle"),
@@ -235,12 +239,12 @@ def vehicle_outcome(
         wait_truck_s=total("wait_truck"),
         wait_plan_s=total("wait_plan"),
         idle=classify_idle(idle_spells_s(events)),
-        active_h=active_h,
+        active_h=money.paid_h,
         fuel_g=fuel_g,
         fuel_l=litres,
         co2_kg=litres * DIESEL_CO2_KG_PER_L,
-        fuel_cost=litres * instance.constraints.fuel_price_per_l,
-        hours_cost=active_h * rates_per_h,
+        fuel_cost=money.fuel_cost,
+        hours_cost=money.hours_cost,
         max_start_lateness_s=max_start_lateness_s,
         end_lateness_s=end_lateness_s,
     )

@@ -6,10 +6,10 @@ The pipeline (report sec. 2.1.3), each step measured:
 2. the candidates' cycles, solved once each at every face-advance point and kept by key
    (:mod:`.cycle_costs`), plus direct solves half-way between advance points that check the
    interpolation;
-3. the allocation (:mod:`.allocation`), priced first at each face's mean figures over its whole
-   volume, then again over the volume the first allocation takes from it (faces dug less than fully
-   are priced over the part dug);
-4. the timelines (:mod:`.sequencing`) and the figures of every cycle at its face's advance then;
+3. the allocation (:mod:`.allocation`), priced first at each face's mean figures over the volume
+   the goals ask of it, then block by block at the face's advance the last pass's schedule puts there, until
+   the schedule fits its blocks (:mod:`.advance_pricing`);
+4. the timelines (:mod:`.sequencing`), every cycle timed and fuelled at its face's advance then;
 5. the shift simulation of the plan and of the baseline dispatchers (:mod:`.shift_simulation`).
 """
 
@@ -23,7 +23,8 @@ from dataclasses import replace
 
 from api_schemas.plan_document import PlanDocument
 from api_schemas.plan_request import PlanRequest
-from worksite_engine.scheduling.allocation import Allocation, allocate
+from worksite_engine.scheduling.advance_pricing import allocate_along_advance
+from worksite_engine.scheduling.allocation import Allocation
 from worksite_engine.scheduling.candidate_scenarios import CandidateSpec, cycle_scenario
 from worksite_engine.scheduling.cycle_costs import (
     FUEL_MODEL,
@@ -63,7 +64,7 @@ RELOCATION_SPEED_M_S = 10.0 / 3.6
 ROUTE_DETOUR_FACTOR = 1.3
 TRAVEL_MODEL = (
     f"straight-line distance x {ROUTE_DETOUR_FACTOR} at {RELOCATION_SPEED_M_S * 3.6:.0f} km/h; "
-    "moves are priced at the vehicle's hourly rates, their fuel is not counted (no transport solve)"
+    "moves are paid at the vehicle's hourly rates and burn its mean cycle fuel rate (no transport solve)"
 )
 # Progress shares: the solves dominate a plan's time.
 SOLVE_SHARE = 0.8
@@ -145,16 +146,14 @@ def plan_shift(
         currency=request.shift.currency,
     )
     spec_of = {s.candidate_id: s for s in specs}
-    full = {f.face_id: f.bank_volume_m3 for f in prepared.dig_faces}
-    instance = _instance(request, prepared, vehicles, constraints, tables, spec_of, full)
-    allocation = allocate(instance)
-    if allocation.ok:
-        report(0.85, "allocating again, priced over the volume the first allocation takes from each face")
-        planned = planned_volumes_m3(instance, allocation)
-        repriced = _instance(request, prepared, vehicles, constraints, tables, spec_of, planned)
-        second = allocate(repriced)
-        if second.ok:  # else the first pass's plan stands, priced over whole faces (conservative)
-            instance, allocation = repriced, second
+    first = _instance(request, prepared, vehicles, constraints, tables, spec_of, asked_volumes_m3(request, prepared))
+
+    def reprice(previous: PlanInstance, allocation: Allocation) -> PlanInstance:
+        report(0.85, "allocating again, priced at each face's advance block by block")
+        planned = planned_volumes_m3(previous, allocation)
+        return _instance(request, prepared, vehicles, constraints, tables, spec_of, planned)
+
+    instance, allocation, passes = allocate_along_advance(first, reprice)
     timings["allocation_s"] = time.perf_counter() - started
 
     timelines: tuple[VehicleTimeline, ...] = ()
@@ -183,6 +182,7 @@ def plan_shift(
         fuel_model=FUEL_MODEL,
         travel_model=TRAVEL_MODEL,
         timings_s=timings,
+        allocation_passes=passes + 1,
     )
     document = build_plan_document(facts)
     report(1.0, document.message)
@@ -299,6 +299,22 @@ def travel_times_s(prepared: PreparedSite, vehicles: tuple[Vehicle, ...]) -> dic
     return out
 
 
+def asked_volumes_m3(request: PlanRequest, prepared: PreparedSite) -> dict[str, float]:
+    """Bank m^3 the goals ask of each face: its region's goals shared equally by the region's faces.
+
+    The first allocation is priced over this much of each face: no plan digs less, and one that
+    digs a face out is rare, so it starts nearer the advance the plan reaches than the whole face.
+    """
+    faces = {f.face_id: f for f in prepared.dig_faces}
+    sharing = {r: sum(1 for f in faces.values() if f.region_id == r) for r in {f.region_id for f in faces.values()}}
+    out = {}
+    for face_id, face in faces.items():
+        asked_t = sum(g.tonnes for g in request.goals if g.region_id == face.region_id)
+        share_m3 = asked_t * 1000.0 / face.bank_density_kg_m3 / sharing[face.region_id]
+        out[face_id] = min(share_m3, face.bank_volume_m3)
+    return out
+
+
 def planned_volumes_m3(instance: PlanInstance, allocation: Allocation) -> dict[str, float]:
     """Bank m^3 the allocation takes from each face."""
     by_id = {c.candidate_id: c for c in instance.candidates}
@@ -348,4 +364,5 @@ def _instance(
         constraints=constraints,
         travel_time_s=travel_times_s(prepared, vehicles),
         travel_model=TRAVEL_MODEL,
+        advance_tables=tables,
     )

@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 from collections import Counter
 from collections.abc import Generator, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -21,13 +21,17 @@ import simpy
 
 from worksite_engine.scheduling.dispatchers import BASELINES, Dispatcher
 from worksite_engine.scheduling.instance import (
-    DIESEL_DENSITY_KG_PER_L,
     TRUCK_PAYLOAD_KG,
     CandidateCycle,
     PlanInputError,
     PlanInstance,
     Vehicle,
-    cycle_cost,
+)
+from worksite_engine.scheduling.shift_money import (
+    IDLE_FUEL_G_PER_S,
+    move_fuel_rate_g_per_s,
+    planned_fuel_g,
+    shift_money,
 )
 from worksite_engine.scheduling.shift_outcome import (
     KG_PER_TONNE,
@@ -42,13 +46,13 @@ from worksite_engine.scheduling.shift_outcome import (
 from worksite_engine.scheduling.timeline import VehicleTimeline
 from worksite_engine.scheduling.trucks import TruckStand
 from worksite_engine.scheduling.variation import CYCLE_TIME_CV, TRAVEL_TIME_CV, TRUCK_TRIP_CV, sample_time_s
-from worksite_engine.units import G_PER_KG
-
-# Fuel while standing (decision #109). Judgement: a 150-200 kW loader diesel at low idle burns a few
-# litres an hour; 3 L/h.
-IDLE_FUEL_G_PER_S = 3.0 * DIESEL_DENSITY_KG_PER_L * G_PER_KG / SECONDS_PER_HOUR
 
 Process = Generator[simpy.Event, Any, Any]
+
+# Policy names: the plan replayed on its own clock (each event no earlier than planned), and the same
+# timelines with every event started as soon as the vehicle is free, kept as a baseline.
+PLAN = "plan"
+PLAN_EARLY_START = "plan_early_start"
 
 
 @dataclass(frozen=True)
@@ -60,9 +64,10 @@ class SimulationOptions:
     truck_trip_cv: float = TRUCK_TRIP_CV
     truck_payload_kg: float = TRUCK_PAYLOAD_KG
     idle_fuel_g_per_s: float = IDLE_FUEL_G_PER_S
-    # The plan: False runs each next event as soon as the vehicle is free (planned waits dropped:
-    # the queues take their place); True never starts an event before its planned start.
-    hold_to_plan: bool = False
+    # The plan: True (its own clock) never starts an event before its planned start; False runs
+    # each next event as soon as the vehicle is free (planned waits dropped, the queues take their
+    # place): the early-start baseline, PLAN_EARLY_START.
+    hold_to_plan: bool = True
 
     def __post_init__(self) -> None:
         for name in ("cycle_time_cv", "travel_time_cv", "truck_trip_cv", "idle_fuel_g_per_s"):
@@ -112,7 +117,7 @@ class _Site:
             c.candidate_id: [g for g in instance.goals if g.region_id == region[c.face_id] and c.dump_id in g.dump_ids]
             for c in instance.candidates
         }
-        self.fuel_rate_g_per_s = {v.vehicle_id: _fuel_rate(instance, v) for v in instance.vehicles}
+        self.fuel_rate_g_per_s = {v.vehicle_id: move_fuel_rate_g_per_s(instance, v) for v in instance.vehicles}
 
     # --- the dispatchers' view -------------------------------------------------------------------
     @property
@@ -196,8 +201,20 @@ class _Site:
         )
         self.locations[vehicle.vehicle_id] = to_id
 
-    def run_cycle(self, vehicle: Vehicle, candidate: CandidateCycle) -> Process:
-        """Go to the face, queue for it, dig, carry, dump. Returns the cycle's start, or None if it could not run."""
+    def run_cycle(
+        self,
+        vehicle: Vehicle,
+        candidate: CandidateCycle,
+        planned_s: float | None = None,
+        planned_fuel_g: float | None = None,
+    ) -> Process:
+        """Go to the face, queue for it, dig, carry, dump. Returns the cycle's start, or None if it could not run.
+
+        ``planned_s`` and ``planned_fuel_g``: the plan's figures for this cycle (at its face's advance);
+        None: the candidate's own (a dispatcher's cycle).
+        """
+        mean_s = candidate.cycle_time_s if planned_s is None else planned_s
+        mean_fuel_g = candidate.fuel_g if planned_fuel_g is None else planned_fuel_g
         self.heading_to_face[candidate.face_id] += 1  # the shortest-queue rule counts loaders on their way
         self.bound_for_dump[candidate.dump_id] += 1
         heading = True
@@ -221,16 +238,14 @@ class _Site:
                 if not turn.triggered:
                     return None
                 # A cycle is started only if it can end by the shift's end at its planned time.
-                if not self._has_material(candidate) or self.now_s + candidate.cycle_time_s > self.shift_end_s:
+                if not self._has_material(candidate) or self.now_s + mean_s > self.shift_end_s:
                     return None
                 tonnes = self._take(candidate)
                 if goal_id is not None:
                     self.goal_committed_t[goal_id] += tonnes - committed_t
                 committed_t = tonnes
                 start = self.now_s
-                duration_s = sample_time_s(
-                    self.rng[vehicle.vehicle_id], candidate.cycle_time_s, self.options.cycle_time_cv
-                )
+                duration_s = sample_time_s(self.rng[vehicle.vehicle_id], mean_s, self.options.cycle_time_cv)
                 yield self.env.timeout(duration_s)
             # The face is released before any truck wait: the loader stands at the truck, not in the face.
             end = self.now_s
@@ -249,9 +264,7 @@ class _Site:
                     goal_id=goal_id,
                     tonnes=tonnes if delivered else 0.0,
                     # Fuel scales with the cycle's time at the optimizer's mean rate for it (#109).
-                    fuel_g=candidate.fuel_g * duration_s / candidate.cycle_time_s
-                    if candidate.cycle_time_s > 0
-                    else 0.0,
+                    fuel_g=mean_fuel_g * duration_s / mean_s if mean_s > 0 else 0.0,
                 )
             )
             return start
@@ -287,11 +300,6 @@ class _Site:
         return True
 
 
-def _fuel_rate(instance: PlanInstance, vehicle: Vehicle) -> float:
-    own = [c for c in instance.candidates_for(vehicle) if c.cycle_time_s > 0.0]
-    return sum(c.fuel_g for c in own) / sum(c.cycle_time_s for c in own) if own else 0.0
-
-
 @dataclass
 class _Lateness:
     """The plan's clock against the simulated one, per vehicle."""
@@ -307,7 +315,10 @@ def _follow_plan(site: _Site, vehicle: Vehicle, timeline: VehicleTimeline, late:
             site.skipped[vehicle.vehicle_id] += 1 if event.kind == "cycle" else 0
             continue
         if site.options.hold_to_plan:
-            yield from site.hold_until(vehicle, event.start_s)
+            yield from site.hold_until(vehicle, min(event.start_s, site.shift_end_s))
+            if site.now_s >= site.shift_end_s:
+                site.skipped[vehicle.vehicle_id] += 1 if event.kind == "cycle" else 0
+                continue
         if event.kind == "wait":
             continue  # as soon as possible: the face queues and truck waits stand in for planned waits
         if event.kind == "move":
@@ -316,7 +327,7 @@ def _follow_plan(site: _Site, vehicle: Vehicle, timeline: VehicleTimeline, late:
                 yield from site.travel(vehicle, event.to_id, event.duration_s if here == event.from_id else None)
             continue
         candidate = site.candidates[event.candidate_id or ""]
-        started = yield from site.run_cycle(vehicle, candidate)
+        started = yield from site.run_cycle(vehicle, candidate, event.duration_s, event.fuel_g)
         if started is None:
             site.skipped[vehicle.vehicle_id] += 1
             continue
@@ -370,17 +381,12 @@ def simulate_plan(
     procs = [site.env.process(_follow_plan(site, vehicles[t.vehicle_id], t, lateness[t.vehicle_id])) for t in timelines]
     site.env.run(until=site.env.all_of(procs))
     by_id = {c.candidate_id: c for c in instance.candidates}
-    planned_cost = sum(
-        cycle_cost(by_id[e.candidate_id or ""], vehicles[t.vehicle_id], instance.constraints)
-        for t in timelines
-        for e in t.cycles()
-    )
     return _result(
         site,
-        "plan",
+        PLAN if options.hold_to_plan else PLAN_EARLY_START,
         seed,
         planned=planned_goal_tonnes(instance, timelines),
-        planned_cost=planned_cost,
+        planned_cost=sum(planned_money(instance, vehicles[t.vehicle_id], t) for t in timelines),
         lateness=lateness,
         planned_tonnes=sum(by_id[e.candidate_id or ""].payload_kg for t in timelines for e in t.cycles())
         / KG_PER_TONNE,
@@ -401,6 +407,19 @@ def simulate_dispatcher(
     return _result(site, dispatcher.name, seed, planned=None, planned_cost=None, lateness={})
 
 
+def planned_money(instance: PlanInstance, vehicle: Vehicle, timeline: VehicleTimeline) -> float:
+    """The plan's money for one vehicle by the simulation's own rule (``shift_money.py``): like for like."""
+    by_id = {c.candidate_id: c for c in instance.candidates}
+    cycles = [
+        (e.duration_s, e.fuel_g if e.fuel_g is not None else by_id[e.candidate_id or ""].fuel_g)
+        for e in timeline.cycles()
+    ]
+    release_s = timeline.events[-1].end_s if timeline.events else 0.0
+    move_s = timeline.busy_s("move")
+    fuel_g = planned_fuel_g(instance, vehicle, release_s, cycles, move_s)
+    return shift_money(vehicle, instance, release_s, sum(t for t, _ in cycles) + move_s, fuel_g).cost
+
+
 def simulate_policies(
     instance: PlanInstance,
     timelines: Sequence[VehicleTimeline],
@@ -408,8 +427,12 @@ def simulate_policies(
     seed: int = 0,
     options: SimulationOptions | None = None,
 ) -> dict[str, ShiftSimulationResult]:
-    """The plan and every baseline dispatcher on the same instance and seed, keyed by policy name."""
-    results = {"plan": simulate_plan(instance, timelines, seed=seed, options=options)}
+    """The plan on its own clock, the plan started early, and every baseline dispatcher, keyed by policy name."""
+    options = options or SimulationOptions()
+    results = {
+        PLAN: simulate_plan(instance, timelines, seed=seed, options=replace(options, hold_to_plan=True)),
+        PLAN_EARLY_START: simulate_plan(instance, timelines, seed=seed, options=replace(options, hold_to_plan=False)),
+    }
     for dispatcher in BASELINES:
         results[dispatcher.name] = simulate_dispatcher(instance, dispatcher, seed=seed, options=options)
     return results

@@ -7,8 +7,9 @@ The steps, each a function so the service can report progress between them:
 2. :func:`candidate_specs`: every (face, dump point, machine model) pairing a goal can use, at each
    face-advance point;
 3. (the caller solves their scenarios, :mod:`.cycle_costs`);
-4. :class:`AdvanceTable`: a candidate's time and fuel along its face's advance, interpolated linearly
-   between the solved points, and checked against direct solves half-way between them.
+4. :func:`advance_tables`: each candidate's time and fuel along its face's advance
+   (:class:`.advance_table.AdvanceTable`), interpolated linearly between the solved points, and
+   checked against direct solves half-way between them.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from api_schemas.plan_request import PlanRequest
+from worksite_engine.scheduling.advance_table import AdvanceTable
 from worksite_engine.scheduling.candidate_scenarios import CandidateSpec
 from worksite_engine.scheduling.cycle_costs import CycleCost
 from worksite_engine.scheduling.dig_faces import FaceGeometry, place_face, propose_face
@@ -189,30 +191,6 @@ def candidate_specs(request: PlanRequest, prepared: PreparedSite) -> list[Candid
 def advance_volumes_m3(bank_volume_m3: float, points: int) -> list[float]:
     """Removed volumes at which a face's cycles are solved: evenly from untouched to dug out."""
     return [float(v) for v in np.linspace(0.0, bank_volume_m3, points)]
-
-
-@dataclass(frozen=True)
-class AdvanceTable:
-    """A candidate's cycle time and fuel at solved points of its face's advance; linear in between."""
-
-    removed_bank_m3: tuple[float, ...]
-    cycle_time_s: tuple[float, ...]
-    fuel_g: tuple[float, ...]
-
-    def at(self, removed_bank_m3: float) -> tuple[float, float]:
-        return (
-            float(np.interp(removed_bank_m3, self.removed_bank_m3, self.cycle_time_s)),
-            float(np.interp(removed_bank_m3, self.removed_bank_m3, self.fuel_g)),
-        )
-
-    def mean_over(self, removed_from_m3: float, removed_to_m3: float) -> tuple[float, float]:
-        """Mean time and fuel per cycle while the face goes from one advance to another (trapezoids)."""
-        if removed_to_m3 <= removed_from_m3 + 1e-9:
-            return self.at(removed_from_m3)
-        grid = np.linspace(removed_from_m3, removed_to_m3, 33)
-        times = np.interp(grid, self.removed_bank_m3, self.cycle_time_s)
-        fuels = np.interp(grid, self.removed_bank_m3, self.fuel_g)
-        return float(np.mean(times)), float(np.mean(fuels))
 
 
 def advance_tables(

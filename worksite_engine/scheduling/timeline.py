@@ -21,6 +21,10 @@ class TimelineEvent:
     candidate_id: str | None = None  # cycle
     from_id: str | None = None  # move: the face (or the vehicle's start) it leaves
     to_id: str | None = None  # move: the face it goes to
+    # cycle: its fuel, and the bank volume its face had given up when it began (its advance); the
+    # cycle's time is its duration. None: the candidate's own figures (a timeline written by hand).
+    fuel_g: float | None = None
+    removed_bank_m3: float | None = None
 
     def __post_init__(self) -> None:
         if self.kind not in EVENT_KINDS:
