@@ -27,9 +27,9 @@ def planning_site() -> SyntheticSite:
     )
 
 
-def mound_regions() -> list[str]:
+def mound_regions(site: SyntheticSite | None = None) -> list[str]:
     """Each mound's cut-region id (regions are numbered by volume, and these are equal: find them by place)."""
-    site = planning_site()
+    site = site or planning_site()
     regions = connected_regions(compute_cut_fill(site.terrain(), site.design()))
     return [
         min(regions, key=lambda r: math.hypot(r.centroid_m[0] - m.centre_x_m, r.centroid_m[1] - m.centre_y_m)).region_id

@@ -21,9 +21,9 @@ from typing import Any
 import numpy as np
 
 from api_schemas.plan_request import PlanRequest
+from benchmarks.planning_site import mound_regions
 from worksite_engine.scheduling.cycle_costs import CycleCost, StopCheck
 from worksite_engine.scheduling.plan_exports import VEHICLE_SIGNALS
-from worksite_engine.site.cut_fill import compute_cut_fill, connected_regions
 from worksite_engine.site.synthetic_site import Mound, SyntheticSite
 
 BASE_S = {"reference-midsize": 22.0, "large-30t": 30.0}
@@ -65,21 +65,12 @@ def closed_form_group(group: list[tuple[str, dict[str, Any]]], should_stop: Stop
     return out
 
 
-def mound_regions() -> list[str]:
-    """Each mound's cut-region id, found by place."""
-    regions = connected_regions(compute_cut_fill(HELD_OUT_SITE.terrain(), HELD_OUT_SITE.design()))
-    return [
-        min(regions, key=lambda r: math.hypot(r.centroid_m[0] - m.centre_x_m, r.centroid_m[1] - m.centre_y_m)).region_id
-        for m in HELD_OUT_SITE.mounds
-    ]
-
-
 def held_out_request(
     goal_t: tuple[float, float, float], *, max_cost: float | None = None, haul_rate_t_per_h: float = 900.0
 ) -> PlanRequest:
     """5 loaders (3 mid-size, 2 large), 3 faces, 3 truck stands, a 4 h shift in 1 h blocks."""
     faces, dumps, goals = [], [], []
-    for k, (mound, region_id) in enumerate(zip(HELD_OUT_SITE.mounds, mound_regions(), strict=True)):
+    for k, (mound, region_id) in enumerate(zip(HELD_OUT_SITE.mounds, mound_regions(HELD_OUT_SITE), strict=True)):
         toe_x = mound.centre_x_m - mound.base_half_width_m
         faces.append({"face_id": f"F{k + 1}", "x_m": toe_x, "y_m": mound.centre_y_m, "heading_rad": 0.0})
         dumps.append(

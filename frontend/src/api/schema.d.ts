@@ -894,6 +894,8 @@ export interface components {
             fuel_g: number;
             /** Order */
             order: number;
+            /** Removed Bank M3 */
+            removed_bank_m3?: number | null;
             /** Start S */
             start_s: number;
             /** Tonnes */
@@ -1598,7 +1600,14 @@ export interface components {
              */
             weather?: components["schemas"]["WeatherSpec"];
         };
-        /** PlanTotals */
+        /**
+         * PlanTotals
+         * @description The plan's money by the simulation's own rule: paid from the shift's start to each vehicle's release.
+         *
+         *     ``cost`` = ``cycle_cost`` (the rows) + ``move_cost`` (moves' hours and fuel) + ``wait_cost``
+         *     (paid hours between, and their idle fuel). Fields that default to None are absent from plans made
+         *     before they existed.
+         */
         PlanTotals: {
             /** Bank M3 */
             bank_m3: number;
@@ -1610,14 +1619,20 @@ export interface components {
             cycle_cost: number;
             /** Cycle Count */
             cycle_count: number;
+            /** Cycle Fuel L */
+            cycle_fuel_l?: number | null;
             /** Fuel L */
             fuel_l: number;
             /** Machine Hours */
             machine_hours: number;
             /** Move Cost */
             move_cost: number;
+            /** Paid Hours */
+            paid_hours?: number | null;
             /** Tonnes */
             tonnes: number;
+            /** Wait Cost */
+            wait_cost?: number | null;
         };
         /** PlanVehiclesPublic */
         PlanVehiclesPublic: {
@@ -1647,16 +1662,24 @@ export interface components {
             co2_kg: number;
             /** Cost */
             cost: number;
+            /** Fuel Cost */
+            fuel_cost?: number | null;
             /** Fuel L */
             fuel_l: number;
             /** Goals Met */
             goals_met: boolean;
+            /** Hours Cost */
+            hours_cost?: number | null;
             /** Idle Hours Long */
             idle_hours_long: number;
             /** Idle Hours Medium */
             idle_hours_medium: number;
             /** Idle Hours Short */
             idle_hours_short: number;
+            /** Paid Hours */
+            paid_hours?: number | null;
+            /** Planned Cost */
+            planned_cost?: number | null;
             /** Policy */
             policy: string;
             /** Tonnes */
@@ -2298,6 +2321,8 @@ export interface components {
         VehicleOut: {
             /** Cost */
             cost: number;
+            /** Cycle Cost */
+            cycle_cost?: number | null;
             /** Cycle Count */
             cycle_count: number;
             /** Cycle Hours */
@@ -2312,14 +2337,20 @@ export interface components {
             machine_cost: number;
             /** Machine Model */
             machine_model: string;
+            /** Move Cost */
+            move_cost?: number | null;
             /** Move Hours */
             move_hours: number;
             /** Operator Cost */
             operator_cost: number;
+            /** Paid Hours */
+            paid_hours?: number | null;
             /** Tonnes */
             tonnes: number;
             /** Vehicle Id */
             vehicle_id: string;
+            /** Wait Cost */
+            wait_cost?: number | null;
             /** Wait Hours */
             wait_hours: number;
         };
