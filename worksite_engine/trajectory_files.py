@@ -18,17 +18,41 @@ from typing import Any
 from api_schemas.solution import ParetoCurve, TransportSolution
 from worksite_engine.vehicle.machine_simulation import MachineTrace
 
+# Site positions are float64 from the solve to every file and are written in full (the shortest decimal that reads
+# back to the same float64): a northing of 4,380,330 m then keeps 1e-9 m, where 7 significant digits kept 1 m
+# (docs/formats.md, "Positions"). A column is a site position by its name: x_m, y_m, z_m, or one ending in them.
+POSITION_NAMES = ("x_m", "y_m", "z_m")
+POSITION_SUFFIXES = ("_x_m", "_y_m", "_z_m")
+
+
+def is_position(name: str) -> bool:
+    """Whether a column or field named ``name`` holds a site coordinate (kept in full float64)."""
+    return name in POSITION_NAMES or name.endswith(POSITION_SUFFIXES)
+
+
+def position_text(value: float) -> str:
+    """A position as CSV text: its full float64 value (``repr``), whatever its magnitude."""
+    return repr(float(value))
+
 
 def table_csv(header: Sequence[str], rows: Iterable[Sequence[Any]], number_format: str | None = ".6g") -> str:
-    """CSV text: a header row, then the rows; numbers in ``number_format`` (None: as they are), text as it is."""
+    """CSV text: a header row, then the rows; numbers in ``number_format`` (None: as they are), text as it is.
+
+    Position columns (:func:`is_position`) are written in full float64 whatever ``number_format`` says.
+    """
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(header)
+    positions = [is_position(name) for name in header]
     for row in rows:
         writer.writerow(
             [
-                value if number_format is None or isinstance(value, str) else format(value, number_format)
-                for value in row
+                value
+                if number_format is None or isinstance(value, str)
+                else position_text(value)
+                if position
+                else format(value, number_format)
+                for value, position in zip(row, positions, strict=True)
             ]
         )
     return buffer.getvalue()
@@ -39,19 +63,22 @@ def columns_csv(columns: Mapping[str, Sequence[Any]]) -> str:
     return table_csv(list(columns), zip(*columns.values(), strict=True))
 
 
-# Stored and served trajectories keep 7 significant digits (float32's precision): 0.1 mm on a 100 m site,
-# 1e-6 s on a 10 s stage, below IPOPT's tolerances and the 1 mm verification. It halves the bytes a fleet
-# system downloads (4.2 -> 2.1 MB for 10,000 points). The CSV keeps 6 (``table_csv``).
+# Stored and served trajectories keep 7 significant digits (float32's precision) in every column but the
+# positions: 1e-6 s on a 10 s stage, 1e-5 rad on a heading, below IPOPT's tolerances and the 1 mm verification.
+# It nearly halves the bytes a fleet system downloads. Positions are kept in full (``is_position``): their
+# magnitude is the site's CRS's, not the machine's. The CSV keeps 6 (``table_csv``).
 STORED_SIGNIFICANT_DIGITS = 7
 
 
 def rounded_columns(
     columns: Mapping[str, Sequence[Any]], digits: int = STORED_SIGNIFICANT_DIGITS
 ) -> dict[str, list[Any]]:
-    """The columns with every float rounded to ``digits`` significant digits; other values unchanged."""
+    """The columns with every float rounded to ``digits`` significant digits; positions and other values unchanged."""
     spec = f".{digits}g"
     return {
-        name: [float(format(value, spec)) if isinstance(value, float) else value for value in values]
+        name: list(values)
+        if is_position(name)
+        else [float(format(value, spec)) if isinstance(value, float) else value for value in values]
         for name, values in columns.items()
     }
 

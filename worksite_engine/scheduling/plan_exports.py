@@ -3,7 +3,9 @@
 A vehicle's trajectory strings its cycles' optimized trajectories together, each shifted to the
 cycle's planned start; ``cycle`` numbers them in the vehicle's order and ``face_advance_m3`` says which
 solved advance point the samples come from (the cycle nearest in advance, see ``trajectory_key``).
-GeoJSON coordinates are site metres, with the site's CRS named where it has one.
+GeoJSON coordinates are site metres, with the site's CRS named where it has one. Positions are float64
+throughout and written in full in every one of these files (``trajectory_files.is_position``), so a site
+in a projected CRS keeps its millimetres (docs/formats.md, "Positions").
 """
 
 from __future__ import annotations
@@ -47,7 +49,7 @@ VEHICLE_SIGNALS = (
 
 
 def cycle_table_csv(document: PlanDocument) -> str:
-    """One row per planned cycle: vehicle, order, face, dump, poses, tonnes, time, fuel, cost."""
+    """One row per planned cycle: vehicle, order, face, dump, poses (in full), tonnes, time, fuel, cost (8 digits)."""
     rows = [
         (
             c.vehicle_id,
