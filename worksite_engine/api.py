@@ -552,12 +552,31 @@ def simulate(machine_id: str, commands: CommandTable, order: str = "full", conve
 
 
 def vehicle_plan_payload(
-    trajectory: Mapping[str, Sequence[float] | Sequence[str]], gateway_address: int, vehicle_address: int, rate_hz: int
+    trajectory: Mapping[str, Sequence[float] | Sequence[str]],
+    gateway_address: int,
+    vehicle_address: int,
+    rate_hz: int,
+    origin_m: tuple[int, int] = (0, 0),
 ) -> bytes:
     """A trajectory as the CAN bridge sends it to a vehicle: setpoints at ``rate_hz``, quantized by the DBC.
 
-    Raises :class:`~worksite_engine.bridge.errors.SignalRangeError` (an input error) when a value does not fit.
+    Positions go out as metres from ``origin_m`` (the plan's site origin, whole metres, which the manifest
+    states). Raises :class:`~worksite_engine.bridge.errors.SignalRangeError` (an input error) with a
+    sentence naming the trajectory's field, its value and the range when a value does not fit.
     """
     from worksite_engine.bridge.setpoints import encode_payload, resample
+    from worksite_engine.bridge.site_origin import SiteOrigin, check_plan_fits
 
-    return encode_payload(resample(trajectory, rate_hz), rate_hz, gateway_address, vehicle_address)
+    origin = SiteOrigin(*origin_m)
+    setpoints = resample(trajectory, rate_hz)
+    check_plan_fits(setpoints, origin, rate_hz)
+    return encode_payload([origin.relative(sp) for sp in setpoints], rate_hz, gateway_address, vehicle_address)
+
+
+def plan_site_origin(terrain_min_x_m: float | None, terrain_min_y_m: float | None) -> tuple[int, int]:
+    """The site origin a site's plans go to its vehicles from: its terrain's south-west corner, floored, or (0, 0)."""
+    from worksite_engine.bridge.site_origin import SiteOrigin
+
+    if terrain_min_x_m is None or terrain_min_y_m is None:
+        return (0, 0)
+    return SiteOrigin.of_corner(terrain_min_x_m, terrain_min_y_m).as_tuple

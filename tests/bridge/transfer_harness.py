@@ -76,6 +76,14 @@ def run(
     return now
 
 
-def new_sender(plan_id: int = 7, sequence: int = 1, payload: bytes | None = None, key: bytes = KEY) -> PlanSender:
-    manifest, body = build_manifest(plan_id, sequence, reference_payload() if payload is None else payload, key)
+def new_sender(
+    plan_id: int = 7,
+    sequence: int = 1,
+    payload: bytes | None = None,
+    key: bytes = KEY,
+    origin_m: tuple[int, int] = (0, 0),
+) -> PlanSender:
+    manifest, body = build_manifest(
+        plan_id, sequence, reference_payload() if payload is None else payload, key, origin_m
+    )
     return PlanSender(manifest, body, GATEWAY, VEHICLE)

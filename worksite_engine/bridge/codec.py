@@ -1,7 +1,8 @@
 """Encode and decode the bridge's frames through cantools and the repository's DBC.
 
 Scaling and range checks are the DBC's: a value outside a signal's range raises
-:class:`SignalRangeError` naming the signal, never a silently clipped frame. Each frame's
+:class:`SignalRangeError` with a sentence naming the signal, the value and the range, never a
+silently clipped frame. Each frame's
 integrity field is filled and checked here:
 
 - plan-transfer frames (manifest, command, ack, nack, result) end in a CRC-8 (SAE J1850) over
@@ -32,6 +33,8 @@ PLAN_TRANSFER = "PlanTransfer"
 PLAN_CHUNK = "PlanChunk"
 # PlanTransfer's multiplexer values (the DBC's Function value table).
 MANIFEST_1, MANIFEST_2, MANIFEST_3, MANIFEST_4 = 0x10, 0x11, 0x12, 0x13
+MANIFEST_5, MANIFEST_6 = 0x14, 0x15  # the plan's site origin (x, y)
+MANIFESTS = (MANIFEST_1, MANIFEST_2, MANIFEST_3, MANIFEST_4, MANIFEST_5, MANIFEST_6)
 SETPOINT_POSE, SETPOINT_ATTITUDE, SETPOINT_DRIVE = 0x20, 0x21, 0x22
 COMMAND = 0x30
 ACK, NACK, RESULT = 0x40, 0x41, 0x42
@@ -40,6 +43,8 @@ _CRC_FUNCTIONS = {
     MANIFEST_2: "M2Crc8",
     MANIFEST_3: "M3Crc8",
     MANIFEST_4: "M4Crc8",
+    MANIFEST_5: "M5Crc8",
+    MANIFEST_6: "M6Crc8",
     COMMAND: "CmdCrc8",
     ACK: "AckCrc8",
     NACK: "NackCrc8",
@@ -86,6 +91,28 @@ def _counted_prefix(name: str, function: int | None) -> str | None:
     return _COUNTED.get((name, function)) or _COUNTED.get((name, None))
 
 
+def signal_range(name: str, signal: str) -> tuple[float, float, str]:
+    """(minimum, maximum, unit) of ``signal`` in DBC message ``name``, scaled (the DBC's own bracket)."""
+    found = database().get_message_by_name(name).get_signal_by_name(signal)
+    assert found.minimum is not None and found.maximum is not None  # every signal of the bridge's DBC has a range
+    return float(found.minimum), float(found.maximum), found.unit or ""
+
+
+def out_of_range(message: Message, values: Mapping[str, float]) -> str | None:
+    """A sentence naming the first signal whose value is outside its DBC range, or None."""
+    for signal in message.signals:
+        if signal.name not in values or signal.minimum is None or signal.maximum is None:
+            continue
+        value = float(values[signal.name])
+        if not signal.minimum <= value <= signal.maximum:
+            unit = f" {signal.unit}" if signal.unit else ""
+            return (
+                f"{message.name}'s signal {signal.name} cannot carry {value:,.10g}{unit}: "
+                f"its range is {signal.minimum:,.10g} to {signal.maximum:,.10g}{unit} (worksite.dbc)"
+            )
+    return None
+
+
 def _check_bytes(data: bytearray, source: int, destination: int, data_id: int, name: str) -> bytes:
     if name == PLAN_CHUNK:
         return bytes(data[0:2]) + bytes(data[3:8]) + bytes((data_id & 0xFF, source, destination))
@@ -115,6 +142,9 @@ def encode(
     prefix = _counted_prefix(name, function)
     if prefix is not None:
         values[f"{prefix}Checksum"] = 0
+    problem = out_of_range(message, values)
+    if problem is not None:
+        raise SignalRangeError(problem)
     try:
         data = bytearray(message.encode(values, strict=True, scaling=True))
     except (EncodeError, KeyError, ValueError) as exc:

@@ -3,6 +3,11 @@
 The MAC is HMAC-SHA256 under the vehicle's own key over the manifest's fields and the payload,
 truncated to 64 bits (decision #306): a forged or altered plan fails it, and a plan made for one
 vehicle fails on another.
+
+The manifest also states the plan's site origin (whole metres, site coordinates): the plan's poses
+are metres from it, so a plan fits the DBC's +-8.4 km pose signals on a site of any CRS, and the
+vehicle adds it back (:mod:`~worksite_engine.bridge.site_origin`). The MAC covers it: a plan moved
+by an altered origin is refused like any other altered plan.
 """
 
 from __future__ import annotations
@@ -18,7 +23,7 @@ from worksite_engine.bridge.frames import CanFrame
 
 CHUNK_SIZE_B = 5  # the PlanChunk frame's 40-bit data field
 MAC_BYTES = 8
-_MAC_FIELDS = struct.Struct("<IIHBI")
+_MAC_FIELDS = struct.Struct("<IIHBIii")
 
 
 @dataclass(frozen=True)
@@ -29,6 +34,8 @@ class Manifest:
     chunk_size_b: int
     payload_crc32: int
     mac: int  # the first 8 bytes of the HMAC, big-endian
+    origin_x_m: int = 0  # the site origin the plan's poses are relative to, whole metres
+    origin_y_m: int = 0
 
     @property
     def session_tag(self) -> int:
@@ -46,20 +53,28 @@ def padded(payload: bytes, chunk_size_b: int = CHUNK_SIZE_B) -> bytes:
 
 
 def plan_mac(
-    key: bytes, plan_id: int, sequence: int, chunk_count: int, chunk_size_b: int, crc32: int, body: bytes
+    key: bytes,
+    plan_id: int,
+    sequence: int,
+    chunk_count: int,
+    chunk_size_b: int,
+    crc32: int,
+    body: bytes,
+    origin_m: tuple[int, int] = (0, 0),
 ) -> int:
-    fields = _MAC_FIELDS.pack(plan_id, sequence, chunk_count, chunk_size_b, crc32)
+    fields = _MAC_FIELDS.pack(plan_id, sequence, chunk_count, chunk_size_b, crc32, *origin_m)
     return int.from_bytes(hmac.new(key, fields + body, hashlib.sha256).digest()[:MAC_BYTES], "big")
 
 
-def build_manifest(plan_id: int, sequence: int, payload: bytes, key: bytes) -> tuple[Manifest, bytes]:
-    """The manifest and the padded payload it describes."""
+def build_manifest(
+    plan_id: int, sequence: int, payload: bytes, key: bytes, origin_m: tuple[int, int] = (0, 0)
+) -> tuple[Manifest, bytes]:
+    """The manifest and the padded payload it describes; ``origin_m`` is the site origin its poses are from."""
     body = padded(payload)
     count = len(body) // CHUNK_SIZE_B
     crc = zlib.crc32(body)
-    return Manifest(
-        plan_id, sequence, count, CHUNK_SIZE_B, crc, plan_mac(key, plan_id, sequence, count, CHUNK_SIZE_B, crc, body)
-    ), body
+    mac = plan_mac(key, plan_id, sequence, count, CHUNK_SIZE_B, crc, body, origin_m)
+    return Manifest(plan_id, sequence, count, CHUNK_SIZE_B, crc, mac, *origin_m), body
 
 
 def verify(manifest: Manifest, body: bytes, key: bytes) -> str | None:
@@ -74,6 +89,7 @@ def verify(manifest: Manifest, body: bytes, key: bytes) -> str | None:
         manifest.chunk_size_b,
         manifest.payload_crc32,
         body,
+        (manifest.origin_x_m, manifest.origin_y_m),
     )
     return None if hmac.compare_digest(expected.to_bytes(8, "big"), manifest.mac.to_bytes(8, "big")) else "mac"
 
@@ -89,23 +105,23 @@ def manifest_frames(manifest: Manifest, source: int, destination: int) -> list[C
         },
         {"Function": codec.MANIFEST_3, "M3PayloadCrc32": manifest.payload_crc32, "M3MacHigh": manifest.mac >> 48},
         {"Function": codec.MANIFEST_4, "M4MacLow": manifest.mac & ((1 << 48) - 1)},
+        {"Function": codec.MANIFEST_5, "M5OriginX": manifest.origin_x_m, "M5SessionTag": manifest.session_tag},
+        {"Function": codec.MANIFEST_6, "M6OriginY": manifest.origin_y_m, "M6SessionTag": manifest.session_tag},
     ]
     return [codec.encode(codec.PLAN_TRANSFER, values, source, destination) for values in parts]
 
 
 class ManifestAssembler:
-    """Collects the four manifest frames (in any order, duplicates harmless) into a manifest."""
+    """Collects the six manifest frames (in any order, duplicates harmless) into a manifest."""
 
     def __init__(self) -> None:
         self._parts: dict[int, dict[str, float]] = {}
 
     def add(self, function: int, signals: dict[str, float]) -> Manifest | None:
         self._parts[function] = signals
-        if len(self._parts) < 4:
+        if len(self._parts) < len(codec.MANIFESTS):
             return None
-        m1, m2, m3, m4 = (
-            self._parts[f] for f in (codec.MANIFEST_1, codec.MANIFEST_2, codec.MANIFEST_3, codec.MANIFEST_4)
-        )
+        m1, m2, m3, m4, m5, m6 = (self._parts[f] for f in codec.MANIFESTS)
         manifest = Manifest(
             int(m1["M1PlanId"]),
             int(m2["M2Sequence"]),
@@ -113,8 +129,11 @@ class ManifestAssembler:
             int(m2["M2ChunkSize"]),
             int(m3["M3PayloadCrc32"]),
             (int(m3["M3MacHigh"]) << 48) | int(m4["M4MacLow"]),
+            int(m5["M5OriginX"]),
+            int(m6["M6OriginY"]),
         )
-        if manifest.session_tag != int(m2["M2SessionTag"]):
+        tags = {int(m2["M2SessionTag"]), int(m5["M5SessionTag"]), int(m6["M6SessionTag"])}
+        if tags != {manifest.session_tag}:
             # Parts of two manifests (a late frame of an earlier one): keep collecting.
             return None
         self._parts.clear()

@@ -3,6 +3,9 @@
 A setpoint is three PlanTransfer frames (pose, attitude, drive). The same frames are streamed live
 (:mod:`~worksite_engine.bridge.streaming`) and, concatenated, are a transferred plan's payload, so
 the vehicle decodes both through one path and the DBC's scaling is the only quantization.
+
+On the wire a setpoint's position is metres from the plan's site origin, which the manifest states
+(:mod:`~worksite_engine.bridge.site_origin`); a :class:`Setpoint` holds whichever the caller gives it.
 """
 
 from __future__ import annotations
@@ -33,7 +36,9 @@ SETPOINT_COLUMNS = (
 FRAMES_PER_SETPOINT = 3
 # Payload header: format version, rate (Hz), setpoint count, reserved.
 _HEADER = struct.Struct("<BBHI")
-PAYLOAD_VERSION = 1
+PAYLOAD_VERSION = 2  # 2: poses relative to the manifest's site origin
+# Version 1 carried site coordinates: the same as version 2 with the origin at (0, 0), which its manifests state.
+READ_VERSIONS = (1, PAYLOAD_VERSION)
 
 
 @dataclass(frozen=True)
@@ -117,7 +122,7 @@ def decode_payload(payload: bytes, source: int, destination: int) -> tuple[int, 
     if len(payload) < _HEADER.size:
         raise FrameError("the plan payload is shorter than its header")
     version, rate_hz, count, _ = _HEADER.unpack_from(payload)
-    if version != PAYLOAD_VERSION or rate_hz == 0:
+    if version not in READ_VERSIONS or rate_hz == 0:
         raise FrameError(f"plan payload version {version} at {rate_hz} Hz is not one this vehicle reads")
     end = _HEADER.size + count * FRAMES_PER_SETPOINT * 8
     if len(payload) < end:

@@ -122,7 +122,7 @@ class PlanReceiver:
         except FrameError:
             return []
         function = decoded.function
-        if function not in (codec.MANIFEST_1, codec.MANIFEST_2, codec.MANIFEST_3, codec.MANIFEST_4):
+        if function not in codec.MANIFESTS:
             return []
         assembler = self._assemblers.setdefault(decoded.source, ManifestAssembler())
         manifest = assembler.add(int(function), decoded.signals)

@@ -5,6 +5,11 @@ stream under its watchdog, and drives an accepted plan on the reduced-order mode
 (:mod:`~worksite_engine.bridge.plan_drive`): it simulates the whole plan first (state ``preparing``, a
 few seconds, in a thread so the bus keeps being served), then plays the simulated machine back in
 time as its telemetry, at 10 Hz. Its replay memory lives in a state file beside its key.
+
+A plan's poses are metres from the site origin its manifest states; the vehicle drives in that
+relative frame (the reduced-order model's numbers stay small on any CRS), reports its position
+relative to the same origin (PropB SitePosition), and :meth:`VehicleNode.site_setpoints` gives the
+plan back in site coordinates. Live setpoints are relative to the latest accepted plan's origin.
 """
 
 from __future__ import annotations
@@ -24,6 +29,7 @@ from worksite_engine.bridge.j1939 import GATEWAY_ADDRESS
 from worksite_engine.bridge.manifest import Manifest
 from worksite_engine.bridge.plan_drive import drive_plan, trace_sample
 from worksite_engine.bridge.setpoints import Setpoint, decode_payload
+from worksite_engine.bridge.site_origin import SiteOrigin
 from worksite_engine.bridge.streaming import DEFAULT_STREAM_TIMEOUT_S, StreamWatchdog
 from worksite_engine.bridge.telemetry import TELEMETRY_RATE_HZ, Telemetry, telemetry_frames
 from worksite_engine.bridge.transfer_receiver import PlanReceiver, ReceiverMemory
@@ -86,7 +92,8 @@ class VehicleNode:
         self.machine = load_machine(machine)
         self.low_idle_rad_s = self.machine.engine.low_idle_speed_rad_s
         self.watchdog = StreamWatchdog(stream_timeout_s, self.low_idle_rad_s)
-        self.plan: tuple[Manifest, int, list[Setpoint]] | None = None
+        self.plan: tuple[Manifest, int, list[Setpoint]] | None = None  # setpoints relative to the origin
+        self.origin = SiteOrigin()  # the latest accepted plan's site origin
         self.trace: MachineTrace | None = None
         self.drive_error = ""
         self._plan_started_s = 0.0
@@ -98,10 +105,17 @@ class VehicleNode:
     def _accepted(self, manifest: Manifest, body: bytes) -> None:
         save_memory(self.state_path, self.memory)
         rate_hz, setpoints = decode_payload(body, self.gateway_address, self.address)
+        self.origin = SiteOrigin(manifest.origin_x_m, manifest.origin_y_m)
         self.plan = (manifest, rate_hz, setpoints)
         self.trace = None
         self.state = "preparing"
         threading.Thread(target=self._simulate, args=(manifest.plan_id, rate_hz, setpoints), daemon=True).start()
+
+    def site_setpoints(self) -> list[Setpoint]:
+        """The accepted plan's setpoints in site coordinates (its origin added back); empty without a plan."""
+        if self.plan is None:
+            return []
+        return [self.origin.site(sp) for sp in self.plan[2]]
 
     def _simulate(self, plan_id: int, rate_hz: int, setpoints: list[Setpoint]) -> None:
         try:
