@@ -83,6 +83,9 @@ class DeliveryPublic(BaseModel):
     status: DeliveryStatus
     plan_id: int  # the id on the bus (manifest), not a shift plan's
     sequence: int
+    # The site origin (site coordinates, whole metres) the plan's CAN poses are metres from; its manifest states it.
+    origin_x_m: int
+    origin_y_m: int
     chunks_acked: int
     chunks_total: int
     attempts: int

@@ -11,6 +11,10 @@ it sends that site's deliveries and writes telemetry to that site's vehicle at t
 Without it, the gateway serves every site's vehicles as one bus, which is sound only while no two
 of them share an address: telemetry from a shared address is written to no vehicle, and a delivery
 to one fails with the reason (decision #670).
+
+A vehicle reports its position relative to the site origin of the plan it runs (PropB SitePosition,
+docs/can-bridge.md): the gateway adds that plan's origin back (the delivery its plan id names, or the
+site's plan origin when it names none of this vehicle's), so the stored telemetry is in site coordinates.
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ import threading
 import time
 from datetime import datetime
 from pathlib import Path
+from typing import Any
 
 from sqlalchemy import Select, select
 from sqlalchemy.orm import Session, sessionmaker
@@ -29,6 +34,7 @@ from sqlalchemy.orm import Session, sessionmaker
 from backend.database import make_engine, migrate, session_factory
 from backend.orm import Site, utc_now
 from backend.settings import Settings
+from backend.site_origin import site_plan_origin
 from backend.vehicle_orm import Delivery, Vehicle
 from worksite_engine.bridge import codec
 from worksite_engine.bridge.bus.delivery import deliver
@@ -37,7 +43,7 @@ from worksite_engine.bridge.bus.settings import BusSettings, parse_bus
 from worksite_engine.bridge.errors import FrameError
 from worksite_engine.bridge.frames import CanFrame
 from worksite_engine.bridge.manifest import build_manifest
-from worksite_engine.bridge.telemetry import TelemetryAssembler
+from worksite_engine.bridge.telemetry import TELEMETRY_MESSAGES, TelemetryAssembler
 from worksite_engine.bridge.transfer_sender import PlanSender
 from worksite_engine.cli import EXIT_BAD_INPUT
 
@@ -84,8 +90,10 @@ class Gateway:
             decoded = codec.decode(frame)
         except FrameError:
             return
-        if not self.telemetry.on_decoded(decoded):
+        if not self.telemetry.on_decoded(decoded) or decoded.name != TELEMETRY_MESSAGES[-1]:
             return
+        # Stored at the end of a telemetry burst (PlanProgress comes last): the position is then the same
+        # burst's as the plan id whose origin turns it back into site coordinates.
         now_s = time.monotonic()
         if now_s - self._written_s.get(decoded.source, 0.0) >= TELEMETRY_WRITE_S:
             latest = self.telemetry.latest(decoded.source)
@@ -98,14 +106,26 @@ class Gateway:
         query = select(Vehicle)
         return query if self.site_id is None else query.where(Vehicle.site_id == self.site_id)
 
-    def _write_telemetry(self, address: int, values: dict[str, object], when: datetime) -> None:
+    def _write_telemetry(self, address: int, values: dict[str, Any], when: datetime) -> None:
         with self.sessions() as session:
             vehicles = list(session.scalars(self._vehicles().where(Vehicle.can_address == address).limit(2)))
             if len(vehicles) > 1:  # only without a site setting: which site's vehicle spoke cannot be told
                 log.warning("telemetry from 0x%02X not stored: %s", address, shared_address_reason(address))
             elif vehicles:
-                vehicles[0].telemetry, vehicles[0].telemetry_at = values, when
+                vehicle = vehicles[0]
+                vehicle.telemetry, vehicle.telemetry_at = self._in_site_coordinates(session, vehicle, values), when
                 session.commit()
+
+    @staticmethod
+    def _in_site_coordinates(session: Session, vehicle: Vehicle, values: dict[str, Any]) -> dict[str, Any]:
+        """The telemetry with its position moved from the plan's origin back into site coordinates."""
+        plan_id = values.get("plan_id")
+        delivery = session.get(Delivery, plan_id) if isinstance(plan_id, int) and plan_id > 0 else None
+        if delivery is not None and delivery.vehicle_id == vehicle.id:
+            origin = (delivery.origin_x_m, delivery.origin_y_m)
+        else:
+            origin = site_plan_origin(session, vehicle.site_id)
+        return {**values, "x_m": values["x_m"] + origin[0], "y_m": values["y_m"] + origin[1]}
 
     def send_next(self) -> bool:
         """Send the oldest unfinished delivery; False if there is none."""
@@ -125,7 +145,8 @@ class Gateway:
             if self.site_id is None and self._shares_address(session, vehicle):
                 self._finish(session, delivery, "failed", shared_address_reason(address))
                 return True
-            manifest, body = build_manifest(delivery.id, delivery.sequence, delivery.payload, key)
+            origin = (delivery.origin_x_m, delivery.origin_y_m)
+            manifest, body = build_manifest(delivery.id, delivery.sequence, delivery.payload, key, origin)
             delivery.status, delivery.attempts = "sending", delivery.attempts + 1
             delivery.chunks_total = manifest.chunk_count
             delivery.started_at = delivery.started_at or utc_now()

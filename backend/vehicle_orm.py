@@ -46,6 +46,9 @@ class Delivery(Base):
     sequence: Mapped[int] = mapped_column(Integer)
     # The plan's payload, made when the delivery is asked for, so a restarted gateway sends the same bytes.
     payload: Mapped[bytes] = mapped_column(LargeBinary, deferred=True)
+    # The site origin the payload's poses are metres from (whole metres; the manifest states it; migration 0008).
+    origin_x_m: Mapped[int] = mapped_column(Integer, default=0)
+    origin_y_m: Mapped[int] = mapped_column(Integer, default=0)
     chunks_acked: Mapped[int] = mapped_column(Integer, default=0)
     chunks_total: Mapped[int] = mapped_column(Integer, default=0)
     attempts: Mapped[int] = mapped_column(Integer, default=0)

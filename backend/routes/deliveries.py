@@ -3,6 +3,10 @@
 The route makes the plan's payload (setpoints quantized by the bridge's DBC) and queues the delivery;
 ``worksite gateway``, a process of its own, takes queued deliveries from the database and sends them,
 so bus I/O never blocks the web server. Status: queued -> sending -> delivered | failed (with a reason).
+
+The plan's poses go out as metres from the site's plan origin (:mod:`backend.site_origin`), which the
+delivery keeps and the manifest states; a value the DBC cannot carry is refused (409) with a sentence
+naming the trajectory's field, the value and the range, and nothing is stored.
 """
 
 from __future__ import annotations
@@ -18,6 +22,7 @@ from backend.dependencies import CallerDep, RowId, SessionDep, SettingsDep, requ
 from backend.errors import COMMON_ERRORS, WRITE_ERRORS, ServiceError
 from backend.orm import Result
 from backend.paging import LIST_RESPONSES, PageDep, paged
+from backend.site_origin import site_plan_origin
 from backend.vehicle_orm import Delivery
 from worksite_engine import api
 from worksite_engine.errors import WorksiteInputError
@@ -33,6 +38,8 @@ def delivery_public(delivery: Delivery) -> DeliveryPublic:
         status=delivery.status,  # type: ignore[arg-type]
         plan_id=delivery.id,
         sequence=delivery.sequence,
+        origin_x_m=delivery.origin_x_m,
+        origin_y_m=delivery.origin_y_m,
         chunks_acked=delivery.chunks_acked,
         chunks_total=delivery.chunks_total,
         attempts=delivery.attempts,
@@ -50,7 +57,13 @@ def delivery_public(delivery: Delivery) -> DeliveryPublic:
     response_model=DeliveryPublic,
     status_code=status.HTTP_202_ACCEPTED,
     operation_id="create_delivery",
-    responses={**WRITE_ERRORS, 409: {"description": "the job has no trajectory, or the vehicle is on another site"}},
+    responses={
+        **WRITE_ERRORS,
+        409: {
+            "description": "the job has no trajectory, a value of it is outside what CAN carries (the field, value "
+            "and range named), or the vehicle is on another site"
+        },
+    },
 )
 def create_delivery(
     job_id: RowId,
@@ -72,13 +85,20 @@ def create_delivery(
         raise ServiceError(409, f"job {job.id} has no trajectory to send (it is {job.status}: {job.message})")
     columns = json.loads(result.trajectory_json)["columns"]
     try:
+        origin_x_m, origin_y_m = origin = site_plan_origin(session, job.site_id)
         payload = api.vehicle_plan_payload(
-            columns, settings.can_gateway_address, vehicle.can_address, settings.can_setpoint_rate_hz
+            columns, settings.can_gateway_address, vehicle.can_address, settings.can_setpoint_rate_hz, origin
         )
     except WorksiteInputError as exc:  # the job's trajectory, not the request, is what cannot be sent
         raise ServiceError(409, f"job {job.id}'s trajectory cannot be sent: {exc}") from exc
     delivery = Delivery(
-        job_id=job.id, vehicle_id=vehicle.id, site_id=job.site_id, sequence=vehicle.next_sequence, payload=payload
+        job_id=job.id,
+        vehicle_id=vehicle.id,
+        site_id=job.site_id,
+        sequence=vehicle.next_sequence,
+        payload=payload,
+        origin_x_m=origin_x_m,
+        origin_y_m=origin_y_m,
     )
     vehicle.next_sequence += 1
     session.add(delivery)

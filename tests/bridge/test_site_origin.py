@@ -26,7 +26,7 @@ from worksite_engine.bridge.errors import FrameError, SignalRangeError
 from worksite_engine.bridge.manifest import ManifestAssembler, build_manifest, manifest_frames, verify
 from worksite_engine.bridge.setpoints import Setpoint, resample
 from worksite_engine.bridge.site_origin import SiteOrigin
-from worksite_engine.bridge.telemetry import Telemetry, TelemetryAssembler
+from worksite_engine.bridge.telemetry import TELEMETRY_MESSAGES, Telemetry, TelemetryAssembler, telemetry_frames
 
 
 def _shifted_trajectory() -> dict[str, list[float]]:
@@ -126,3 +126,13 @@ def test_the_origin_is_the_terrain_corner_floored() -> None:
     assert api.plan_site_origin(None, None) == (0, 0)
     with pytest.raises(SignalRangeError, match="M5OriginX"):
         api.plan_site_origin(3e9, 0.0)
+
+
+def test_a_telemetry_burst_ends_with_plan_progress() -> None:
+    # The gateway stores telemetry at PlanProgress, so the position it turns back is that burst's, under its plan.
+    telemetry = Telemetry(
+        x_m=1.0, y_m=2.0, heading_rad=0.0, lift_cylinder_m=1.0, bucket_angle_rad=0.0, engine_speed_rad_s=80.0,
+        speed_m_s=0.0, fuel_rate_l_h=1.0, plan_id=3, progress_percent=0.0, state="idle", sample_index=0,
+    )  # fmt: skip
+    names = [codec.decode(frame).name for frame in telemetry_frames(telemetry, VEHICLE, 0)]
+    assert tuple(names) == TELEMETRY_MESSAGES and names[-1] == "PlanProgress"

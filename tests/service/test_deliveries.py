@@ -1,9 +1,13 @@
 """A job's trajectory delivered to a vehicle end to end: the API, ``worksite gateway`` and ``worksite vehicle``
-as separate processes on a real udp_multicast bus, on SQLite and PostgreSQL."""
+as separate processes on a real udp_multicast bus, on SQLite and PostgreSQL.
+
+The cycle is on the West Bijou survey's UTM site (issue 24): the plan goes out from the site's origin, and
+the vehicle's relative telemetry comes back in site coordinates."""
 
 from __future__ import annotations
 
 import json
+import math
 import os
 import subprocess
 import sys
@@ -15,7 +19,8 @@ from typing import Any
 import pytest
 
 from tests.bridge.bus_helpers import multicast_settings
-from tests.service.conftest import REPO, SCENARIO_DIR, Service, reference_scenario
+from tests.service.conftest import REPO, Service, reference_scenario
+from tests.shifted_scene import GULLY_CORNER_M, SHIFT_M, cycle_document, gully_asc
 
 VEHICLE_ADDRESS = 0x05
 
@@ -50,9 +55,12 @@ def _wait(service: Service, url: str, done: Any, timeout_s: float = 60.0) -> dic
 
 @pytest.fixture
 def cycle_job(service: Service) -> dict[str, Any]:
-    site = service.post("/api/v1/sites", json={"name": "bridge"}).json()
-    document = json.loads((SCENARIO_DIR / "cycle_reference.json").read_text())
-    scenario = service.post(f"/api/v1/sites/{site['id']}/scenarios", json=document).json()
+    site = service.post("/api/v1/sites", json={"name": "bridge", "crs": {"epsg": 32613}}).json()
+    terrain = service.post(
+        f"/api/v1/sites/{site['id']}/terrain", files={"file": ("gully.asc", gully_asc())}, data={"crs": "EPSG:32613"}
+    )
+    assert terrain.status_code == 201, terrain.text
+    scenario = service.post(f"/api/v1/sites/{site['id']}/scenarios", json=cycle_document(*SHIFT_M)).json()
     job_url = service.post("/api/v1/jobs", json={"scenario_id": scenario["id"]}).headers["location"]
     job = service.wait_for_job(job_url)
     assert job["status"] == "succeeded", job["message"]
@@ -91,6 +99,7 @@ def test_a_plan_reaches_the_vehicle_process_and_survives_a_gateway_restart(
         assert response.status_code == 202, response.text
         delivery = response.json()
         assert delivery["status"] == "queued" and delivery["sequence"] == 1
+        assert (delivery["origin_x_m"], delivery["origin_y_m"]) == GULLY_CORNER_M
         # The gateway is stopped in the middle of the transfer and started again: the transfer resumes.
         sending = _wait(service, delivery["url"], lambda d: d["status"] != "queued" and d["chunks_acked"] > 100)
         assert sending["status"] == "sending" and sending["chunks_total"] > sending["chunks_acked"]
@@ -104,6 +113,13 @@ def test_a_plan_reaches_the_vehicle_process_and_survives_a_gateway_restart(
             service, f"{vehicle['url']}/telemetry", lambda t: t.get("plan_id") == delivery["id"], timeout_s=10
         )
         assert telemetry["state"] in ("preparing", "driving", "done")
+        # Sent relative to the site's origin, it is stored in site coordinates: on the plan (tracking ~1 m).
+        plan = service.get(f"{cycle_job['url']}/result/trajectory").json()["columns"]
+        gap_m = min(
+            math.hypot(x - telemetry["x_m"], y - telemetry["y_m"])
+            for x, y in zip(plan["x_m"], plan["y_m"], strict=True)
+        )
+        assert gap_m < 2.0, (telemetry["x_m"], telemetry["y_m"])
         listed = service.get("/api/v1/vehicles").json()
         assert listed["count"] == 1 and listed["data"][0]["telemetry"]["plan_id"] == delivery["id"]
         with service.client.stream("GET", f"{vehicle['url']}/telemetry/events", headers=service.headers()) as events:

@@ -12,6 +12,7 @@ from worksite_engine.units import rad_s_to_rpm, rpm_to_rad_s
 
 TELEMETRY_RATE_HZ = 10  # issue 17
 KM_H_PER_M_S = 3.6
+# In the order of a burst: PlanProgress last, so a listener that stores at it has the burst's position and plan.
 TELEMETRY_MESSAGES = ("EEC1", "CCVS1", "LFE1", "SitePosition", "SiteAttitude", "PlanProgress")
 # ProgState values (the DBC's value table).
 STATES = ("idle", "receiving", "driving", "done", "stopped_stream_timeout", "streaming", "stopped", "preparing")

@@ -1057,6 +1057,10 @@ export interface components {
             id: number;
             /** Job Id */
             job_id: number;
+            /** Origin X M */
+            origin_x_m: number;
+            /** Origin Y M */
+            origin_y_m: number;
             /** Plan Id */
             plan_id: number;
             /** Reason */
@@ -3223,7 +3227,7 @@ export interface operations {
                     "application/json": components["schemas"]["ErrorPublic"];
                 };
             };
-            /** @description the job has no trajectory, or the vehicle is on another site */
+            /** @description the job has no trajectory, a value of it is outside what CAN carries (the field, value and range named), or the vehicle is on another site */
             409: {
                 headers: {
                     [name: string]: unknown;
