@@ -18,7 +18,7 @@ import pytest
 from api_schemas.plan_document import PlanDocument
 from api_schemas.scenario import parse_scenario
 from api_schemas.solution import TransportSolution
-from tests.shifted_scene import SHIFT_M, assert_shifted, csv_columns, cycle_document, plan_document
+from tests.shifted_scene import REPO, SHIFT_M, assert_shifted, csv_columns, cycle_document, plan_document
 from worksite_engine import api
 from worksite_engine.scheduling.plan_exports import (
     cycle_table_csv,
@@ -84,3 +84,16 @@ def test_a_plan_s_cycle_table_vehicle_trajectory_and_paths_are_the_same_shifted(
         b = np.array(there["geometry"]["coordinates"])
         assert a.shape == b.shape and np.max(np.abs(b - np.array(SHIFT_M) - a)) <= 1e-3
         assert here["properties"] == there["properties"]
+
+
+def test_a_transport_phase_on_the_utm_site_is_the_same_shifted() -> None:
+    # The transport optimizer has no pile frame: it solves in site coordinates, where float64 still holds
+    # 1e-9 m at 4.4e6 m. Two independent solves, so the check is the claim itself: 1 mm (measured 5e-7 m).
+    document = json.loads((REPO / "scenarios" / "transport_reference.json").read_text())
+    moved = json.loads(json.dumps(document))
+    for pose in ("start", "end"):
+        moved[pose]["x_m"] += SHIFT_M[0]
+        moved[pose]["y_m"] += SHIFT_M[1]
+    here, there = (api.optimize(parse_scenario(d)) for d in (document, moved))
+    assert here.status == there.status == "optimal", (here.message, there.message)
+    assert_shifted(csv_columns(trajectory_csv(here)), csv_columns(trajectory_csv(there)), signal_tolerance=1e-4)
