@@ -7,16 +7,20 @@ import os
 import subprocess
 import sys
 import threading
+import time
 import uuid
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
 from tests.bridge.transfer_harness import KEY, VEHICLE
+from worksite_engine.bridge import codec
 from worksite_engine.bridge.bus.link import CanLink
 from worksite_engine.bridge.bus.settings import BusSettings
 from worksite_engine.bridge.bus.vehicle_process import VehicleNode
+from worksite_engine.bridge.errors import FrameError
 from worksite_engine.bridge.faults import FaultSettings
+from worksite_engine.bridge.telemetry import TelemetryAssembler
 
 REPO = Path(__file__).resolve().parents[2]
 _groups = itertools.count(1)
@@ -60,3 +64,17 @@ def start_vehicle_process(settings: BusSettings, key_file: Path, *extra: str) ->
          "--key-file", str(key_file), *extra],
         env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
+
+
+def listen_telemetry(link: CanLink, seconds: float) -> TelemetryAssembler:
+    """The telemetry heard on ``link`` for ``seconds`` (frames that fail their checks are dropped)."""
+    heard = TelemetryAssembler()
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        frame = link.recv(0.01)
+        if frame is not None:
+            try:
+                heard.on_decoded(codec.decode(frame))
+            except FrameError:
+                pass
+    return heard

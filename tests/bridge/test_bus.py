@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from tests.bridge.bus_helpers import (
+    listen_telemetry,
     multicast_settings,
     start_vehicle_process,
     vehicle_thread,
@@ -22,23 +23,9 @@ from worksite_engine.bridge import codec
 from worksite_engine.bridge.bus.delivery import deliver
 from worksite_engine.bridge.bus.link import CanLink, frame_bits_worst_case
 from worksite_engine.bridge.bus.settings import parse_bus
-from worksite_engine.bridge.errors import BusSettingsError, FrameError
+from worksite_engine.bridge.errors import BusSettingsError
 from worksite_engine.bridge.faults import FaultSettings
 from worksite_engine.bridge.setpoints import resample, setpoint_frames
-from worksite_engine.bridge.telemetry import TelemetryAssembler
-
-
-def _listen(link: CanLink, seconds: float) -> TelemetryAssembler:
-    heard = TelemetryAssembler()
-    end = time.monotonic() + seconds
-    while time.monotonic() < end:
-        frame = link.recv(0.01)
-        if frame is not None:
-            try:
-                heard.on_decoded(codec.decode(frame))
-            except FrameError:
-                pass
-    return heard
 
 
 def test_frame_lengths_match_the_issue() -> None:
@@ -65,7 +52,7 @@ def test_a_plan_crosses_a_virtual_bus_and_telemetry_comes_back(tmp_path: Path, f
         with CanLink(settings, faults=faults) as gateway:
             sender = deliver(gateway, new_sender(plan_id=11, sequence=1))
             assert sender.state == "delivered", sender.reason
-            heard = _listen(gateway, 0.5)
+            heard = listen_telemetry(gateway, 0.5)
     assert vehicle.plan is not None and vehicle.plan[0].plan_id == 11
     telemetry = heard.latest(VEHICLE)
     assert telemetry is not None and telemetry.plan_id == 11 and telemetry.state in ("preparing", "driving")
@@ -80,7 +67,7 @@ def test_a_captured_log_decodes_with_cantools(tmp_path: Path) -> None:
     with vehicle_thread(settings, tmp_path / "state.json"):
         with CanLink(settings, log_path=log) as gateway:
             assert deliver(gateway, new_sender()).state == "delivered"
-            _listen(gateway, 0.3)
+            listen_telemetry(gateway, 0.3)
     site_dbc = tmp_path / "site.dbc"
     site_dbc.write_text(codec.site_dbc([VEHICLE], GATEWAY))
     decoded = subprocess.run(
@@ -118,7 +105,7 @@ def test_a_stopped_stream_stops_the_machine(tmp_path: Path) -> None:
             while vehicle.state != "stopped_stream_timeout" and time.monotonic() - stopped_at < 2.0:
                 time.sleep(0.01)
             waited_s = time.monotonic() - stopped_at
-            heard = _listen(gateway, 0.3)
+            heard = listen_telemetry(gateway, 0.3)
     assert vehicle.state == "stopped_stream_timeout" and waited_s < 0.3 + 0.15
     telemetry = heard.latest(VEHICLE)
     assert telemetry is not None and telemetry.speed_m_s == 0.0 and telemetry.state == "stopped_stream_timeout"
@@ -147,7 +134,7 @@ def test_a_vehicle_process_killed_mid_transfer_gets_the_plan_after_restart(tmp_p
                     killed = True
                     second = start_vehicle_process(settings, key_file)
             assert killed and sender.state == "delivered", sender.reason
-            heard = _listen(gateway, 0.5)
+            heard = listen_telemetry(gateway, 0.5)
         second.terminate()
         second.wait(5)
     finally:
@@ -188,7 +175,7 @@ def test_the_vehicle_drives_the_plan_on_the_reduced_order_model(tmp_path: Path) 
                 time.sleep(0.1)
             assert vehicle.state == "driving", vehicle.drive_error
             time.sleep(3.0)
-            heard = _listen(gateway, 0.5)
+            heard = listen_telemetry(gateway, 0.5)
     telemetry = heard.latest(VEHICLE)
     assert telemetry is not None and telemetry.state == "driving" and telemetry.progress_percent > 5.0
     # The simulated machine: it burns fuel, its engine runs above low idle, and it is near the plan.

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.bridge.bus_helpers import vehicle_thread, virtual_settings
+from tests.bridge.bus_helpers import listen_telemetry, vehicle_thread, virtual_settings
 from tests.bridge.transfer_harness import GATEWAY, KEY, VEHICLE, new_sender, reference_trajectory
 from tests.shifted_scene import GULLY_CORNER_M, MILLIMETRE_M, SHIFT_M
 from worksite_engine import api
@@ -22,11 +22,11 @@ from worksite_engine.bridge import codec
 from worksite_engine.bridge.bus.delivery import deliver
 from worksite_engine.bridge.bus.link import CanLink
 from worksite_engine.bridge.bus.vehicle_process import VehicleNode
-from worksite_engine.bridge.errors import FrameError, SignalRangeError
+from worksite_engine.bridge.errors import SignalRangeError
 from worksite_engine.bridge.manifest import ManifestAssembler, build_manifest, manifest_frames, verify
 from worksite_engine.bridge.setpoints import Setpoint, resample
 from worksite_engine.bridge.site_origin import SiteOrigin
-from worksite_engine.bridge.telemetry import TELEMETRY_MESSAGES, Telemetry, TelemetryAssembler, telemetry_frames
+from worksite_engine.bridge.telemetry import TELEMETRY_MESSAGES, Telemetry, telemetry_frames
 
 
 def _shifted_trajectory() -> dict[str, list[float]]:
@@ -46,7 +46,6 @@ def _deliver(
     """Send ``trajectory`` from ``origin_m`` over a virtual bus; the vehicle, once driving, and its telemetry."""
     settings = virtual_settings()
     payload = api.vehicle_plan_payload(trajectory, GATEWAY, VEHICLE, 10, origin_m)
-    heard = TelemetryAssembler()
     with vehicle_thread(settings, tmp_path / f"state-{plan_id}.json") as vehicle:
         with CanLink(settings) as gateway:
             sender = deliver(gateway, new_sender(plan_id=plan_id, payload=payload, origin_m=origin_m))
@@ -54,14 +53,7 @@ def _deliver(
             deadline = time.monotonic() + 20.0
             while vehicle.state not in ("driving", "done") and time.monotonic() < deadline:
                 gateway.recv(0.01)
-            end = time.monotonic() + 0.5
-            while time.monotonic() < end:
-                frame = gateway.recv(0.01)
-                if frame is not None:
-                    try:
-                        heard.on_decoded(codec.decode(frame))
-                    except FrameError:
-                        pass
+            heard = listen_telemetry(gateway, 0.5)
     assert vehicle.state in ("driving", "done"), vehicle.drive_error
     return vehicle, heard.latest(VEHICLE)
 
