@@ -2,11 +2,13 @@
 
 A vehicle's trajectory strings its cycles' optimized trajectories together, in the vehicle's order,
 each laid on its cycle's planned span: the samples come from the solved advance point nearest the
-cycle's (``trajectory_key``), whose duration differs from the cycle's interpolated time by a few
-per cent, so their times are scaled onto ``start_s .. end_s``. Time then only runs forward: a
-sample at the instant the last one was written (a cycle's end, the next one's start) is written once.
-``cycle`` numbers the cycles in the vehicle's order.
-GeoJSON coordinates are site metres, with the site's CRS named where it has one.
+cycle's (``trajectory_key``, named by ``face_advance_m3``), whose duration differs from the cycle's
+interpolated time by a few per cent, so their times are scaled onto ``start_s .. end_s``. Time then only
+runs forward: a sample at the instant the last one was written (a cycle's end, the next one's start) is
+written once. ``cycle`` numbers the cycles in the vehicle's order.
+GeoJSON coordinates are site metres, with the site's CRS named where it has one. Positions are float64
+throughout and written in full in every one of these files (``trajectory_files.is_position``), so a site
+in a projected CRS keeps its millimetres (docs/formats.md, "Positions").
 """
 
 from __future__ import annotations
@@ -50,7 +52,7 @@ VEHICLE_SIGNALS = (
 
 
 def cycle_table_csv(document: PlanDocument) -> str:
-    """One row per planned cycle: vehicle, order, face, dump, poses, tonnes, time, fuel, cost."""
+    """One row per planned cycle: vehicle, order, face, dump, poses (in full), tonnes, time, fuel, cost (8 digits)."""
     rows = [
         (
             c.vehicle_id,
