@@ -2,7 +2,7 @@
 
 A vehicle's trajectory strings its cycles' optimized trajectories together, in the vehicle's order,
 each laid on its cycle's planned span: the samples come from the solved advance point nearest the
-cycle's (``trajectory_key``, named by ``face_advance_m3``), whose duration differs from the cycle's
+cycle's (``trajectory_key``), whose duration differs from the cycle's
 interpolated time by a few per cent, so their times are scaled onto ``start_s .. end_s``. Time then only
 runs forward: a sample at the instant the last one was written (a cycle's end, the next one's start) is
 written once. ``cycle`` numbers the cycles in the vehicle's order.
