@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
+import shapely
 from scipy import ndimage
 
 from worksite_engine.scheduling.instance import DumpPoint, PlanInputError, Pose
@@ -36,6 +37,9 @@ SLOPE_SMOOTHING_CELLS = 2.0
 # A face lower than this cannot fill a bucket in one pass (a 3 m^3 bucket of a mid-size loader needs
 # about 1 m of face; report sec. 2.2.2.5 asks for a 1 m^2 cut cross-section).
 MIN_FACE_HEIGHT_M = 0.8
+# Edge cells a proposal tries, nearest the dump points first: each try is a few interpolations; a region's
+# edge on 1 m cells is a few hundred cells, so this bounds the work on a large region only.
+MAX_FACE_TRIALS = 400
 
 
 @dataclass(frozen=True)
@@ -74,7 +78,7 @@ def place_face(
     xs = x_m + distances * math.cos(heading_rad)
     ys = y_m + distances * math.sin(heading_rad)
     ground = interpolate_cells(cut_fill.grid, cut_fill.current_m, xs, ys)
-    if not np.isfinite(ground[0]):
+    if not (cut_fill.surveyed(x_m, y_m) and np.isfinite(ground[0])):
         raise PlanInputError(f"face {face_id}'s toe ({x_m:.1f}, {y_m:.1f}) m is off the surveyed terrain")
     ground = _held_past_gaps(ground)
     heights = np.maximum(ground - ground[0], 0.0)
@@ -101,9 +105,23 @@ def place_face(
 
 def propose_face(cut_fill: CutFillGrid, region: EarthworkRegion, face_id: str, dumps: list[DumpPoint]) -> FaceGeometry:
     """One face for a cut region: on its edge, at the edge cell nearest the mean of ``dumps`` (the region's
-    centroid if none), facing uphill."""
+    centroid if none), facing uphill.
+
+    The toe is a cell centre of the region on ground both surveys cover whole: a cell the survey's
+    no-data edge crosses may have its centre off the survey (decision #727). A region of such cells
+    only (a thin strip along the edge) takes the nearest of its cells whose centre is surveyed.
+    """
     grid = cut_fill.grid
-    edge = region.cells & ~ndimage.binary_erosion(region.cells)
+    whole = region.cells & (cut_fill.covered_fraction >= 1.0)
+    edge = whole & ~ndimage.binary_erosion(whole)
+    if not edge.any():
+        centres_x, centres_y = np.meshgrid(grid.centres_x_m(), grid.centres_y_m())
+        edge = region.cells & shapely.intersects_xy(cut_fill.overlap, centres_x, centres_y)
+    if not edge.any():
+        raise PlanInputError(
+            f"cut region {region.region_id} has no cell centre on the surveyed ground: place face {face_id} "
+            "by hand, or compare on smaller cells (options.cell_size_m)"
+        )
     rows, cols = np.nonzero(edge)
     xs = grid.x0_m + (cols + 0.5) * grid.cell_size_m
     ys = grid.y0_m + (grid.row_count - 0.5 - rows) * grid.cell_size_m
@@ -111,8 +129,32 @@ def propose_face(cut_fill: CutFillGrid, region: EarthworkRegion, face_id: str, d
         target = (float(np.mean([d.pose.x_m for d in dumps])), float(np.mean([d.pose.y_m for d in dumps])))
     else:
         target = region.centroid_m
-    nearest = int(np.argmin((xs - target[0]) ** 2 + (ys - target[1]) ** 2))
-    return place_face(cut_fill, region, face_id, float(xs[nearest]), float(ys[nearest]), None)
+    order = np.argsort((xs - target[0]) ** 2 + (ys - target[1]) ** 2, kind="stable")
+    # The nearest edge cell whose uphill section rises on the region's own ground: where the region's edge
+    # is the survey's (a watershed's rim), uphill leads off the survey, and that cell cannot be a face.
+    first_refusal: PlanInputError | None = None
+    for index in order[:MAX_FACE_TRIALS]:
+        try:
+            face = place_face(cut_fill, region, face_id, float(xs[index]), float(ys[index]), None)
+        except PlanInputError as exc:
+            first_refusal = first_refusal or exc
+            continue
+        if _digs_into(cut_fill, region, face):
+            return face
+    if first_refusal is not None:
+        raise first_refusal
+    return place_face(cut_fill, region, face_id, float(xs[order[0]]), float(ys[order[0]]), None)
+
+
+def _digs_into(cut_fill: CutFillGrid, region: EarthworkRegion, face: FaceGeometry) -> bool:
+    """Whether the ground one section step ahead of the toe is the region's, on surveyed ground."""
+    x_m = face.toe.x_m + SECTION_STEP_M * math.cos(face.toe.heading_rad)
+    y_m = face.toe.y_m + SECTION_STEP_M * math.sin(face.toe.heading_rad)
+    grid = cut_fill.grid
+    col = int((x_m - grid.x0_m) // grid.cell_size_m)
+    row = grid.row_count - 1 - int((y_m - grid.y0_m) // grid.cell_size_m)
+    on_grid = 0 <= row < grid.row_count and 0 <= col < grid.column_count
+    return on_grid and bool(region.cells[row, col]) and cut_fill.surveyed(x_m, y_m)
 
 
 def uphill_heading_rad(cut_fill: CutFillGrid, region: EarthworkRegion, x_m: float, y_m: float) -> float:
@@ -129,8 +171,13 @@ def uphill_heading_rad(cut_fill: CutFillGrid, region: EarthworkRegion, x_m: floa
 @lru_cache(maxsize=1)  # the site being planned; a larger cache would keep whole grids alive in a worker
 def _slope_grids(cut_fill: CutFillGrid) -> tuple[np.ndarray, np.ndarray]:
     """The smoothed terrain's east and north slopes per cell, once per cut/fill (every face of a site reads them)."""
-    ground = np.where(np.isfinite(cut_fill.current_m), cut_fill.current_m, np.nanmean(cut_fill.current_m))
-    smooth = ndimage.gaussian_filter(ground, SLOPE_SMOOTHING_CELLS)
+    # Normalized convolution: the surveyed cells alone are smoothed, so a survey's no-data edge does not
+    # read as a slope towards a filled-in value (which turned faces on a watershed's rim off the survey).
+    surveyed = np.isfinite(cut_fill.current_m).astype(float)
+    weight = ndimage.gaussian_filter(surveyed, SLOPE_SMOOTHING_CELLS)
+    total = ndimage.gaussian_filter(np.nan_to_num(cut_fill.current_m, nan=0.0), SLOPE_SMOOTHING_CELLS)
+    fallback = float(np.nanmean(cut_fill.current_m))
+    smooth = np.where(weight > 1e-6, total / np.maximum(weight, 1e-6), fallback)
     d_row, d_col = np.gradient(smooth, cut_fill.grid.cell_size_m)
     return d_col, -d_row  # rows run north to south, so the northward slope is minus the row gradient
 

@@ -1,9 +1,12 @@
 """Cut and fill: the current terrain minus the design surface, on a common grid of cells.
 
-Both surfaces are sampled at the same cell centres (:mod:`~worksite_engine.site.surface_sampling`);
-a cell counts where both cover it. Depth > 0 is cut (ground above design), < 0 is fill. Volumes are
-the midpoint rule over the cells, which is exact for planes and converges with the square of the
-cell size elsewhere. Volumes here are *bank* (in place) for cut and *compacted* (as designed) for
+The surfaces are compared where both have ground: the intersection of their footprints
+(:mod:`~worksite_engine.site.surface_footprint`). A cell counts the share of its area inside that
+overlap, so the compared area is the overlap's area exactly, whatever the cell size and however
+ragged the surveys' no-data edges. Both surfaces are sampled (:mod:`~worksite_engine.site.surface_sampling`)
+at a wholly covered cell's centre and at the centroid of a partly covered cell's piece. Depth > 0 is
+cut (ground above design), < 0 is fill. Volumes are the midpoint rule over the cells' covered areas,
+which is exact for planes and converges with the square of the cell size elsewhere. Volumes here are *bank* (in place) for cut and *compacted* (as designed) for
 fill; :mod:`~worksite_engine.site.earthwork_volumes` turns them into loose volumes and tonnes.
 
 Regions are what a planner digs from and fills into: the connected components (8-neighbour) of
@@ -22,7 +25,8 @@ from scipy import ndimage
 from shapely.geometry.base import BaseGeometry
 
 from worksite_engine.site.errors import SiteFileError
-from worksite_engine.site.surface_sampling import CellGrid, grid_over, sample_surface, surface_extent_m
+from worksite_engine.site.surface_footprint import coverage_on, surface_footprint
+from worksite_engine.site.surface_sampling import CellGrid, grid_over, sample_points, sample_surface, surface_extent_m
 from worksite_engine.site.terrain_surface import TerrainSurface
 from worksite_engine.site.tin_geometry import FloatArray
 
@@ -36,6 +40,8 @@ MIN_OVERLAP_FRACTION = 0.01
 # The finest cells allowed: 10 cm. Finer grids cost memory (a 1 km site at 10 cm is 1e8 cells).
 MIN_CELL_SIZE_M = 0.1
 MAX_CELL_COUNT = 25_000_000
+# A design covering less of the survey than this is named in the cut/fill's notes: the rest is not compared.
+PARTIAL_DESIGN_FRACTION = 0.995
 
 
 class DesignSurfaceError(SiteFileError):
@@ -47,6 +53,8 @@ class CutFillGrid:
     """Current minus design elevation (m) per cell: > 0 cut, < 0 fill, NaN where either surface is missing.
 
     ``current_m`` and ``design_m`` are the two surfaces sampled on the same cells (NaN where not covered).
+    ``covered_fraction`` is the share of each cell's area both surfaces cover (0 where ``depth_m`` is NaN);
+    ``overlap`` that ground as a polygon, and the two surveyed areas are each footprint's, m^2.
     """
 
     grid: CellGrid
@@ -54,10 +62,38 @@ class CutFillGrid:
     tolerance_m: float
     current_m: FloatArray
     design_m: FloatArray
+    covered_fraction: FloatArray
+    overlap: BaseGeometry
+    terrain_surveyed_area_m2: float
+    design_surveyed_area_m2: float
 
     @property
     def compared(self) -> np.ndarray:
         return np.isfinite(self.depth_m)
+
+    @property
+    def cell_areas_m2(self) -> FloatArray:
+        """The compared area of each cell, m^2: its covered share of the cell."""
+        return np.asarray(self.covered_fraction * self.grid.cell_area_m2, dtype=np.float64)
+
+    def surveyed(self, x_m: float, y_m: float) -> bool:
+        """Whether both surfaces cover the point (x_m, y_m): it lies on compared ground."""
+        return bool(shapely.intersects_xy(self.overlap, x_m, y_m))
+
+    def notes(self) -> list[str]:
+        """A sentence when the design leaves part of the survey uncompared (or the survey part of the design)."""
+        compared = float(self.cell_areas_m2.sum())
+        out = []
+        for name, other, area in (
+            ("design", "terrain survey", self.terrain_surveyed_area_m2),
+            ("terrain survey", "design", self.design_surveyed_area_m2),
+        ):
+            if compared < PARTIAL_DESIGN_FRACTION * area:
+                out.append(
+                    f"The {name} covers {compared:,.0f} m2 of the {other}'s {area:,.0f} m2 "
+                    f"({100.0 * compared / area:.1f} %): cut and fill are compared on that overlap only."
+                )
+        return out
 
     def cut_mask(self) -> np.ndarray:
         return np.nan_to_num(self.depth_m, nan=0.0) > self.tolerance_m
@@ -76,6 +112,8 @@ class CutFillVolumes:
     cut_area_m2: float
     fill_area_m2: float
     compared_area_m2: float
+    terrain_surveyed_area_m2: float  # the terrain's own ground (its valid cells or triangles)
+    design_surveyed_area_m2: float  # the design's
     cell_size_m: float
 
     def as_dict(self) -> dict[str, float]:
@@ -129,6 +167,14 @@ def compute_cut_fill(
             f"the design surface ({_describe(b)}) does not overlap the terrain ({_describe(a)}): check that both "
             "are in the site's coordinate system"
         )
+    terrain_ground, design_ground = surface_footprint(current), surface_footprint(design)
+    overlap = shapely.intersection(terrain_ground, design_ground)
+    terrain_area_m2 = float(terrain_ground.area)
+    if terrain_area_m2 <= 0.0 or overlap.area < MIN_OVERLAP_FRACTION * terrain_area_m2:
+        raise DesignSurfaceError(
+            f"the design surface covers {overlap.area:,.0f} m2 of the terrain's {terrain_area_m2:,.0f} m2 in "
+            f"their common extent ({_describe(common)}): check that both are in the site's coordinate system"
+        )
     grid = grid_over(common, cell_size_m)
     if grid.row_count * grid.column_count > MAX_CELL_COUNT:
         raise DesignSurfaceError(
@@ -136,31 +182,44 @@ def compute_cut_fill(
             "choose a larger cell_size_m",
             field="cell_size_m",
         )
+    coverage = coverage_on(grid, overlap)
     current_m = sample_surface(current, grid)
     design_m = sample_surface(design, grid)
-    depth = current_m - design_m
-    terrain_cells = int(np.isfinite(current_m).sum())
-    if terrain_cells == 0 or np.isfinite(depth).sum() < MIN_OVERLAP_FRACTION * terrain_cells:
-        raise DesignSurfaceError(
-            f"the design surface covers {int(np.isfinite(depth).sum())} of the terrain's {terrain_cells} cells in "
-            f"their common extent ({_describe(common)}): check that both are in the site's coordinate system"
-        )
-    return CutFillGrid(grid=grid, depth_m=depth, tolerance_m=tolerance_m, current_m=current_m, design_m=design_m)
+    # A partly covered cell is sampled at its piece's centroid: its centre may lie off either survey.
+    partial = coverage.partial
+    px, py = coverage.point_x_m[partial], coverage.point_y_m[partial]
+    current_m[partial], design_m[partial] = sample_points(current, px, py), sample_points(design, px, py)
+    covered = coverage.fraction > 0.0
+    depth = np.where(covered, current_m - design_m, np.nan)
+    fraction = np.where(np.isfinite(depth), coverage.fraction, 0.0)
+    return CutFillGrid(
+        grid=grid,
+        depth_m=depth,
+        tolerance_m=tolerance_m,
+        current_m=current_m,
+        design_m=design_m,
+        covered_fraction=fraction,
+        overlap=overlap,
+        terrain_surveyed_area_m2=terrain_area_m2,
+        design_surveyed_area_m2=float(design_ground.area),
+    )
 
 
 def volumes(cut_fill: CutFillGrid) -> CutFillVolumes:
-    """Bank cut, compacted fill and net volume over the compared cells (all cells, the tolerance aside)."""
+    """Bank cut, compacted fill and net volume over the compared ground (all of it, the tolerance aside)."""
     depth = np.nan_to_num(cut_fill.depth_m, nan=0.0)
-    area = cut_fill.grid.cell_area_m2
-    cut = float(np.maximum(depth, 0.0).sum() * area)
-    fill = float(np.maximum(-depth, 0.0).sum() * area)
+    area = cut_fill.cell_areas_m2
+    cut = float((np.maximum(depth, 0.0) * area).sum())
+    fill = float((np.maximum(-depth, 0.0) * area).sum())
     return CutFillVolumes(
         cut_bank_m3=cut,
         fill_m3=fill,
         net_m3=cut - fill,
-        cut_area_m2=float(cut_fill.cut_mask().sum() * area),
-        fill_area_m2=float(cut_fill.fill_mask().sum() * area),
-        compared_area_m2=float(cut_fill.compared.sum() * area),
+        cut_area_m2=float(area[cut_fill.cut_mask()].sum()),
+        fill_area_m2=float(area[cut_fill.fill_mask()].sum()),
+        compared_area_m2=float(area.sum()),
+        terrain_surveyed_area_m2=cut_fill.terrain_surveyed_area_m2,
+        design_surveyed_area_m2=cut_fill.design_surveyed_area_m2,
         cell_size_m=cut_fill.grid.cell_size_m,
     )
 
@@ -204,10 +263,12 @@ def _region(cut_fill: CutFillGrid, region_id: str, kind: str, cells: np.ndarray)
     rows, cols = np.nonzero(cells)
     xs = grid.x0_m + (cols + 0.5) * grid.cell_size_m
     ys = grid.y0_m + (grid.row_count - 0.5 - rows) * grid.cell_size_m
+    area = cut_fill.cell_areas_m2[rows, cols]
     weight = depth[rows, cols]
-    total = float(weight.sum())
+    volume = weight * area
+    total = float(volume.sum())
     centroid = (
-        (float(np.average(xs, weights=weight)), float(np.average(ys, weights=weight)))
+        (float(np.average(xs, weights=volume)), float(np.average(ys, weights=volume)))
         if total > 0
         else (
             float(xs.mean()),
@@ -219,8 +280,8 @@ def _region(cut_fill: CutFillGrid, region_id: str, kind: str, cells: np.ndarray)
         region_id=region_id,
         kind=kind,
         cells=cells,
-        area_m2=float(cells.sum() * grid.cell_area_m2),
-        volume_m3=total * grid.cell_area_m2,
+        area_m2=float(area.sum()),
+        volume_m3=total,
         max_depth_m=float(weight.max()) if weight.size else 0.0,
         centroid_m=centroid,
         extent_m=(float(xs.min() - half), float(ys.min() - half), float(xs.max() + half), float(ys.max() + half)),

@@ -22,14 +22,14 @@ MODEL_TYPE_PROJECTED, RASTER_PIXEL_IS_AREA, USER_DEFINED, LINEAR_METER = 1, 1, 3
 
 
 def cut_fill_csv(cut_fill: CutFillGrid) -> str:
-    """One row per compared cell: its centre (site m), current and design elevation, and the depth (cut > 0)."""
+    """One row per compared cell: its centre (site m), current and design elevation, the depth (cut > 0) and
+    the cell's compared area (m^2; less than a whole cell on the surveys' edges), so cut_m x area_m2 sums to the volume."""
     grid = cut_fill.grid
     xs, ys = np.meshgrid(grid.centres_x_m(), grid.centres_y_m())
     keep = cut_fill.compared
-    rows = zip(
-        xs[keep], ys[keep], cut_fill.current_m[keep], cut_fill.design_m[keep], cut_fill.depth_m[keep], strict=True
-    )
-    return table_csv(("x_m", "y_m", "current_m", "design_m", "cut_m"), rows, number_format=".4f")
+    columns = (xs, ys, cut_fill.current_m, cut_fill.design_m, cut_fill.depth_m, cut_fill.cell_areas_m2)
+    rows = zip(*(column[keep] for column in columns), strict=True)
+    return table_csv(("x_m", "y_m", "current_m", "design_m", "cut_m", "area_m2"), rows, number_format=".4f")
 
 
 def cut_fill_geotiff(cut_fill: CutFillGrid, epsg_code: int | None) -> bytes:

@@ -90,12 +90,12 @@ def earthwork_balance(
     depth = np.nan_to_num(cut_fill.depth_m, nan=0.0)
     if within is not None:
         depth = np.where(within.cells, depth, 0.0)
-    area = cut_fill.grid.cell_area_m2
+    area = cut_fill.cell_areas_m2  # each cell's compared area: a cell on the survey's edge counts its share
     cut_m = np.maximum(depth, 0.0)
     codes = soil_class_codes_on(cut_fill.grid, material)
     by_class = []
     for code in sorted(set(np.unique(codes[cut_m > 0]).tolist())):
-        bank = float(cut_m[codes == code].sum() * area)
+        bank = float((cut_m * area)[codes == code].sum())
         if code < 0:
             by_class.append(ClassEarthwork(UNMAPPED, None, bank, None, None, None))
             continue
@@ -112,7 +112,7 @@ def earthwork_balance(
                 compacted_m3=bank * soil.compaction_factor,
             )
         )
-    fill = float(np.maximum(-depth, 0.0).sum() * area)
+    fill = float((np.maximum(-depth, 0.0) * area).sum())
     compacted = [c.compacted_m3 for c in by_class]
     surplus = None if any(c is None for c in compacted) else sum(c for c in compacted if c is not None) - fill
     return EarthworkBalance(tuple(by_class), fill, surplus)
