@@ -57,6 +57,7 @@ from worksite_engine.site.earthwork_volumes import earthwork_balance
 from worksite_engine.site.material_formats import parse_material_map
 from worksite_engine.site.material_map import MaterialMap, check_material_extent, summarize_material
 from worksite_engine.site.site_crs import UNREFERENCED_SITE, SiteCrs
+from worksite_engine.site.terrain_extent import NamedPose, check_poses_on_terrain, extent_of_summary
 from worksite_engine.site.terrain_formats import parse_terrain
 from worksite_engine.site.terrain_surface import TerrainSummary, TerrainSurface, summarize
 from worksite_engine.vehicle.commands import CommandTable
@@ -136,6 +137,26 @@ def site_crs(spec: SiteCrsSpec | Mapping[str, Any] | None) -> SiteCrs:
     )
 
 
+def scenario_poses(scenario: Scenario) -> list[NamedPose]:
+    """The poses a scenario puts on the site: a cycle's pile toe and dump pose, a transport's start and end."""
+    if isinstance(scenario, CycleScenario):
+        return [
+            NamedPose("the pile's toe", "pile", scenario.pile.x_m, scenario.pile.y_m),
+            NamedPose("the dump pose", "dump", scenario.dump.x_m, scenario.dump.y_m),
+        ]
+    return [
+        NamedPose("the start pose", "start", scenario.start.x_m, scenario.start.y_m),
+        NamedPose("the end pose", "end", scenario.end.x_m, scenario.end.y_m),
+    ]
+
+
+def check_scenario_on_terrain(scenario: Scenario, terrain_summary: Mapping[str, Any] | None) -> None:
+    """Refuse (:class:`~worksite_engine.site.terrain_extent.OffTerrainError`) a scenario whose poses lie off
+    the terrain its stored upload summary describes; a site with no terrain (None) takes any pose."""
+    if terrain_summary is not None:
+        check_poses_on_terrain(scenario_poses(scenario), extent_of_summary(terrain_summary))
+
+
 def summarize_terrain_upload(
     filename: str,
     data: bytes,
@@ -210,7 +231,7 @@ def summarize_design_upload(
         source_linear_unit=design.source_linear_unit,
         surface_name=design.surface_name,
         crs=design.crs,
-        notes=list(design.notes),
+        notes=list(design.notes) + cut_fill.notes(),
         cut_fill=volumes(cut_fill).as_dict(),
         regions=[r.as_dict() for r in connected_regions(cut_fill)],
     )
@@ -229,6 +250,7 @@ def cut_fill_report(
     cut_fill = compute_cut_fill(terrain, design, cell_size_m=cell_size_m, tolerance_m=tolerance_m)
     document = {
         "volumes": volumes(cut_fill).as_dict(),
+        "notes": cut_fill.notes(),
         "balance": earthwork_balance(cut_fill, materials).as_dict(),
         "regions": [r.as_dict() for r in connected_regions(cut_fill)],
         "heatmap": heatmap_document(cut_fill),

@@ -1,7 +1,8 @@
 """Shift plans: ``POST /sites/{id}/plans`` starts one as a job; ``/plans/{id}`` and its parts serve it.
 
 A request is checked against the site before anything is stored: it needs a terrain and a design,
-known machine models, goals from cut regions the cut/fill has, and no goal larger than its region
+known machine models, faces, dump points and start positions on the terrain's extent (422 with the
+pose and the extent), goals from cut regions the cut/fill has, and no goal larger than its region
 holds. Such a refusal is a 4xx with a sentence; a plan that cannot meet its goals for lack of
 hours, trucks or money is not an error but a result, ``infeasible``, with its reason.
 """

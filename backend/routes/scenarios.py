@@ -1,7 +1,9 @@
 """``/api/v1/sites/{site_id}/scenarios`` and ``/api/v1/scenarios/{id}``: scenario documents.
 
 The body is the same JSON as a CLI scenario file. It is checked as far as it can be without
-solving (fields, machine model, payload, poses within the bounds) before it is stored.
+solving (fields, machine model, payload, poses within the bounds) before it is stored. On a site
+with a terrain, its poses must lie on the terrain's extent (422 with the pose and the extent); a
+site with no terrain yet takes any pose.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from backend.dependencies import CallerDep, RowId, SessionDep, require_write
 from backend.errors import COMMON_ERRORS, WRITE_ERRORS
 from backend.orm import Scenario
 from backend.paging import LIST_RESPONSES, PageDep, paged
+from backend.site_surfaces import latest_file
 from worksite_engine import api
 
 router = APIRouter(tags=["scenarios"])
@@ -39,6 +42,8 @@ def create_scenario(site_id: RowId, body: ScenarioDocument, session: SessionDep,
     require_write(caller)
     document = body.model_dump(mode="json")
     scenario = api.validate_scenario(document, source="the scenario")
+    terrain_row = latest_file(session, site.id, "terrain")
+    api.check_scenario_on_terrain(scenario, terrain_row.summary if terrain_row is not None else None)
     row = Scenario(site_id=site.id, name=scenario.name, kind=scenario.kind, document=document)
     session.add(row)
     session.commit()

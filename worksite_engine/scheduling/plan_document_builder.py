@@ -345,6 +345,7 @@ def _earthworks(facts: PlanFacts) -> dict[str, Any]:
     cut_fill = facts.prepared.cut_fill
     return {
         "volumes": volumes(cut_fill).as_dict(),
+        "notes": cut_fill.notes(),
         "regions": [r.as_dict() for r in facts.prepared.regions],
         "balance": earthwork_balance(cut_fill, facts.prepared.materials, _moisture_by_class(facts.request)).as_dict(),
     }

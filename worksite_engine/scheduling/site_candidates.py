@@ -29,7 +29,8 @@ from worksite_engine.site.cut_fill import CutFillGrid, EarthworkRegion, compute_
 from worksite_engine.site.earthwork_volumes import soil_class_codes_on
 from worksite_engine.site.material_map import MaterialMap
 from worksite_engine.site.soil_classes import SOIL_CLASS_IDS
-from worksite_engine.site.surface_sampling import CellGrid
+from worksite_engine.site.surface_sampling import CellGrid, surface_extent_m
+from worksite_engine.site.terrain_extent import NamedPose, check_poses_on_terrain
 from worksite_engine.site.terrain_surface import TerrainSurface
 from worksite_engine.soil.materials import load_material
 from worksite_engine.vehicle.params import require_known_machine
@@ -57,6 +58,7 @@ def prepare_site(
     """Cut/fill, regions, faces and dump points; refuses a request its site cannot carry, with a sentence."""
     for index, entry in enumerate(request.fleet):  # an unknown model is refused here, naming the known ones
         require_known_machine(entry.machine_model, field=f"fleet.{index}.machine_model")
+    check_poses_on_terrain(plan_poses(request), surface_extent_m(terrain))
     options = request.options
     cut_fill = compute_cut_fill(terrain, design, cell_size_m=options.cell_size_m, tolerance_m=options.tolerance_m)
     regions = tuple(r for r in connected_regions(cut_fill, min_area_m2=MIN_REGION_AREA_M2) if r.kind == "cut")
@@ -90,6 +92,19 @@ def prepare_site(
     )
     _check_goals_fit_regions(request, regions, dig_faces)
     return PreparedSite(cut_fill, regions, faces, dig_faces, dumps, materials)
+
+
+def plan_poses(request: PlanRequest) -> list[NamedPose]:
+    """Every pose a plan request puts on the site: its faces' toes, its dump points, its machines' starts."""
+    poses = [NamedPose(f"face {f.face_id}'s toe", f"faces.{i}", f.x_m, f.y_m) for i, f in enumerate(request.faces)]
+    for i, d in enumerate(request.dumps):
+        kind = "truck stand" if d.kind == "truck" else "fill zone"
+        poses.append(NamedPose(f"{kind} {d.dump_id}", f"dumps.{i}", d.x_m, d.y_m))
+    for i, entry in enumerate(request.fleet):
+        if entry.start_x_m is not None and entry.start_y_m is not None:
+            label = f"the start of the {entry.machine_model} machines"
+            poses.append(NamedPose(label, f"fleet.{i}", entry.start_x_m, entry.start_y_m))
+    return poses
 
 
 def _check_goals_fit_regions(

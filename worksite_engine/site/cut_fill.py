@@ -40,7 +40,8 @@ MIN_OVERLAP_FRACTION = 0.01
 # The finest cells allowed: 10 cm. Finer grids cost memory (a 1 km site at 10 cm is 1e8 cells).
 MIN_CELL_SIZE_M = 0.1
 MAX_CELL_COUNT = 25_000_000
-# A design covering less of the survey than this is named in the cut/fill's notes: the rest is not compared.
+# A design covering less of the terrain survey than this share is named in the cut/fill's notes: 0.5 %, the
+# accuracy cut/fill promises, so a note appears wherever the uncompared part could matter.
 PARTIAL_DESIGN_FRACTION = 0.995
 
 
@@ -81,19 +82,14 @@ class CutFillGrid:
         return bool(shapely.intersects_xy(self.overlap, x_m, y_m))
 
     def notes(self) -> list[str]:
-        """A sentence when the design leaves part of the survey uncompared (or the survey part of the design)."""
-        compared = float(self.cell_areas_m2.sum())
-        out = []
-        for name, other, area in (
-            ("design", "terrain survey", self.terrain_surveyed_area_m2),
-            ("terrain survey", "design", self.design_surveyed_area_m2),
-        ):
-            if compared < PARTIAL_DESIGN_FRACTION * area:
-                out.append(
-                    f"The {name} covers {compared:,.0f} m2 of the {other}'s {area:,.0f} m2 "
-                    f"({100.0 * compared / area:.1f} %): cut and fill are compared on that overlap only."
-                )
-        return out
+        """A sentence when the design leaves part of the terrain survey uncompared (a design beyond it is usual)."""
+        compared, surveyed = float(self.cell_areas_m2.sum()), self.terrain_surveyed_area_m2
+        if compared >= PARTIAL_DESIGN_FRACTION * surveyed:
+            return []
+        return [
+            f"The design covers {compared:,.0f} m2 of the terrain survey's {surveyed:,.0f} m2 "
+            f"({100.0 * compared / surveyed:.1f} %): cut and fill are compared on that overlap only."
+        ]
 
     def cut_mask(self) -> np.ndarray:
         return np.nan_to_num(self.depth_m, nan=0.0) > self.tolerance_m
