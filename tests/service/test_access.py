@@ -25,9 +25,11 @@ from tests.service.conftest import SCENARIO_DIR, Service, reference_scenario
 from worksite_engine.site.synthetic_site import esri_ascii_text
 
 API = "/api/v1"
-TERRAIN_ASC = b"ncols 3\nnrows 3\nxllcorner 0\nyllcorner 0\ncellsize 1\nNODATA_value -9999\n1 2 3\n2 3 4\n3 4 5\n"
+# A tiny terrain under the report's scene (pile (0, 0), truck (14, -4), transport from (-4, -12)): a scenario's
+# poses must lie on its site's terrain.
+TERRAIN_ASC = b"ncols 3\nnrows 3\nxllcorner -10\nyllcorner -15\ncellsize 10\nNODATA_value -9999\n1 2 3\n2 3 4\n3 4 5\n"
 MATERIAL_CSV = b"sand,sand,gravel\nsand,gravel,gravel\nsand,sand,gravel\n"
-MATERIAL_FORM = {"cell_size_m": "1", "origin_x_m": "0", "origin_y_m": "0"}
+MATERIAL_FORM = {"cell_size_m": "10", "origin_x_m": "-10", "origin_y_m": "-15"}
 MOUND_TERRAIN, MOUND_DESIGN = esri_ascii_text(MOUND_SITE.terrain()), esri_ascii_text(MOUND_SITE.design())
 ERROR_FIELDS = {"detail", "field", "line"}
 # Fields of sites, files, scenarios, jobs and results: none may appear in a refusal.
@@ -165,6 +167,9 @@ def add_bridge_world(service: Service, keys: dict[str, str], partial: dict[str, 
     from backend.vehicle_orm import Vehicle
 
     cycle = json.loads((SCENARIO_DIR / "cycle_reference.json").read_text())
+    for pose in ("pile", "dump"):  # the report's scene moved 30 m east and north, onto the mound site's terrain
+        cycle[pose]["x_m"] += 30.0
+        cycle[pose]["y_m"] += 30.0
     for label in ("A", "B"):
         owner, site_id = keys[OWNER[label]], partial[label]["id"]
         scenario = service.post(f"{API}/sites/{site_id}/scenarios", key=owner, json=cycle).json()
