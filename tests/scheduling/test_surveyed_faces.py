@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from api_schemas.plan_request import PlanRequest
+from tests.site.conftest import TERRAIN_DATA
 from worksite_engine import api
 from worksite_engine.scheduling.dig_faces import SECTION_STEP_M, propose_face
 from worksite_engine.scheduling.instance import DumpPoint, Pose
@@ -20,7 +21,6 @@ from worksite_engine.site.cut_fill import CutFillGrid, compute_cut_fill, connect
 from worksite_engine.site.terrain_extent import OffTerrainError
 from worksite_engine.site.terrain_formats import parse_terrain
 from worksite_engine.site.terrain_surface import TerrainSurface
-from tests.site.conftest import TERRAIN_DATA
 
 WEST, SOUTH, EAST, NORTH = 559_705.0, 4_380_220.0, 559_705.0 + 43 * 3.0, 4_380_220.0 + 89 * 3.0
 

@@ -37,7 +37,13 @@ def test_site_to_downloaded_trajectory(service: Service) -> None:
     assert fetched["terrain_file_id"] == terrain.json()["id"]
     assert fetched["material_file_id"] == materials.json()["id"]
 
-    scenario = service.post(f"/api/v1/sites/{site['id']}/scenarios", json=reference_scenario())
+    # The report's scene lies off the gully's terrain (refused, 422); moved onto it, it is taken.
+    scene = reference_scenario()
+    assert service.post(f"/api/v1/sites/{site['id']}/scenarios", json=scene).status_code == 422
+    for pose in ("start", "end"):
+        scene[pose]["x_m"] += 559_760.0
+        scene[pose]["y_m"] += 4_380_330.0
+    scenario = service.post(f"/api/v1/sites/{site['id']}/scenarios", json=scene)
     assert scenario.status_code == 201, scenario.text
     submitted = service.post("/api/v1/jobs", json={"scenario_id": scenario.json()["id"]})
     assert submitted.status_code == 202

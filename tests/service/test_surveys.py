@@ -65,7 +65,9 @@ def _counts(service: Service, site_id: int) -> tuple[int, int, int, int]:
 def test_the_gully_and_a_design_half_a_metre_below_cut_half_a_metre_over_its_surveyed_area(service: Service) -> None:
     site_id = _utm_site(service)
     design, _ = _lowered()
-    uploaded = service.post(f"{API}/sites/{site_id}/design", files={"file": ("design.asc", design)}, data={"crs": "site"})
+    uploaded = service.post(
+        f"{API}/sites/{site_id}/design", files={"file": ("design.asc", design)}, data={"crs": "site"}
+    )
     assert uploaded.status_code == 201, uploaded.text
     on_upload = uploaded.json()["summary"]["cut_fill"]
     assert on_upload["cut_bank_m3"] == pytest.approx(0.5 * SURVEYED_M2, rel=1e-9)  # 4,896 m^3, not 4,338
@@ -134,7 +136,8 @@ def test_a_scenario_off_the_terrain_is_refused_with_the_pose_and_the_extent_and_
 def test_a_plan_with_a_truck_stand_off_the_terrain_is_refused_and_nothing_is_stored(service: Service) -> None:
     site_id = _utm_site(service)
     design, _ = _lowered()
-    assert service.post(f"{API}/sites/{site_id}/design", files={"file": ("d.asc", design)}, data={"crs": "site"}).is_success
+    uploaded = service.post(f"{API}/sites/{site_id}/design", files={"file": ("d.asc", design)}, data={"crs": "site"})
+    assert uploaded.status_code == 201, uploaded.text
     before = _counts(service, site_id)
     request = {
         "goals": [{"goal_id": "G", "region_id": "C1", "dump_ids": ["T1"], "tonnes": 200}],

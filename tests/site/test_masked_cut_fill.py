@@ -142,11 +142,11 @@ def test_a_design_over_part_of_the_survey_is_compared_on_the_overlap_and_says_ho
     assert result.cut_bank_m3 == pytest.approx(0.5 * overlap, rel=1e-9)
     assert result.terrain_surveyed_area_m2 == pytest.approx(_valid_area_m2(survey), rel=1e-12)
     assert result.design_surveyed_area_m2 == pytest.approx(cols * 1200 * 0.01, rel=1e-9)
-    share = 100.0 * overlap / _valid_area_m2(survey)
-    assert (
-        f"The design covers {overlap:,.0f} m2 of the terrain survey's {_valid_area_m2(survey):,.0f} m2 ({share:.1f} %): "
-        "cut and fill are compared on that overlap only." in cut_fill.notes()
-    )
+    surveyed = _valid_area_m2(survey)
+    assert cut_fill.notes() == [
+        f"The design covers {overlap:,.0f} m2 of the terrain survey's {surveyed:,.0f} m2 "
+        f"({100.0 * overlap / surveyed:.1f} %): cut and fill are compared on that overlap only."
+    ]
 
 
 def test_a_masked_plane_grid_is_exact_up_to_its_no_data_edge_and_nan_beyond() -> None:
@@ -161,3 +161,16 @@ def test_a_masked_plane_grid_is_exact_up_to_its_no_data_edge_and_nan_beyond() ->
     in_valid_cell = np.isfinite(survey.elevation_m[row, col])
     assert np.isfinite(z).tolist() == in_valid_cell.tolist()
     assert z[in_valid_cell] == pytest.approx(_plane(x, y)[in_valid_cell], abs=1e-9)
+
+
+@pytest.mark.parametrize("cell_m", (0.7, 1.0, 2.3))
+def test_scattered_dropouts_are_left_out_cell_share_by_cell_share(cell_m: float) -> None:
+    # A lidar-like DEM: 1 m cells on a tilted plane with 2 % of its cells dropped at random (thousands of holes).
+    x, y = _centres(300, 300, 1.0, 500_000.25, 4_000_000.5)
+    z = _plane(x, y)
+    z[np.random.default_rng(3).random(z.shape) < 0.02] = np.nan
+    survey = _grid(z, 1.0, 500_000.25, 4_000_000.5)
+    design = _grid(z - 0.5, 1.0, 500_000.25, 4_000_000.5)
+    result = volumes(compute_cut_fill(survey, design, cell_size_m=cell_m))
+    assert result.compared_area_m2 == pytest.approx(_valid_area_m2(survey), rel=1e-9)
+    assert result.cut_bank_m3 == pytest.approx(0.5 * _valid_area_m2(survey), rel=1e-9)

@@ -6,8 +6,9 @@ overlap, so the compared area is the overlap's area exactly, whatever the cell s
 ragged the surveys' no-data edges. Both surfaces are sampled (:mod:`~worksite_engine.site.surface_sampling`)
 at a wholly covered cell's centre and at the centroid of a partly covered cell's piece. Depth > 0 is
 cut (ground above design), < 0 is fill. Volumes are the midpoint rule over the cells' covered areas,
-which is exact for planes and converges with the square of the cell size elsewhere. Volumes here are *bank* (in place) for cut and *compacted* (as designed) for
-fill; :mod:`~worksite_engine.site.earthwork_volumes` turns them into loose volumes and tonnes.
+which is exact for planes and converges with the square of the cell size elsewhere. Volumes here are
+*bank* (in place) for cut and *compacted* (as designed) for fill;
+:mod:`~worksite_engine.site.earthwork_volumes` turns them into loose volumes and tonnes.
 
 Regions are what a planner digs from and fills into: the connected components (8-neighbour) of
 cells cut or filled by more than the tolerance, or the cells inside polygons the site manager gives.
@@ -25,7 +26,8 @@ from scipy import ndimage
 from shapely.geometry.base import BaseGeometry
 
 from worksite_engine.site.errors import SiteFileError
-from worksite_engine.site.surface_footprint import coverage_on, surface_footprint
+from worksite_engine.site.grid_pair_coverage import grid_pair_coverage
+from worksite_engine.site.surface_footprint import coverage_on, surface_footprint, surveyed_area_m2
 from worksite_engine.site.surface_sampling import CellGrid, grid_over, sample_points, sample_surface, surface_extent_m
 from worksite_engine.site.terrain_surface import TerrainSurface
 from worksite_engine.site.tin_geometry import FloatArray
@@ -55,7 +57,7 @@ class CutFillGrid:
 
     ``current_m`` and ``design_m`` are the two surfaces sampled on the same cells (NaN where not covered).
     ``covered_fraction`` is the share of each cell's area both surfaces cover (0 where ``depth_m`` is NaN);
-    ``overlap`` that ground as a polygon, and the two surveyed areas are each footprint's, m^2.
+    the two surveyed areas are each surface's own ground, m^2.
     """
 
     grid: CellGrid
@@ -64,7 +66,8 @@ class CutFillGrid:
     current_m: FloatArray
     design_m: FloatArray
     covered_fraction: FloatArray
-    overlap: BaseGeometry
+    surfaces: tuple[TerrainSurface, TerrainSurface]  # the terrain and the design, as compared
+    overlap: BaseGeometry | None  # their common ground as a polygon (None for two grids: their valid cells say)
     terrain_surveyed_area_m2: float
     design_surveyed_area_m2: float
 
@@ -79,7 +82,10 @@ class CutFillGrid:
 
     def surveyed(self, x_m: float, y_m: float) -> bool:
         """Whether both surfaces cover the point (x_m, y_m): it lies on compared ground."""
-        return bool(shapely.intersects_xy(self.overlap, x_m, y_m))
+        if self.overlap is not None:
+            return bool(shapely.intersects_xy(self.overlap, x_m, y_m))
+        x, y = np.array([x_m]), np.array([y_m])
+        return all(bool(np.isfinite(sample_points(s, x, y))[0]) for s in self.surfaces)
 
     def notes(self) -> list[str]:
         """A sentence when the design leaves part of the terrain survey uncompared (a design beyond it is usual)."""
@@ -163,14 +169,9 @@ def compute_cut_fill(
             f"the design surface ({_describe(b)}) does not overlap the terrain ({_describe(a)}): check that both "
             "are in the site's coordinate system"
         )
-    terrain_ground, design_ground = surface_footprint(current), surface_footprint(design)
-    overlap = shapely.intersection(terrain_ground, design_ground)
-    terrain_area_m2 = float(terrain_ground.area)
-    if terrain_area_m2 <= 0.0 or overlap.area < MIN_OVERLAP_FRACTION * terrain_area_m2:
-        raise DesignSurfaceError(
-            f"the design surface covers {overlap.area:,.0f} m2 of the terrain's {terrain_area_m2:,.0f} m2 in "
-            f"their common extent ({_describe(common)}): check that both are in the site's coordinate system"
-        )
+    two_grids = current.kind == "grid" and design.kind == "grid"
+    terrain_area_m2, design_area_m2 = surveyed_area_m2(current), surveyed_area_m2(design)
+    overlap = None if two_grids else shapely.intersection(surface_footprint(current), surface_footprint(design))
     grid = grid_over(common, cell_size_m)
     if grid.row_count * grid.column_count > MAX_CELL_COUNT:
         raise DesignSurfaceError(
@@ -178,16 +179,32 @@ def compute_cut_fill(
             "choose a larger cell_size_m",
             field="cell_size_m",
         )
-    coverage = coverage_on(grid, overlap)
+    coverage = grid_pair_coverage(grid, current, design) if overlap is None else coverage_on(grid, overlap)
     current_m = sample_surface(current, grid)
     design_m = sample_surface(design, grid)
-    # A partly covered cell is sampled at its piece's centroid: its centre may lie off either survey.
+    # A partly covered cell is sampled on its pieces (its centre may lie off either survey), area-weighted.
     partial = coverage.partial
-    px, py = coverage.point_x_m[partial], coverage.point_y_m[partial]
-    current_m[partial], design_m[partial] = sample_points(current, px, py), sample_points(design, px, py)
-    covered = coverage.fraction > 0.0
-    depth = np.where(covered, current_m - design_m, np.nan)
-    fraction = np.where(np.isfinite(depth), coverage.fraction, 0.0)
+    shape = (grid.row_count, grid.column_count)
+    x, y, piece_area = coverage.piece_x_m, coverage.piece_y_m, coverage.piece_area_m2
+    z_current, z_design = sample_points(current, x, y), sample_points(design, x, y)
+    sampled = np.isfinite(z_current) & np.isfinite(z_design)
+    cells = (coverage.piece_row[sampled], coverage.piece_col[sampled])
+    weight = np.zeros(shape)
+    np.add.at(weight, cells, piece_area[sampled])
+    for surface_m, z in ((current_m, z_current), (design_m, z_design)):
+        total = np.zeros(shape)
+        np.add.at(total, cells, z[sampled] * piece_area[sampled])
+        with np.errstate(invalid="ignore", divide="ignore"):
+            surface_m[partial] = total[partial] / weight[partial]
+    fraction = np.where(partial, weight / grid.cell_area_m2, coverage.fraction)
+    compared_m2 = float(fraction.sum() * grid.cell_area_m2)
+    if terrain_area_m2 <= 0.0 or compared_m2 < MIN_OVERLAP_FRACTION * terrain_area_m2:
+        raise DesignSurfaceError(
+            f"the design surface covers {compared_m2:,.0f} m2 of the terrain's {terrain_area_m2:,.0f} m2 in "
+            f"their common extent ({_describe(common)}): check that both are in the site's coordinate system"
+        )
+    depth = np.where(fraction > 0.0, current_m - design_m, np.nan)
+    fraction = np.where(np.isfinite(depth), fraction, 0.0)
     return CutFillGrid(
         grid=grid,
         depth_m=depth,
@@ -195,9 +212,10 @@ def compute_cut_fill(
         current_m=current_m,
         design_m=design_m,
         covered_fraction=fraction,
+        surfaces=(current, design),
         overlap=overlap,
         terrain_surveyed_area_m2=terrain_area_m2,
-        design_surveyed_area_m2=float(design_ground.area),
+        design_surveyed_area_m2=design_area_m2,
     )
 
 

@@ -23,7 +23,7 @@ MODEL_TYPE_PROJECTED, RASTER_PIXEL_IS_AREA, USER_DEFINED, LINEAR_METER = 1, 1, 3
 
 def cut_fill_csv(cut_fill: CutFillGrid) -> str:
     """One row per compared cell: its centre (site m), current and design elevation, the depth (cut > 0) and
-    the cell's compared area (m^2; less than a whole cell on the surveys' edges), so cut_m x area_m2 sums to the volume."""
+    the cell's compared area (m^2; less than a whole cell on the surveys' edges): cut_m x area_m2 sums to the volume."""
     grid = cut_fill.grid
     xs, ys = np.meshgrid(grid.centres_x_m(), grid.centres_y_m())
     keep = cut_fill.compared

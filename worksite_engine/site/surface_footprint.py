@@ -6,7 +6,8 @@ surfaces over the intersection of their footprints; a sampling cell the outline 
 only the part of its area inside, so the compared area is the overlap's area exactly, whatever the
 cell size (decision #722).
 
-Cells the outline does not cross are wholly in or wholly out. The outline, cut into segments no
+Two grids take :mod:`~worksite_engine.site.grid_pair_coverage` instead, with no polygon at all. For a
+TIN, cells the outline does not cross are wholly in or wholly out. The outline, cut into segments no
 longer than a cell, can only cross the 3 x 3 cells around each segment's end; those cells are
 clipped exactly, and each connected stretch of the others is in or out as one of its centres is.
 """
@@ -30,15 +31,19 @@ _SLIVER_FRACTION = 1e-9
 
 @dataclass(frozen=True, eq=False)
 class CellCoverage:
-    """The share (0..1) of each cell's area inside a footprint, and where each partly covered cell's piece lies.
+    """The share (0..1) of each cell's area on the covered ground, and the pieces of the partly covered cells.
 
-    ``point_x_m`` / ``point_y_m`` is the centre for a wholly covered cell and its piece's centroid (or a
-    point on the piece, where the centroid falls outside it) for a partly covered one; NaN where none.
+    A piece is a part of a partly covered cell that lies wholly on the ground: its cell (row, column),
+    a point on it where the surfaces are sampled (its centroid, or a point on it where the centroid is
+    off it) and its area, m^2. A cell's pieces add up to its covered share.
     """
 
     fraction: FloatArray
-    point_x_m: FloatArray
-    point_y_m: FloatArray
+    piece_row: np.ndarray
+    piece_col: np.ndarray
+    piece_x_m: FloatArray
+    piece_y_m: FloatArray
+    piece_area_m2: FloatArray
 
     @property
     def partial(self) -> np.ndarray:
@@ -63,6 +68,14 @@ def surface_footprint(surface: TerrainSurface) -> BaseGeometry:
     return _grid_footprint(np.isfinite(surface.elevation_m), surface.cell_size_m, surface.x0_m, surface.y0_m)
 
 
+def surveyed_area_m2(surface: TerrainSurface) -> float:
+    """A surface's own ground in plan, m^2: its valid cells x cell area (grid), its footprint's area (TIN)."""
+    if surface.kind == "grid":
+        assert surface.elevation_m is not None and surface.cell_size_m is not None
+        return float(np.isfinite(surface.elevation_m).sum() * surface.cell_size_m**2)
+    return float(surface_footprint(surface).area)
+
+
 def _grid_footprint(valid: np.ndarray, cell_m: float, x0_m: float, y0_m: float) -> BaseGeometry:
     """The valid cells' union: one rectangle per run of valid cells in a row, then their union."""
     rows = valid.shape[0]
@@ -77,26 +90,25 @@ def _grid_footprint(valid: np.ndarray, cell_m: float, x0_m: float, y0_m: float) 
 
 
 def coverage_on(grid: CellGrid, footprint: BaseGeometry) -> CellCoverage:
-    """How much of each cell of ``grid`` ``footprint`` covers, exactly (up to floating point)."""
+    """How much of each cell of ``grid`` ``footprint`` covers, exactly (up to floating point); one piece per
+    partly covered cell."""
     shape = (grid.row_count, grid.column_count)
     fraction = np.zeros(shape)
     point_x, point_y = np.full(shape, np.nan), np.full(shape, np.nan)
-    if footprint.is_empty:
-        return CellCoverage(fraction, point_x, point_y)
-    crossed = _cells_near_outline(grid, footprint)
-    # The cells the outline cannot cross: each connected stretch is in or out as a whole.
-    labels, count = ndimage.label(~crossed)
-    if count:
-        rows, cols = np.nonzero(labels)
-        first = np.unique(labels[rows, cols], return_index=True)[1]
-        xs, ys = grid.centres_x_m()[cols[first]], grid.centres_y_m()[rows[first]]
-        inside = np.concatenate([[False], shapely.contains_xy(footprint, xs, ys)])
-        fraction[inside[labels]] = 1.0
-    _clip_crossed_cells(grid, footprint, crossed, fraction, point_x, point_y)
-    whole = fraction >= 1.0
-    centre_x, centre_y = np.meshgrid(grid.centres_x_m(), grid.centres_y_m())
-    point_x[whole], point_y[whole] = centre_x[whole], centre_y[whole]
-    return CellCoverage(fraction, point_x, point_y)
+    if not footprint.is_empty:
+        crossed = _cells_near_outline(grid, footprint)
+        # The cells the outline cannot cross: each connected stretch is in or out as a whole.
+        labels, count = ndimage.label(~crossed)
+        if count:
+            rows, cols = np.nonzero(labels)
+            first = np.unique(labels[rows, cols], return_index=True)[1]
+            xs, ys = grid.centres_x_m()[cols[first]], grid.centres_y_m()[rows[first]]
+            inside = np.concatenate([[False], shapely.contains_xy(footprint, xs, ys)])
+            fraction[inside[labels]] = 1.0
+        _clip_crossed_cells(grid, footprint, crossed, fraction, point_x, point_y)
+    row, col = np.nonzero((fraction > 0.0) & (fraction < 1.0))
+    area = fraction[row, col] * grid.cell_area_m2
+    return CellCoverage(fraction, row, col, point_x[row, col], point_y[row, col], area)
 
 
 def _cells_near_outline(grid: CellGrid, footprint: BaseGeometry) -> np.ndarray:
@@ -132,7 +144,7 @@ def _clip_crossed_cells(
         left = grid.x0_m + cols * size
         pieces = shapely.intersection(strip, shapely.box(left, south, left + size, south + size))
         share = shapely.area(pieces) / grid.cell_area_m2
-        share = np.where(share < _SLIVER_FRACTION, 0.0, np.minimum(share, 1.0))
+        share = np.where(share < _SLIVER_FRACTION, 0.0, np.where(share > 1.0 - _SLIVER_FRACTION, 1.0, share))
         fraction[row, cols] = share
         kept = (share > 0.0) & (share < 1.0)
         if kept.any():
