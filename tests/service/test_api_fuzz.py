@@ -57,10 +57,15 @@ from backend.app import create_app
 from backend.settings import Settings
 
 REPO = Path(__file__).resolve().parents[2]
+# The report's transport scene, moved 10 m east and 13 m north onto the tiny terrain below (a scenario's poses
+# must lie on its site's terrain): from (6, 1) to (10, 13).
 REFERENCE_SCENARIO: dict[str, Any] = json.loads((REPO / "scenarios" / "transport_reference.json").read_text())
-# A 4 x 3 ESRI ASCII height grid covering x 0..8 m, y 0..6 m.
-TINY_TERRAIN = "ncols 4\nnrows 3\nxllcorner 0\nyllcorner 0\ncellsize 2\nNODATA_value -9999\n1 2 3 4\n2 3 4 5\n3 4 5 6\n"
-# A 2 x 2 soil-class grid of 4 m cells: covers the terrain above.
+for _pose in ("start", "end"):
+    REFERENCE_SCENARIO[_pose]["x_m"] += 10.0
+    REFERENCE_SCENARIO[_pose]["y_m"] += 13.0
+# A 4 x 3 ESRI ASCII height grid covering x 0..20 m, y 0..15 m.
+TINY_TERRAIN = "ncols 4\nnrows 3\nxllcorner 0\nyllcorner 0\ncellsize 5\nNODATA_value -9999\n1 2 3 4\n2 3 4 5\n3 4 5 6\n"
+# A 2 x 2 soil-class grid of 10 m cells: covers the terrain above.
 TINY_MATERIALS = "sand,gravel\nsand,gravel\n"
 BASE_URL = "http://testserver"
 SEED_JOB_TIMEOUT_S = 120.0
@@ -85,6 +90,7 @@ UPLOAD_RULES = {
     "class_property": "the GeoJSON features carry the named property",
     "class_mapping": "the text is a JSON object naming soil classes the planner knows",
 }
+OFF_TERRAIN_RULE = "the pose lies on the site's terrain (the latest terrain upload's extent, decided by that upload)"
 IDEMPOTENCY_RULE = "an Idempotency-Key is used with one request only (decided by the requests before it)"
 INEXPRESSIBLE_RULES: dict[str, dict[str | None, str]] = {
     "create_site": {"crs": "the CRS is one PROJ's database knows"},
@@ -92,6 +98,7 @@ INEXPRESSIBLE_RULES: dict[str, dict[str | None, str]] = {
         "body.transport.bounds": "each bound's low is at most its high (two values compared)",
         None: "the poses fit the machine's geometry: a lift cylinder within its stroke, ...",
         "machine": "the machine is one GET /machines lists (the installed vehicle/models files)",
+        **dict.fromkeys(("pile", "dump", "start", "end"), OFF_TERRAIN_RULE),
     },
     "create_vehicle": {"machine": "the machine is one GET /machines lists (the installed vehicle/models files)"},
     # A key names one request: whether its reuse is refused depends on what was sent with it before (state).
@@ -102,6 +109,11 @@ INEXPRESSIBLE_RULES: dict[str, dict[str | None, str]] = {
         # the request's dumps, no two goals of one region and dump point, at most 100 loaders in all.
         "body": "ids are unique, references resolve, goals do not overlap, the fleet's counts sum to 100 at most",
         "body.shift": "the block is no longer than the shift, and the shift has at most 100 blocks (a ratio)",
+        # Bounds from plan_request.py: at most 50 faces, 50 dump points, 20 fleet entries.
+        **dict.fromkeys(
+            (f"{items}.{i}" for items, count in (("faces", 50), ("dumps", 50)) for i in range(count)), OFF_TERRAIN_RULE
+        ),
+        **dict.fromkeys((f"fleet.{i}" for i in range(20)), OFF_TERRAIN_RULE),
     },
     "upload_terrain": UPLOAD_RULES,
     "upload_material_map": UPLOAD_RULES,
@@ -145,7 +157,7 @@ BODY_EXAMPLES: dict[str, dict[str, Any]] = {
     "create_scenario": REFERENCE_SCENARIO,
     "create_job": {"scenario_id": 1},
     "upload_terrain": {"file": TINY_TERRAIN},
-    "upload_material_map": {"file": TINY_MATERIALS, "cell_size_m": 4.0},
+    "upload_material_map": {"file": TINY_MATERIALS, "cell_size_m": 10.0},
 }
 UPLOAD_NAMES = {"upload_terrain": "terrain.asc", "upload_material_map": "materials.csv"}
 JSON_BODY_OPERATIONS = ("create_site", "create_scenario", "create_job")
