@@ -15,7 +15,7 @@ import numpy as np
 
 from api_schemas.cycle_scenario import CycleScenario, CycleWeights
 from api_schemas.plan_document import PlanDocument
-from api_schemas.plan_request import PlanRequest, SiteFileRef, SitePlanFile
+from api_schemas.plan_request import PlanOptions, PlanRequest, SiteFileRef, SitePlanFile
 from api_schemas.scenario import Scenario, ScenarioFileError, Weights, load_scenario_file, parse_scenario
 from api_schemas.site_resource import SiteCrsSpec
 from api_schemas.solution import (
@@ -40,6 +40,7 @@ from worksite_engine.optimal_control.solution import CycleSolution
 from worksite_engine.optimal_control.stage import Stage
 from worksite_engine.optimal_control.transport import build_transport_problem, check_transport_scenario, solve_transport
 from worksite_engine.scheduling.cycle_costs import CycleCost, CycleCostStore, StopCheck
+from worksite_engine.scheduling.face_proposals import propose_site_faces
 from worksite_engine.scheduling.instance import PlanInputError
 from worksite_engine.scheduling.shift_plan import check_plan_size, plan_shift
 from worksite_engine.scheduling.site_candidates import candidate_specs, prepare_site
@@ -561,3 +562,14 @@ def vehicle_plan_payload(
     from worksite_engine.bridge.setpoints import encode_payload, resample
 
     return encode_payload(resample(trajectory, rate_hz), rate_hz, gateway_address, vehicle_address)
+
+
+def propose_faces(
+    terrain: TerrainSurface,
+    design: TerrainSurface,
+    options: PlanOptions | None = None,
+    toward: tuple[float, float] | None = None,
+) -> list[dict[str, Any]]:
+    """The faces a plan with no faces would propose, one per cut region (the plan form's starting faces)."""
+    proposals = propose_site_faces(terrain, design, options or PlanOptions(), toward)
+    return [dataclasses.asdict(proposal) for proposal in proposals]

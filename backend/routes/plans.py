@@ -152,6 +152,12 @@ def get_plan(plan_id: RowId, session: SessionDep, caller: CallerDep) -> PlanPubl
     return plan_public(session, visible_plan(session, caller, plan_id))
 
 
+@router.get("/{plan_id}/request", response_model=PlanRequest, operation_id="get_plan_request", responses=COMMON_ERRORS)
+def get_plan_request(plan_id: RowId, session: SessionDep, caller: CallerDep) -> PlanRequest:
+    """The request the plan was asked with, as stored: the plan form starts from it (decision #762)."""
+    return PlanRequest.model_validate(visible_plan(session, caller, plan_id).request)
+
+
 @router.get(
     "/{plan_id}/vehicles", response_model=PlanVehiclesPublic, operation_id="get_plan_vehicles", responses=COMMON_ERRORS
 )
