@@ -10,7 +10,7 @@ export default defineConfig({
   build: {
     outDir: "dist",
     sourcemap: false,
-    // deck.gl and ECharts are split into their own chunks, loaded only by the routes that draw maps or plots.
+    // ECharts is split into its own chunks, loaded only by the routes that draw plots.
     chunkSizeWarningLimit: 1200,
   },
   server: { proxy: { "/api": apiTarget } },

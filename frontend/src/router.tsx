@@ -1,5 +1,5 @@
-// Client routes. Each page is its own chunk (lazy), so the sign-in page never loads deck.gl or ECharts.
-import { createBrowserRouter, redirect } from "react-router";
+// Client routes. Each page is its own chunk (lazy), so the sign-in page never loads the maps or ECharts.
+import { createBrowserRouter, Navigate, redirect } from "react-router";
 import { storedKey } from "./api/session";
 import { Layout } from "./components/Layout";
 import { RouteError } from "./components/RouteError";
@@ -23,7 +23,8 @@ export const router = createBrowserRouter([
     ErrorBoundary: RouteError,
     HydrateFallback: () => <p>Loading…</p>,
     children: [
-      { index: true, loader: () => redirect("/sites") },
+      // A leaf route needs something to render, or React Router warns on "/" (the loader redirects first).
+      { index: true, loader: () => redirect("/sites"), Component: () => <Navigate to="/sites" replace /> },
       { path: "sites", lazy: () => import("./features/sites/SitesPage").then((m) => ({ Component: m.SitesPage })) },
       { path: "sites/:siteId", lazy: () => import("./routes/SiteRoute").then((m) => ({ Component: m.SiteRoute })) },
       {
@@ -44,7 +45,7 @@ export const router = createBrowserRouter([
       },
       {
         path: "sites/:siteId/plans/new",
-        lazy: () => import("./features/plans/PlanFormPage").then((m) => ({ Component: m.PlanFormPage })),
+        lazy: () => import("./features/plans/form/PlanFormPage").then((m) => ({ Component: m.PlanFormPage })),
       },
       {
         path: "sites/:siteId/plans/:planId",

@@ -1,4 +1,4 @@
-// Colour scales for the site map. Colours are [r, g, b, a] bytes, as deck.gl and ImageData take them.
+// Colour scales for the site map. Colours are [r, g, b, a] bytes, as ImageData takes them.
 export type Rgba = [number, number, number, number];
 
 // Cut (ground above design) in brown-red, fill (ground below design) in blue: the convention of
@@ -70,7 +70,7 @@ export function cssColour([r, g, b, a]: Rgba): string {
 
 /**
  * Paint a grid of values (rows north first, as the service sends them) into RGBA pixels, one per cell,
- * for an ImageData / deck.gl BitmapLayer. NaN or null cells are transparent.
+ * for an ImageData drawn as the map's image. NaN or null cells are transparent.
  */
 export function paintGrid(rows: readonly (readonly (number | null)[])[], colour: (value: number) => Rgba): Uint8ClampedArray {
   const height = rows.length;
@@ -85,4 +85,11 @@ export function paintGrid(rows: readonly (readonly (number | null)[])[], colour:
     }
   }
   return pixels;
+}
+
+/** The terrain's heights painted on the elevation ramp over its own range; null when it has no surveyed cell. */
+export function paintElevation(grid: { elevation_m: (number | null)[][]; elevation_range_m: number[] | null }): Uint8ClampedArray | null {
+  if (!grid.elevation_range_m) return null;
+  const [low, high] = grid.elevation_range_m;
+  return paintGrid(grid.elevation_m, (z) => elevationColour((z - low) / Math.max(high - low, 1e-9)));
 }

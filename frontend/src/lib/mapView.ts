@@ -14,7 +14,7 @@ export function unionExtent(extents: readonly (Extent | null | undefined)[]): Ex
   ];
 }
 
-/** Centre and zoom (deck.gl's: 2^zoom pixels per metre) that show `extent` in a width × height box with a margin. */
+/** Centre and zoom (2^zoom pixels per metre) that show `extent` in a width × height box with a margin. */
 export function fitExtent(extent: Extent, width_px: number, height_px: number, margin = 0.05) {
   const width_m = Math.max(extent[2] - extent[0], 1e-6);
   const height_m = Math.max(extent[3] - extent[1], 1e-6);

@@ -1,12 +1,12 @@
 // The site map: elevation, soil classes, cut/fill, regions, faces and dumps, and each vehicle's planned paths.
-import type { LayersList } from "@deck.gl/core";
-import { BitmapLayer, PathLayer, PolygonLayer, TextLayer } from "@deck.gl/layers";
 import { useMemo, useState } from "react";
 import type { Schemas } from "../../api/client";
-import { MapCanvas, pixelsToCanvas } from "../../components/MapCanvas";
-import { pointLayer } from "../../components/pointLayer";
+import { MapCanvas, type MapZoom } from "../../components/MapCanvas";
+import { gridBitmap, labelLayer, pathLayer, pointLayer } from "../../components/mapLayers";
 import { categoricalColour, cssColour, cutFillColour, elevationColour, paintGrid, type Rgba } from "../../lib/colourScales";
 import { type Extent, gridExtent, unionExtent } from "../../lib/mapView";
+import type { MapLayer } from "../../lib/mapScene";
+import { frameOfExtent } from "../../lib/siteFrame";
 import { formatNumber } from "../../lib/units";
 import type { CutFillDocument, PathFeature } from "../../api/siteQueries";
 
@@ -20,17 +20,6 @@ interface LayerToggles {
   soil: boolean;
   cutfill: boolean;
   sites: boolean;
-}
-
-function bitmap(id: string, grid: Parameters<typeof gridExtent>[0], pixels: Uint8ClampedArray, opacity = 1) {
-  const [minX, minY, maxX, maxY] = gridExtent(grid);
-  return new BitmapLayer({
-    id,
-    image: pixelsToCanvas(pixels, grid.column_count, grid.row_count),
-    bounds: [minX, minY, maxX, maxY],
-    opacity,
-    textureParameters: { minFilter: "nearest", magFilter: "nearest" },
-  });
 }
 
 export function SiteMap({
@@ -66,66 +55,65 @@ export function SiteMap({
     return paintGrid(heatmap.depth_m, (depth) => cutFillColour(depth, heatmap.colour_range_m[1], heatmap.tolerance_m));
   }, [cutFill]);
 
-  const layers: LayersList = [];
-  if (rasters && elevationPixels && shown.elevation) layers.push(bitmap("elevation", rasters, elevationPixels));
-  if (rasters && soilPixels && shown.soil) layers.push(bitmap("soil", rasters, soilPixels, 0.75));
-  if (cutFill && cutFillPixels && shown.cutfill) layers.push(bitmap("cutfill", cutFill.heatmap, cutFillPixels, 0.85));
-  if (cutFill && shown.cutfill) {
-    layers.push(
-      new PolygonLayer<CutFillDocument["regions"][number]>({
-        id: "regions",
-        data: cutFill.regions,
-        getPolygon: (region) => {
-          const [x0, y0, x1, y1] = region.extent_m;
-          return [[x0, y0], [x1, y0], [x1, y1], [x0, y1]];
-        },
-        filled: false,
-        stroked: true,
-        getLineColor: [60, 60, 60, 255],
-        lineWidthUnits: "pixels",
-        getLineWidth: 1,
-      }),
-    );
-  }
-  const pathsByVehicle = (paths ?? []).filter((path) => !hiddenVehicles.has(path.properties.vehicle_id));
-  if (pathsByVehicle.length > 0) {
-    layers.push(
-      new PathLayer<PathFeature>({
-        id: "paths",
-        data: pathsByVehicle,
-        getPath: (path) => path.geometry.coordinates,
-        getColor: (path) => categoricalColour(vehicles.indexOf(path.properties.vehicle_id)),
-        widthUnits: "pixels",
-        getWidth: 2,
-      }),
-    );
-  }
-  if (plan && shown.sites) {
-    layers.push(
-      pointLayer("faces", plan.faces, (face) => [face.toe.x_m, face.toe.y_m], FACE_COLOUR),
-      pointLayer("dumps", plan.dumps, (dump) => [dump.pose.x_m, dump.pose.y_m], DUMP_COLOUR),
-      new TextLayer<{ label: string; position: [number, number] }>({
-        id: "labels",
-        data: [
-          ...plan.faces.map((face) => ({ label: face.face_id, position: [face.toe.x_m, face.toe.y_m] as [number, number] })),
-          ...plan.dumps.map((dump) => ({
-            label: dump.truck_count ? `${dump.dump_id} (${dump.truck_count} trucks)` : dump.dump_id,
-            position: [dump.pose.x_m, dump.pose.y_m] as [number, number],
-          })),
-        ],
-        getPosition: (item) => item.position,
-        getText: (item) => item.label,
-        getSize: 12,
-        getPixelOffset: [0, -14],
-        getColor: [20, 20, 20, 255],
-      }),
-    );
-  }
-
   const extent: Extent | null = unionExtent([
     rasters ? gridExtent(rasters) : null,
     cutFill ? gridExtent(cutFill.heatmap) : null,
   ]);
+  const extentKey = extent?.join(",") ?? "";
+  // eslint-disable-next-line react-hooks/exhaustive-deps
+  const frame = useMemo(() => frameOfExtent(extent), [extentKey]);
+
+  // Built once per input, not per render: a new BitmapLayer image is a new texture upload.
+  const elevationLayer = useMemo(
+    () => (rasters && elevationPixels ? gridBitmap("elevation", frame, rasters, elevationPixels) : null),
+    [rasters, elevationPixels, frame],
+  );
+  const soilLayer = useMemo(() => (rasters && soilPixels ? gridBitmap("soil", frame, rasters, soilPixels, 0.75) : null), [rasters, soilPixels, frame]);
+  const cutFillLayer = useMemo(
+    () => (cutFill && cutFillPixels ? gridBitmap("cutfill", frame, cutFill.heatmap, cutFillPixels, 0.85) : null),
+    [cutFill, cutFillPixels, frame],
+  );
+
+  // The planned paths (tens of thousands of points) are moved into the frame once per toggle, not per redraw.
+  const pathsLayer = useMemo(() => {
+    const pathsShown = (paths ?? []).filter((path) => !hiddenVehicles.has(path.properties.vehicle_id));
+    if (pathsShown.length === 0) return null;
+    return pathLayer("paths", frame, pathsShown, (path) => path.geometry.coordinates, (path) => categoricalColour(vehicles.indexOf(path.properties.vehicle_id)), 2);
+  }, [paths, hiddenVehicles, frame, vehicles]);
+  const regionsLayer = useMemo(
+    () => (cutFill ? pathLayer("regions", frame, cutFill.regions, ({ extent_m: [x0, y0, x1, y1] }) => [[x0, y0], [x1, y0], [x1, y1], [x0, y1]], [60, 60, 60, 255], 1, true) : null),
+    [cutFill, frame],
+  );
+
+  const layers = useMemo(() => {
+    return ({ pixelsPerMetre }: MapZoom): MapLayer[] => {
+      const out: MapLayer[] = [];
+      if (elevationLayer && shown.elevation) out.push(elevationLayer);
+      if (soilLayer && shown.soil) out.push(soilLayer);
+      if (cutFillLayer && shown.cutfill) out.push(cutFillLayer);
+      if (regionsLayer && shown.cutfill) out.push(regionsLayer);
+      if (pathsLayer) out.push(pathsLayer);
+      if (plan && shown.sites) {
+        out.push(
+          pointLayer("faces", frame, plan.faces, (face) => [face.toe.x_m, face.toe.y_m], FACE_COLOUR),
+          pointLayer("dumps", frame, plan.dumps, (dump) => [dump.pose.x_m, dump.pose.y_m], DUMP_COLOUR),
+          labelLayer(
+            "labels",
+            frame,
+            [
+              ...plan.faces.map((face) => ({ text: face.face_id, position: [face.toe.x_m, face.toe.y_m] as [number, number] })),
+              ...plan.dumps.map((dump) => ({
+                text: dump.truck_count ? `${dump.dump_id} (${dump.truck_count} trucks)` : dump.dump_id,
+                position: [dump.pose.x_m, dump.pose.y_m] as [number, number],
+              })),
+            ],
+            pixelsPerMetre,
+          ),
+        );
+      }
+      return out;
+    };
+  }, [elevationLayer, soilLayer, cutFillLayer, regionsLayer, pathsLayer, plan, shown, frame]);
 
   const toggle = (name: keyof LayerToggles, label: string, available: boolean) =>
     available ? (
@@ -198,7 +186,7 @@ export function SiteMap({
   );
 
   if (!extent) return <p className="muted">No terrain or cut/fill to draw yet: upload a terrain to see the site map.</p>;
-  return <MapCanvas layers={layers} extent={extent} label="Site map in site metres" legend={legend} />;
+  return <MapCanvas layers={layers} extent={extent} frame={frame} label="Site map in site metres" legend={legend} />;
 }
 
 function Swatch({ colour, round = false }: { colour: Rgba; round?: boolean }) {
