@@ -86,3 +86,24 @@ export function usePlanVehicles(planId: number | null, finished: boolean) {
       unwrap(await api.GET("/api/v1/plans/{plan_id}/vehicles", { params: { path: { plan_id: planId ?? 0 } } })),
   });
 }
+
+/** The faces a plan with no faces would propose, one per cut region (GET /sites/{id}/faces/proposed). */
+export function useProposedFaces(siteId: number, hasDesign: boolean) {
+  return useQuery({
+    queryKey: ["proposed-faces", siteId],
+    enabled: hasDesign,
+    queryFn: () =>
+      orNullOn409(async () =>
+        unwrap(await api.GET("/api/v1/sites/{site_id}/faces/proposed", { params: { path: { site_id: siteId } } })),
+      ),
+  });
+}
+
+/** The request a plan was asked with (GET /plans/{id}/request): the plan form copies it. */
+export function usePlanRequest(planId: number | null) {
+  return useQuery({
+    queryKey: ["plan-request", planId],
+    enabled: planId !== null,
+    queryFn: async () => unwrap(await api.GET("/api/v1/plans/{plan_id}/request", { params: { path: { plan_id: planId ?? 0 } } })),
+  });
+}

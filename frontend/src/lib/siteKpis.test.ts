@@ -1,5 +1,5 @@
 import { describe, expect, it } from "vitest";
-import { siteKpis } from "./siteKpis";
+import { latestPlannedPlanId, siteKpis } from "./siteKpis";
 
 const plan = {
   shift_length_h: 10,
@@ -29,5 +29,18 @@ describe("siteKpis", () => {
     expect(kpis.progress_share).toBe(0);
     expect(kpis.cost).toBeNull();
     expect(kpis.planned_t_per_h).toBeNull();
+  });
+});
+
+describe("latest planned plan", () => {
+  it("skips an infeasible plan and an unfinished one", () => {
+    const plans = [
+      { id: 1, summary: { status: "planned" } },
+      { id: 2, summary: { status: "planned" } },
+      { id: 3, summary: { status: "infeasible" } },
+      { id: 4, summary: null },
+    ];
+    expect(latestPlannedPlanId(plans)).toBe(2);
+    expect(latestPlannedPlanId(plans.slice(2))).toBeNull();
   });
 });

@@ -61,3 +61,8 @@ export function siteKpis(
     currency: plan?.currency ?? "",
   };
 }
+
+/** The plan the KPI tiles and the map show: the latest whose plan is `planned` (an infeasible one has no totals). */
+export function latestPlannedPlanId(plans: readonly { id: number; summary: { status: string } | null }[]): number | null {
+  return plans.filter((plan) => plan.summary?.status === "planned").at(-1)?.id ?? null;
+}

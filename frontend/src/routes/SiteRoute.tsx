@@ -5,13 +5,15 @@ import { ErrorBanner } from "../components/ErrorBanner";
 import { SiteMap } from "../features/map/SiteMap";
 import { SiteHeader, SiteKpiTiles, SiteLists } from "../features/sites/SiteOverview";
 import { usePlans, useSite, useSiteFiles } from "../features/sites/useSites";
+import { latestPlannedPlanId } from "../lib/siteKpis";
 
 export function SiteRoute() {
   const siteId = Number(useParams().siteId);
   const site = useSite(siteId);
   const files = useSiteFiles(siteId);
   const plans = usePlans(siteId);
-  const latestPlanId = plans.data?.data.filter((plan) => plan.summary !== null).at(-1)?.id ?? null;
+  // An infeasible plan has no totals: the tiles and the map show the latest planned one (decision #766).
+  const latestPlanId = latestPlannedPlanId(plans.data?.data ?? []);
   const plan = usePlan(latestPlanId);
   const vehicles = usePlanVehicles(latestPlanId, plan.data?.summary != null);
   const hasTerrain = Boolean(site.data?.terrain_file_id);

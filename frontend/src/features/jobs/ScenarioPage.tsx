@@ -1,16 +1,17 @@
 // A cycle scenario from a form: machine, payload, material, the pile and the dump, picked on the map.
-import { BitmapLayer } from "@deck.gl/layers";
 import { useMutation, useQuery } from "@tanstack/react-query";
-import { type FormEvent, useMemo, useState } from "react";
+import { type FormEvent, useEffect, useMemo, useState } from "react";
 import { useNavigate, useParams } from "react-router";
 import { api, type Schemas, unwrap } from "../../api/client";
-import { useRasters } from "../../api/siteQueries";
+import { useProposedFaces, useRasters } from "../../api/siteQueries";
 import { useMe } from "../../api/useMe";
 import { FieldError, FormError } from "../../components/FieldError";
-import { MapCanvas, pixelsToCanvas } from "../../components/MapCanvas";
-import { pointLayer } from "../../components/pointLayer";
-import { elevationColour, paintGrid, type Rgba } from "../../lib/colourScales";
+import { MapCanvas } from "../../components/MapCanvas";
+import { gridBitmap, pointLayer } from "../../components/mapLayers";
+import { paintElevation, type Rgba } from "../../lib/colourScales";
 import { type Extent, gridExtent } from "../../lib/mapView";
+import { frameOfExtent } from "../../lib/siteFrame";
+import { dumpBeside, surveyedCentre, toMillimetre } from "../../lib/sitePlacement";
 
 const MATERIALS = ["gravel", "sand", "silty_sand", "clayey_sand", "lean_clay", "fat_clay"] as const;
 const MOISTURES = ["dry", "moist", "wet", "saturated"] as const;
@@ -34,7 +35,9 @@ export function ScenarioPage() {
     queryFn: async () => unwrap(await api.GET("/api/v1/sites/{site_id}", { params: { path: { site_id: siteId } } })),
   });
   const rasters = useRasters(siteId, Boolean(site.data?.terrain_file_id));
-  // The report's scene (sec. 4.2.2): pile at (0, 0) facing -x, truck at (14, -4): a scenario that solves.
+  const proposals = useProposedFaces(siteId, Boolean(site.data?.terrain_file_id && site.data.design_file_id));
+  // The report's scene (sec. 4.2.2): pile at (0, 0) facing -x, truck at (14, -4): a scenario that solves. On a
+  // site with a terrain the poses start inside it instead (below).
   const [name, setName] = useState("my cycle");
   const [machine, setMachine] = useState("reference-midsize");
   const [payload_kg, setPayload] = useState(1500);
@@ -43,6 +46,24 @@ export function ScenarioPage() {
   const [pile, setPile] = useState<Pose>({ x_m: 0, y_m: 0, heading_deg: 180 });
   const [dump, setDump] = useState<Pose>({ x_m: 14, y_m: -4, heading_deg: 90 });
   const [pick, setPick] = useState<PickTarget>("pile");
+  const [placed, setPlaced] = useState(false);
+
+  // Inside the site: at the first proposed face with the dump beside it as the report's truck is beside its pile,
+  // or at the surveyed centre of the terrain when the site has no design (decision #767). Once, before any edit.
+  const settled = !site.data?.terrain_file_id || (rasters.isFetched && (!site.data.design_file_id || proposals.isFetched));
+  useEffect(() => {
+    if (placed || !settled) return;
+    setPlaced(true);
+    const grid = rasters.data;
+    if (!grid) return;
+    const face = proposals.data?.data.find((p) => p.x_m !== null && p.y_m !== null && p.heading_rad !== null);
+    const [cx, cy] = surveyedCentre(grid);
+    const toe = face ? { x_m: face.x_m ?? cx, y_m: face.y_m ?? cy, heading_rad: face.heading_rad ?? Math.PI } : { x_m: cx, y_m: cy, heading_rad: Math.PI };
+    const truck = dumpBeside(toe, grid);
+    const degrees = (rad: number) => Math.round(rad * DEGREES_PER_RAD * 10) / 10;
+    setPile({ x_m: toMillimetre(toe.x_m), y_m: toMillimetre(toe.y_m), heading_deg: degrees(toe.heading_rad) });
+    setDump({ x_m: toMillimetre(truck.x_m), y_m: toMillimetre(truck.y_m), heading_deg: degrees(truck.heading_rad) });
+  }, [placed, settled, rasters.data, proposals.data]);
 
   const create = useMutation({
     mutationFn: async () => {
@@ -64,16 +85,18 @@ export function ScenarioPage() {
     onSuccess: (job) => navigate(`/sites/${siteId}/jobs/${job.id}`),
   });
 
+  // The terrain's extent, or the report's scene around the default poses: fixed, so a pick does not refit the view.
+  const extent = rasters.data ? gridExtent(rasters.data) : DEFAULT_EXTENT;
+  // eslint-disable-next-line react-hooks/exhaustive-deps
+  const frame = useMemo(() => frameOfExtent(extent), [extent.join(",")]);
   const elevation = useMemo(() => {
     const grid = rasters.data;
-    if (!grid?.elevation_range_m) return null;
-    const [low, high] = grid.elevation_range_m;
-    const pixels = paintGrid(grid.elevation_m, (z) => elevationColour((z - low) / Math.max(high - low, 1e-9)));
-    const [x0, y0, x1, y1] = gridExtent(grid);
-    return new BitmapLayer({ id: "elevation", image: pixelsToCanvas(pixels, grid.column_count, grid.row_count), bounds: [x0, y0, x1, y1] });
-  }, [rasters.data]);
+    const pixels = grid ? paintElevation(grid) : null;
+    return grid && pixels ? gridBitmap("elevation", frame, grid, pixels) : null;
+  }, [rasters.data, frame]);
   const poses = pointLayer<{ position: [number, number]; colour: Rgba }>(
     "poses",
+    frame,
     [
       { position: [pile.x_m, pile.y_m], colour: [120, 72, 0, 255] },
       { position: [dump.x_m, dump.y_m], colour: [20, 20, 20, 255] },
@@ -82,9 +105,6 @@ export function ScenarioPage() {
     (item) => item.colour,
     8,
   );
-  // The terrain's extent, or the report's scene around the default poses: fixed, so a pick does not refit the view.
-  const extent = rasters.data ? gridExtent(rasters.data) : DEFAULT_EXTENT;
-
   if (!canWrite) return <p role="alert">This key is read-only: it cannot create or run scenarios.</p>;
 
   function submit(event: FormEvent) {
@@ -97,14 +117,14 @@ export function ScenarioPage() {
     <fieldset>
       <legend>{label}</legend>
       <label htmlFor={`${key}-x`}>x (m)</label>
-      <input id={`${key}-x`} type="number" step="0.1" value={pose.x_m} onChange={(e) => set({ ...pose, x_m: number(e.target.value) })} />
+      <input id={`${key}-x`} type="number" step="any" value={pose.x_m} onChange={(e) => set({ ...pose, x_m: number(e.target.value) })} />
       <label htmlFor={`${key}-y`}>y (m)</label>
-      <input id={`${key}-y`} type="number" step="0.1" value={pose.y_m} onChange={(e) => set({ ...pose, y_m: number(e.target.value) })} />
+      <input id={`${key}-y`} type="number" step="any" value={pose.y_m} onChange={(e) => set({ ...pose, y_m: number(e.target.value) })} />
       <label htmlFor={`${key}-heading`}>heading (degrees from +x, anticlockwise)</label>
       <input
         id={`${key}-heading`}
         type="number"
-        step="1"
+        step="any"
         value={pose.heading_deg}
         onChange={(e) => set({ ...pose, heading_deg: number(e.target.value) })}
       />
@@ -164,6 +184,7 @@ export function ScenarioPage() {
         label="Pick the pile and dump on the site map"
         layers={elevation ? [elevation, poses] : [poses]}
         extent={extent}
+        frame={frame}
         height_px={360}
         onPick={(x_m, y_m) => {
           const rounded = { x_m: Math.round(x_m * 10) / 10, y_m: Math.round(y_m * 10) / 10 };

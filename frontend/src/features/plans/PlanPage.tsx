@@ -80,14 +80,17 @@ function PlanSummary({
   const goal_t = summary.goals.reduce((sum, goal) => sum + goal.tonnes_asked, 0);
   return (
     <>
-      <p data-testid="plan-status">
-        <strong>{summary.status}</strong>: {summary.message}
-      </p>
+      {/* An infeasible plan's message is its infeasibility sentence: shown once, as the alert (decision #765). */}
       {summary.infeasibility ? (
-        <p className="error" role="alert" data-testid="infeasibility">
-          {summary.infeasibility.sentence}
+        <p className="error" role="alert" data-testid="plan-status">
+          <strong>{summary.status}</strong>: <span data-testid="infeasibility">{summary.infeasibility.sentence}</span>
+          {summary.message !== summary.infeasibility.sentence ? ` (${summary.message})` : null}
         </p>
-      ) : null}
+      ) : (
+        <p data-testid="plan-status">
+          <strong>{summary.status}</strong>: {summary.message}
+        </p>
+      )}
       {totals ? (
         <div className="kpis">
           <KpiTile label="Production" value={`${formatNumber(totals.tonnes)} t`} detail={`${formatNumber(totals.bank_m3)} m³ bank`} />

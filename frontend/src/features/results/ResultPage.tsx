@@ -1,12 +1,14 @@
 import { useQuery } from "@tanstack/react-query";
-import { useCallback, useState } from "react";
+import { useCallback, useMemo, useState } from "react";
 import { Link, useParams } from "react-router";
 import { api, authorizedFetch, unwrap } from "../../api/client";
+import { useRasters } from "../../api/siteQueries";
 import { DataTable } from "../../components/DataTable";
 import { DownloadButton } from "../../components/DownloadButton";
 import { ErrorBanner } from "../../components/ErrorBanner";
 import { KpiTile } from "../../components/KpiTile";
 import { NotFound } from "../../components/NotFound";
+import { scenarioMarkers } from "../../lib/scenarioPoses";
 import { type Columns, numericColumn } from "../../lib/trajectory";
 import { formatDuration, formatFuelMass, formatNumber, formatPercent } from "../../lib/units";
 import { PathView } from "./PathView";
@@ -32,6 +34,20 @@ export function ResultPage() {
       return columns;
     },
   });
+  // The site's terrain and the scenario's pile and truck, drawn under the path.
+  const site = useQuery({
+    queryKey: ["site", siteId],
+    enabled: belongs,
+    queryFn: async () => unwrap(await api.GET("/api/v1/sites/{site_id}", { params: { path: { site_id: siteId } } })),
+  });
+  const rasters = useRasters(siteId, Boolean(site.data?.terrain_file_id));
+  const scenarioId = result.data?.scenario_id;
+  const scenario = useQuery({
+    queryKey: ["scenario", scenarioId],
+    enabled: belongs && scenarioId !== undefined,
+    queryFn: async () => unwrap(await api.GET("/api/v1/scenarios/{scenario_id}", { params: { path: { scenario_id: scenarioId ?? 0 } } })),
+  });
+  const markers = useMemo(() => (scenario.data ? scenarioMarkers(scenario.data.document) : []), [scenario.data]);
   const [time_s, setTime] = useState(0);
   const [plotted, setPlotted] = useState(false);
   const markPlotted = useCallback(() => {
@@ -104,7 +120,7 @@ export function ResultPage() {
             value={time_s}
             onChange={(event) => setTime(Number(event.target.value))}
           />
-          <PathView columns={trajectory.data} time_s={time_s} />
+          <PathView columns={trajectory.data} time_s={time_s} rasters={rasters.data ?? null} markers={markers} />
         </>
       ) : r.trajectory_url ? (
         <p>Loading the trajectory…</p>

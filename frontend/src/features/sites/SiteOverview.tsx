@@ -7,6 +7,7 @@ import { ErrorBanner } from "../../components/ErrorBanner";
 import { KpiTile } from "../../components/KpiTile";
 import { siteKpis } from "../../lib/siteKpis";
 import { formatMoney, formatNumber, formatPercent, formatRate, formatVolume } from "../../lib/units";
+import { cutFillFacts, materialFacts, summaryNotes, surfaceFacts } from "../../lib/uploadSummary";
 import { useJobs, useScenarios } from "./useSites";
 
 type FileSummary = Schemas["SiteFilePublic"]["summary"];
@@ -63,32 +64,20 @@ export function SiteKpiTiles({
       <KpiTile label="Progress against the design" value={formatPercent(kpis.progress_share)} detail="earthworks done since the design was compared" />
       <KpiTile label="Cut moved / remaining" value={`${formatVolume(kpis.cut_moved_m3)} / ${formatVolume(kpis.cut_remaining_m3)}`} detail="bank volume" />
       <KpiTile label="Fill placed / remaining" value={`${formatVolume(kpis.fill_moved_m3)} / ${formatVolume(kpis.fill_remaining_m3)}`} />
-      <KpiTile label="Planned production" value={formatRate(kpis.planned_t_per_h, "t/h")} detail={plan ? `latest plan, ${formatNumber(plan.shift_length_h, 1)} h shift` : "no plan yet"} />
+      <KpiTile label="Planned production" value={formatRate(kpis.planned_t_per_h, "t/h")} detail={plan ? `latest planned plan, ${formatNumber(plan.shift_length_h, 1)} h shift` : "no planned plan yet"} />
       <KpiTile label="Cycles per vehicle" value={formatNumber(kpis.cycles_per_vehicle, 1)} />
       <KpiTile label="Fuel" value={formatRate(kpis.fuel_l_per_h, "L/h", 1)} detail={`${formatNumber(kpis.fuel_l_per_t, 3)} L/t`} />
       <KpiTile label="CO₂" value={`${formatNumber(kpis.co2_kg)} kg`} detail="2.68 kg per litre of diesel" />
-      <KpiTile label="Cost" value={kpis.currency ? formatMoney(kpis.cost, kpis.currency) : "–"} detail="the latest plan's shift" />
+      <KpiTile label="Cost" value={kpis.currency ? formatMoney(kpis.cost, kpis.currency) : "–"} detail="the latest planned plan's shift" />
     </section>
   );
 }
 
-/** The figures of an upload's summary a site manager checks first. */
+/** The figures of an upload's summary a site manager checks first (lib/uploadSummary). */
 function fileFacts(file: Schemas["SiteFilePublic"]): string {
   const s = file.summary as Record<string, unknown>;
-  const number = (key: string) => (typeof s[key] === "number" ? (s[key] as number) : null);
-  if (file.kind === "materials") {
-    const shares = (s.share_by_class ?? {}) as Record<string, number>;
-    const classes = Object.entries(shares).map(([soil, share]) => `${soil.replaceAll("_", " ")} ${formatPercent(share)}`);
-    return classes.length ? classes.join(", ") : "soil classes mapped";
-  }
-  const parts = [
-    `${formatNumber(number("width_m"), 1)} × ${formatNumber(number("length_m"), 1)} m`,
-    `area ${formatNumber((number("planimetric_area_m2") ?? 0) / 1e4, 2)} ha`,
-    `elevation ${formatNumber(number("elevation_min_m"), 2)}–${formatNumber(number("elevation_max_m"), 2)} m`,
-  ];
-  if (typeof s.source_linear_unit === "string") parts.push(`read in ${s.source_linear_unit}`);
-  if (typeof s.surface_name === "string") parts.push(`surface “${s.surface_name}”`);
-  return parts.join(" · ");
+  if (file.kind === "materials") return materialFacts(s).join(", ") || "soil classes mapped";
+  return [...surfaceFacts(s), ...cutFillFacts(s), ...summaryNotes(s)].join(" · ");
 }
 
 export function SiteLists({

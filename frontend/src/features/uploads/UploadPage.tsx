@@ -6,7 +6,7 @@ import { ApiError, authorizedFetch, type Schemas } from "../../api/client";
 import { useMe } from "../../api/useMe";
 import { FieldError, FormError } from "../../components/FieldError";
 import { landXmlSurfaceNames } from "../../lib/landxml";
-import { formatNumber, formatPercent } from "../../lib/units";
+import { cutFillFacts, materialFacts, summaryNotes, surfaceFacts } from "../../lib/uploadSummary";
 
 type Kind = "terrain" | "materials" | "design";
 
@@ -74,22 +74,8 @@ export function UploadPage() {
 
 function summaryLine(kind: Kind, file: Schemas["SiteFilePublic"]): string {
   const s = file.summary as Record<string, unknown>;
-  const n = (key: string) => (typeof s[key] === "number" ? (s[key] as number) : null);
-  if (kind === "materials") {
-    const shares = (s.share_by_class ?? {}) as Record<string, number>;
-    return Object.entries(shares)
-      .map(([soil, share]) => `${soil.replaceAll("_", " ")} ${formatPercent(share, 1)}`)
-      .join(", ");
-  }
-  const parts = [
-    `${formatNumber(n("point_count"))} points, ${formatNumber(n("face_count"))} faces`,
-    `area ${formatNumber((n("planimetric_area_m2") ?? 0) / 1e4, 2)} ha`,
-    `elevation ${formatNumber(n("elevation_min_m"), 2)}–${formatNumber(n("elevation_max_m"), 2)} m`,
-    `read in ${String(s.source_linear_unit ?? "?")}`,
-  ];
-  const cutFill = s.cut_fill as { cut_bank_m3?: number; fill_m3?: number } | undefined;
-  if (cutFill) parts.push(`cut ${formatNumber(cutFill.cut_bank_m3)} m³, fill ${formatNumber(cutFill.fill_m3)} m³`);
-  return parts.join(" · ");
+  if (kind === "materials") return materialFacts(s, 1).join(", ");
+  return [...surfaceFacts(s), ...cutFillFacts(s), ...summaryNotes(s)].join(" · ");
 }
 
 function UploadStep({ siteId, kind, title, accept, help, options }: (typeof STEPS)[number] & { siteId: number }) {
