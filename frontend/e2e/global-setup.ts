@@ -54,6 +54,8 @@ export default async function globalSetup(): Promise<() => Promise<void>> {
     .split("\n")
     .at(-1);
   process.env.E2E_BASE_URL = url;
+  // The service's data folder: a spec that runs `worksite gateway` points it at the same database.
+  process.env.E2E_DATA_DIR = dataDir;
   process.env.E2E_ADMIN_KEY = admin;
   process.env.E2E_FLEET_KEY = fleet;
   return async () => {

@@ -1,5 +1,5 @@
 // Dump points: a truck stand (trucks, haul rate, payload) or a fill zone (capacity), each at the loader's dump pose.
-import { freeId, truckStandBeside, type DraftDump, updateRow } from "../../../lib/planDraft";
+import { type DraftDump, updateRow } from "../../../lib/planDraft";
 import { type Refusal, refusalsAt } from "../../../lib/refusals";
 import { DEGREES_PER_RAD, degreesOf, NumberField, Refusals } from "./fields";
 
@@ -7,13 +7,12 @@ export function DumpRows({
   dumps,
   onChange,
   refusals,
-  near,
+  onAdd,
 }: {
   dumps: DraftDump[];
   onChange: (dumps: DraftDump[]) => void;
   refusals: readonly Refusal[];
-  // Where a new dump point goes: beside the first face, or the terrain's centre.
-  near: { x_m: number; y_m: number; heading_rad: number };
+  onAdd: () => void;
 }) {
   const set = (i: number, change: Partial<DraftDump>) => onChange(updateRow(dumps, i, change));
   return (
@@ -61,7 +60,7 @@ export function DumpRows({
           <Refusals refusals={refusalsAt(refusals, `dumps.${i}`)} testId={`dump-refusal-${i}`} />
         </div>
       ))}
-      <button type="button" onClick={() => onChange([...dumps, truckStandBeside(freeId("T", dumps.map((d) => d.dump_id)), near, null)])}>
+      <button type="button" onClick={onAdd}>
         Add a dump point
       </button>
       <Refusals refusals={refusals.filter((r) => r.field === "dumps")} />

@@ -9,12 +9,14 @@ export function FaceRows({
   regionIds,
   refusals,
   onPropose,
+  onAdd,
 }: {
   faces: DraftFace[];
   onChange: (faces: DraftFace[]) => void;
   regionIds: readonly string[];
   refusals: readonly Refusal[];
   onPropose: (() => void) | null;
+  onAdd: () => void;
 }) {
   const set = (i: number, change: Partial<DraftFace>) => onChange(updateRow(faces, i, change));
   return (
@@ -48,6 +50,9 @@ export function FaceRows({
           <Refusals refusals={refusalsAt(refusals, `faces.${i}`)} testId={`face-refusal-${i}`} />
         </div>
       ))}
+      <button type="button" onClick={onAdd}>
+        Add a face
+      </button>
       {onPropose ? (
         <button type="button" onClick={onPropose}>
           Use the proposed faces

@@ -85,7 +85,10 @@ export function PlanFormPage() {
   const change = (part: Partial<Request>) => setDraft({ ...draft, ...part });
   const centre = grid ? surveyedCentre(grid) : ([0, 0] as [number, number]);
   const firstFace = faces[0];
-  const near = firstFace ? { x_m: firstFace.x_m, y_m: firstFace.y_m, heading_rad: firstFace.heading_rad ?? 0 } : { x_m: centre[0], y_m: centre[1], heading_rad: Math.PI };
+  // A new dump point stands beside the first face (on the survey where either side is), or by the terrain's centre.
+  const near = firstFace ? { x_m: firstFace.x_m, y_m: firstFace.y_m, heading_rad: firstFace.heading_rad ?? Math.PI } : { x_m: centre[0], y_m: centre[1], heading_rad: Math.PI };
+  const addDump = () => change({ dumps: [...dumps, truckStandBeside(freeId("T", dumps.map((d) => d.dump_id)), near, grid)] });
+  const addFace = () => change({ faces: [...faces, { face_id: freeId("F", faces.map((f) => f.face_id)), x_m: toMillimetre(centre[0]), y_m: toMillimetre(centre[1]), heading_rad: null, region_id: null }] });
   const proposedFaces = (proposals.data?.data ?? []).filter((p) => p.x_m !== null && p.y_m !== null);
 
   function place(x: number, y: number) {
@@ -121,12 +124,13 @@ export function PlanFormPage() {
         <Refusals refusals={refusalsAt(refusals, "name")} />
         <GoalRows goals={draft.goals} onChange={(goals) => change({ goals })} regions={regions} dumpIds={dumps.map((d) => d.dump_id)} refusals={refusals} />
         <FleetRows fleet={draft.fleet} onChange={(fleet) => change({ fleet })} machineIds={machineIds} refusals={refusals} />
-        <DumpRows dumps={dumps} onChange={(next) => change({ dumps: next })} refusals={refusals} near={near} />
+        <DumpRows dumps={dumps} onChange={(next) => change({ dumps: next })} refusals={refusals} onAdd={addDump} />
         <FaceRows
           faces={faces}
           onChange={(next) => change({ faces: next })}
           regionIds={regions.map((r) => r.region_id)}
           refusals={refusals}
+          onAdd={addFace}
           onPropose={
             proposedFaces.length > 0
               ? () => change({ faces: proposedFaces.map((p) => ({ face_id: p.face_id, x_m: p.x_m ?? 0, y_m: p.y_m ?? 0, heading_rad: p.heading_rad, region_id: p.region_id })) })
