@@ -18,6 +18,8 @@ const CUT_M3 = DEPTH_M * SURVEYED_AREA_M2;
 const TOLERANCE = 0.005;
 const WORKSITE = process.env.WORKSITE_BIN ?? resolve(import.meta.dirname, "..", "..", ".venv", "bin", "worksite");
 const PHONE_WIDTH_PX = 390;
+// A control that never becomes actionable fails the step in a minute, not at the test's end.
+test.use({ actionTimeout: 60_000 });
 
 interface Grid {
   ncols: number;
@@ -84,8 +86,11 @@ function faceOnTheSurvey(grid: Grid): { x_m: number; y_m: number; heading_deg: n
   return candidates[0];
 }
 
-async function pageWidth(page: Page): Promise<number> {
-  return page.evaluate(() => document.documentElement.scrollWidth);
+/** At a phone's 390 px the page does not scroll sideways (wide tables scroll in their own box). */
+async function expectPhoneWidth(page: Page, what: string): Promise<void> {
+  await page.setViewportSize({ width: PHONE_WIDTH_PX, height: 844 });
+  expect(await page.evaluate(() => document.documentElement.scrollWidth), `${what} at ${PHONE_WIDTH_PX} px`).toBeLessThanOrEqual(PHONE_WIDTH_PX);
+  await page.setViewportSize({ width: 1280, height: 900 });
 }
 
 function start(args: string[], env: Record<string, string>, log: string[]): ChildProcess {
@@ -123,6 +128,7 @@ test("a UTM site from the dashboard alone: surveys, cut/fill, a plan, a cycle on
     await page.getByRole("link", { name: "Upload terrain, materials or design" }).click();
     const terrain = page.getByTestId("upload-terrain");
     await terrain.getByLabel("File", { exact: true }).setInputFiles(SURVEY);
+    await terrain.getByText("Options").click();
     await terrain.getByLabel("CRS of the file, where it declares none").fill("EPSG:32613");
     await terrain.getByRole("button", { name: "Upload the terrain" }).click();
     const terrainSummary = terrain.getByTestId("upload-terrain-summary");
@@ -130,6 +136,7 @@ test("a UTM site from the dashboard alone: surveys, cut/fill, a plan, a cycle on
     await expect(terrainSummary).toContainText("9,792 m² surveyed");
     const design = page.getByTestId("upload-design");
     await design.getByLabel("File", { exact: true }).setInputFiles(designPath);
+    await design.getByText("Options").click();
     await design.getByLabel("CRS of the file, where it declares none").fill("EPSG:32613");
     await design.getByRole("button", { name: "Upload the design" }).click();
     await expect(design.getByTestId("upload-design-summary")).toContainText("cut ");
@@ -180,25 +187,19 @@ test("a UTM site from the dashboard alone: surveys, cut/fill, a plan, a cycle on
     await page.getByLabel("Allocation block (h)").fill("0.5");
     await page.getByText("Planner options").click();
     await page.getByLabel("Face-advance points solved (2–9)").fill("2");
-    await page.setViewportSize({ width: PHONE_WIDTH_PX, height: 844 });
-    expect(await pageWidth(page), "the plan form at 390 px").toBeLessThanOrEqual(PHONE_WIDTH_PX);
-    await page.setViewportSize({ width: 1280, height: 900 });
+    await expectPhoneWidth(page, "the plan form");
     await expectAccessible(page, "the plan form on the UTM site");
     await screenshot(page, "utm-plan-form");
     await page.getByRole("button", { name: "Make the plan" }).click();
     await expect(page.getByTestId("plan-page")).toBeVisible();
     await expect(page.getByTestId("plan-status")).toContainText(/planned|infeasible/, { timeout: 600_000 });
-    await page.setViewportSize({ width: PHONE_WIDTH_PX, height: 844 });
-    expect(await pageWidth(page), "the plan page at 390 px").toBeLessThanOrEqual(PHONE_WIDTH_PX);
-    await page.setViewportSize({ width: 1280, height: 900 });
+    await expectPhoneWidth(page, "the plan page");
     await expectAccessible(page, "the UTM plan");
     await screenshot(page, "utm-plan");
 
     // A cycle scenario: its form starts inside the site (at the proposed face, or the terrain's surveyed centre).
     await page.getByRole("link", { name: "Back to the site" }).click();
-    await page.setViewportSize({ width: PHONE_WIDTH_PX, height: 844 });
-    expect(await pageWidth(page), "the site page at 390 px").toBeLessThanOrEqual(PHONE_WIDTH_PX);
-    await page.setViewportSize({ width: 1280, height: 900 });
+    await expectPhoneWidth(page, "the site page");
     await page.getByRole("link", { name: "New cycle scenario" }).click();
     const east = page.locator("#pile-x");
     await expect.poll(async () => Number(await east.inputValue())).toBeGreaterThan(grid.x0);

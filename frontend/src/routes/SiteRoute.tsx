@@ -1,6 +1,6 @@
 // The site page: what the site is like (KPIs, map, uploads) and what runs on it (scenarios, jobs, plans).
 import { useParams } from "react-router";
-import { useCutFill, usePlan, usePlanPaths, usePlanVehicles, useRasters } from "../api/siteQueries";
+import { useCutFill, usePlanPaths, usePlanVehicles, useRasters } from "../api/siteQueries";
 import { ErrorBanner } from "../components/ErrorBanner";
 import { SiteMap } from "../features/map/SiteMap";
 import { SiteHeader, SiteKpiTiles, SiteLists } from "../features/sites/SiteOverview";
@@ -14,13 +14,14 @@ export function SiteRoute() {
   const plans = usePlans(siteId);
   // An infeasible plan has no totals: the tiles and the map show the latest planned one (decision #766).
   const latestPlanId = latestPlannedPlanId(plans.data?.data ?? []);
-  const plan = usePlan(latestPlanId);
-  const vehicles = usePlanVehicles(latestPlanId, plan.data?.summary != null);
+  // The list carries each plan's summary: no second round trip before the plan's vehicles and paths are asked.
+  const planSummary = plans.data?.data.find((p) => p.id === latestPlanId)?.summary ?? null;
+  const vehicles = usePlanVehicles(latestPlanId, planSummary !== null);
   const hasTerrain = Boolean(site.data?.terrain_file_id);
   const hasDesign = Boolean(site.data?.design_file_id);
   const rasters = useRasters(siteId, hasTerrain);
   const cutFill = useCutFill(siteId, hasTerrain && hasDesign);
-  const paths = usePlanPaths(plan.data?.summary ? latestPlanId : null);
+  const paths = usePlanPaths(planSummary ? latestPlanId : null);
 
   if (!Number.isInteger(siteId) || siteId < 1) return <ErrorBanner error={new Error("not a site id")} what={`Site ${siteId}`} />;
   if (site.error) return <ErrorBanner error={site.error} what={`Site ${siteId}`} />;
@@ -32,7 +33,7 @@ export function SiteRoute() {
       <SiteKpiTiles
         designSummary={designFile?.summary ?? null}
         cutFill={cutFill.data ?? null}
-        plan={plan.data?.summary ?? null}
+        plan={planSummary}
         vehicleCount={vehicles.data?.data.length ?? null}
       />
       <section aria-labelledby="map-title">
@@ -43,7 +44,7 @@ export function SiteRoute() {
         <SiteMap
           rasters={rasters.data ?? null}
           cutFill={cutFill.data ?? null}
-          plan={plan.data?.summary ?? null}
+          plan={planSummary}
           paths={paths.data ?? null}
         />
       </section>
