@@ -142,16 +142,17 @@ test("a UTM site from the dashboard alone: surveys, cut/fill, a plan, a cycle on
     await expect(design.getByTestId("upload-design-summary")).toContainText("cut ");
 
     // The cut/fill against its closed form: DEPTH_M over the surveyed area, within 0.5 % (the API's and the page's).
+    // Soft: a miss is reported, and the plan, the cycle and the delivery are still checked.
     const { url, admin } = service();
     const headers = { Authorization: `Bearer ${admin}` };
     const cutFill = (await (await fetch(`${url}/api/v1/sites/${siteId}/cutfill`, { headers })).json()) as { volumes: { cut_bank_m3: number; fill_m3: number; compared_area_m2: number } };
-    expect(Math.abs(cutFill.volumes.cut_bank_m3 - CUT_M3) / CUT_M3, `cut ${cutFill.volumes.cut_bank_m3} m³ against ${CUT_M3} m³`).toBeLessThanOrEqual(TOLERANCE);
-    expect(Math.abs(cutFill.volumes.compared_area_m2 - SURVEYED_AREA_M2) / SURVEYED_AREA_M2).toBeLessThanOrEqual(TOLERANCE);
+    expect.soft(Math.abs(cutFill.volumes.cut_bank_m3 - CUT_M3) / CUT_M3, `cut ${cutFill.volumes.cut_bank_m3} m³ against ${CUT_M3} m³`).toBeLessThanOrEqual(TOLERANCE);
+    expect.soft(Math.abs(cutFill.volumes.compared_area_m2 - SURVEYED_AREA_M2) / SURVEYED_AREA_M2, `compared on ${cutFill.volumes.compared_area_m2} m²`).toBeLessThanOrEqual(TOLERANCE);
     await page.getByRole("link", { name: "Back to the site" }).click();
     const summaries = page.getByTestId("file-summaries");
-    const shownCut = Number(/cut ([\d,]+) m³/.exec((await summaries.textContent()) ?? "")?.[1].replaceAll(",", ""));
-    expect(Math.abs(shownCut - CUT_M3) / CUT_M3).toBeLessThanOrEqual(TOLERANCE);
     await expect(summaries).toContainText("compared on");
+    const shownCut = Number(/cut ([\d,]+) m³/.exec((await summaries.textContent()) ?? "")?.[1].replaceAll(",", ""));
+    expect.soft(Math.abs(shownCut - CUT_M3) / CUT_M3, `the page's cut ${shownCut} m³`).toBeLessThanOrEqual(TOLERANCE);
     await expect(page.getByText("Drawing the map…")).toHaveCount(0);
     await expect(page.getByTestId("map-canvas")).toHaveAttribute("data-drawn", "yes");
     await expect.poll(() => mapColourCount(page)).toBeGreaterThan(5);
@@ -253,6 +254,9 @@ test("a UTM site from the dashboard alone: surveys, cut/fill, a plan, a cycle on
     await card.getByLabel("Result to send").selectOption({ label: `Job ${jobId}: utm cycle (cycle)` });
     await card.getByRole("button", { name: "Send to vehicle" }).click();
     const delivery = card.getByTestId(/^deliveries-\d+$/);
+    // A refusal (a pose the CAN frames cannot carry, say) is the service's sentence in the card: fail with it.
+    await expect(delivery.or(card.getByRole("alert")).first()).toBeVisible();
+    expect(await card.getByRole("alert").allTextContents(), "the service refused the delivery").toEqual([]);
     await expect(delivery.getByTestId("delivery-status")).toHaveText("delivered", { timeout: 180_000 });
     await expect(card.getByTestId("telemetry")).toContainText("done", { timeout: 180_000 });
     await expectAccessible(page, "the UTM site's vehicles");

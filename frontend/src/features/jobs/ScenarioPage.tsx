@@ -50,7 +50,8 @@ export function ScenarioPage() {
 
   // Inside the site: at the first proposed face with the dump beside it as the report's truck is beside its pile,
   // or at the surveyed centre of the terrain when the site has no design (decision #767). Once, before any edit.
-  const settled = !site.data?.terrain_file_id || (rasters.isFetched && (!site.data.design_file_id || proposals.isFetched));
+  const settled =
+    site.data !== undefined && (!site.data.terrain_file_id || (rasters.isFetched && (!site.data.design_file_id || proposals.isFetched)));
   useEffect(() => {
     if (placed || !settled) return;
     setPlaced(true);

@@ -77,7 +77,8 @@ export function SiteKpiTiles({
 function fileFacts(file: Schemas["SiteFilePublic"]): string {
   const s = file.summary as Record<string, unknown>;
   if (file.kind === "materials") return materialFacts(s).join(", ") || "soil classes mapped";
-  return [...surfaceFacts(s), ...cutFillFacts(s), ...summaryNotes(s)].join(" · ");
+  // A design's notes say how much of the survey it covers; the upload wizard shows every note.
+  return [...surfaceFacts(s), ...cutFillFacts(s), ...(file.kind === "design" ? summaryNotes(s) : [])].join(" · ");
 }
 
 export function SiteLists({

@@ -51,7 +51,8 @@ export function PlanFormPage() {
   const grid = rasters.data ?? null;
 
   useEffect(() => {
-    if (started || !plans.data || (latestId !== null && !latestRequest.data)) return;
+    // A request that cannot be read (an older plan's, no longer valid) falls back to the new-site start.
+    if (started || !plans.data || (latestId !== null && !latestRequest.data && !latestRequest.isError)) return;
     if (latestRequest.data) {
       setDraft({ ...latestRequest.data, name: `${latestRequest.data.name} (again)` });
       setStarted(true);
@@ -61,7 +62,7 @@ export function PlanFormPage() {
     const fresh = newSiteDraft(proposals.data?.data ?? [], grid, machineIds[0] ?? "reference-midsize");
     setDraft({ ...EMPTY, ...fresh });
     setStarted(true);
-  }, [started, plans.data, latestId, latestRequest.data, hasDesign, proposals.isFetched, proposals.data, rasters.isFetched, grid, machines.data, machineIds]);
+  }, [started, plans.data, latestId, latestRequest.data, latestRequest.isError, hasDesign, proposals.isFetched, proposals.data, rasters.isFetched, grid, machines.data, machineIds]);
 
   const create = useMutation({
     mutationFn: async (body: Request) => unwrap(await api.POST("/api/v1/sites/{site_id}/plans", { params: { path: { site_id: siteId } }, body })),
