@@ -26,7 +26,7 @@ from api_schemas.solution import (
     StageSummary,
     TransportSolution,
 )
-from worksite_engine.errors import ScenarioError, WorksiteInputError
+from worksite_engine.errors import ScenarioError, SolverTimeoutError, WorksiteInputError
 from worksite_engine.optimal_control.cycle_ladder import solve_cycle
 from worksite_engine.optimal_control.gears import gear_number, stage_gear_ratio
 from worksite_engine.optimal_control.loading_cycle import (
@@ -89,6 +89,7 @@ __all__ = [
     "pareto",
     "simulate",
     "ScenarioFileError",
+    "SolverTimeoutError",
     "DecodedSizeLimits",
     "DecodedSizeError",
 ]
@@ -399,7 +400,8 @@ def solve_cost_group(
     """Solve candidate cycles of one NLP structure in order, each warm-started from the last verified one.
 
     Runs in a worker process for :func:`worksite_engine.scheduling.cycle_costs.solve_cycle_costs`; a
-    candidate the optimizer refuses or fails is reported with its reason, and priced by nothing.
+    candidate the optimizer refuses or fails is reported with its reason, and priced by nothing; one the
+    wall-clock safety net stopped (after the ladder's retry) is reported ``transient``, never to be stored.
     ``should_stop`` is asked before each solve and at each IPOPT iteration: once it says stop, the
     solves finished so far are returned, and the one it cut short is not (its figures mean nothing).
     """
@@ -428,6 +430,7 @@ def solve_cost_group(
             fuel_g=wire.fuel_g,
             solve_time_s=wire.solve_time_s,
             solution=wire.model_dump(mode="json") if ok else None,
+            transient=solution.stopped,
         )
         out.append(cost.as_dict())
     return out
@@ -471,10 +474,23 @@ def plan(
     *,
     executor: Executor | None = None,
     progress: ProgressListener | None = None,
+    solve_safety_s: float | None = None,
 ) -> PlanDocument:
-    """A shift plan for the fleet (report sec. 2.1.3): every cycle priced by a verified optimizer solve."""
+    """A shift plan for the fleet (report sec. 2.1.3): every cycle priced by a verified optimizer solve.
+
+    Raises :class:`SolverTimeoutError` when the wall-clock safety net (``solve_safety_s`` per IPOPT call,
+    else the solver's default) stopped a candidate's solve: the solver's failure, not the input's.
+    """
     return plan_shift(
-        request, terrain, design, materials, store, solve_cost_group, executor=executor, progress=progress
+        request,
+        terrain,
+        design,
+        materials,
+        store,
+        solve_cost_group,
+        executor=executor,
+        progress=progress,
+        solve_safety_s=solve_safety_s,
     )
 
 
@@ -553,15 +569,34 @@ def simulate(machine_id: str, commands: CommandTable, order: str = "full", conve
 
 
 def vehicle_plan_payload(
-    trajectory: Mapping[str, Sequence[float] | Sequence[str]], gateway_address: int, vehicle_address: int, rate_hz: int
+    trajectory: Mapping[str, Sequence[float] | Sequence[str]],
+    gateway_address: int,
+    vehicle_address: int,
+    rate_hz: int,
+    origin_m: tuple[int, int] = (0, 0),
 ) -> bytes:
     """A trajectory as the CAN bridge sends it to a vehicle: setpoints at ``rate_hz``, quantized by the DBC.
 
-    Raises :class:`~worksite_engine.bridge.errors.SignalRangeError` (an input error) when a value does not fit.
+    Positions go out as metres from ``origin_m`` (the plan's site origin, whole metres, which the manifest
+    states). Raises :class:`~worksite_engine.bridge.errors.SignalRangeError` (an input error) with a
+    sentence naming the trajectory's field, its value and the range when a value does not fit.
     """
     from worksite_engine.bridge.setpoints import encode_payload, resample
+    from worksite_engine.bridge.site_origin import SiteOrigin, check_plan_fits
 
-    return encode_payload(resample(trajectory, rate_hz), rate_hz, gateway_address, vehicle_address)
+    origin = SiteOrigin(*origin_m)
+    setpoints = resample(trajectory, rate_hz)
+    check_plan_fits(setpoints, origin, rate_hz)
+    return encode_payload([origin.relative(sp) for sp in setpoints], rate_hz, gateway_address, vehicle_address)
+
+
+def plan_site_origin(terrain_min_x_m: float | None, terrain_min_y_m: float | None) -> tuple[int, int]:
+    """The site origin a site's plans go to its vehicles from: its terrain's south-west corner, floored, or (0, 0)."""
+    from worksite_engine.bridge.site_origin import SiteOrigin
+
+    if terrain_min_x_m is None or terrain_min_y_m is None:
+        return (0, 0)
+    return SiteOrigin.of_corner(terrain_min_x_m, terrain_min_y_m).as_tuple
 
 
 def propose_faces(
