@@ -89,7 +89,8 @@ function faceOnTheSurvey(grid: Grid): { x_m: number; y_m: number; heading_deg: n
 /** At a phone's 390 px the page does not scroll sideways (wide tables scroll in their own box). */
 async function expectPhoneWidth(page: Page, what: string): Promise<void> {
   await page.setViewportSize({ width: PHONE_WIDTH_PX, height: 844 });
-  expect(await page.evaluate(() => document.documentElement.scrollWidth), `${what} at ${PHONE_WIDTH_PX} px`).toBeLessThanOrEqual(PHONE_WIDTH_PX);
+  // Charts and maps follow their box on the next frames: the page settles to no sideways scroll.
+  await expect.poll(() => page.evaluate(() => document.documentElement.scrollWidth), { message: `${what} at ${PHONE_WIDTH_PX} px` }).toBeLessThanOrEqual(PHONE_WIDTH_PX);
   await page.setViewportSize({ width: 1280, height: 900 });
 }
 
