@@ -8,12 +8,13 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from fastapi import APIRouter, Query
+from fastapi import APIRouter
 
 from api_schemas.face_proposal import FaceProposalPublic, FaceProposalsPublic
 from backend.access import visible_site
 from backend.dependencies import CallerDep, RowId, SessionDep, SettingsDep
 from backend.errors import COMMON_ERRORS, ServiceError
+from backend.optional_fields import optional_query
 from backend.site_surfaces import latest_inputs
 from worksite_engine import api
 
@@ -31,8 +32,8 @@ def get_proposed_faces(
     session: SessionDep,
     caller: CallerDep,
     settings: SettingsDep,
-    toward_x_m: Annotated[float | None, Query(allow_inf_nan=False)] = None,
-    toward_y_m: Annotated[float | None, Query(allow_inf_nan=False)] = None,
+    toward_x_m: Annotated[float | None, optional_query(allow_inf_nan=False, description="a point to face (m)")] = None,
+    toward_y_m: Annotated[float | None, optional_query(allow_inf_nan=False, description="with toward_x_m (m)")] = None,
 ) -> FaceProposalsPublic:
     site = visible_site(session, caller, site_id)
     if (toward_x_m is None) != (toward_y_m is None):

@@ -4821,8 +4821,10 @@ export interface operations {
     get_proposed_faces: {
         parameters: {
             query?: {
-                toward_x_m?: number | null;
-                toward_y_m?: number | null;
+                /** @description a point to face (m) */
+                toward_x_m?: number;
+                /** @description with toward_x_m (m) */
+                toward_y_m?: number;
             };
             header?: never;
             path: {
