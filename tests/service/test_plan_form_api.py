@@ -21,13 +21,6 @@ def test_proposed_faces_lie_on_their_cut_region_and_a_plan_takes_them_as_placed(
     x0, y0, x1, y1 = regions[face["region_id"]]["extent_m"]
     assert x0 <= face["x_m"] <= x1 and y0 <= face["y_m"] <= y1
     assert abs(face["region_volume_m3"] - SITE.mounds[0].volume_m3) < 0.01 * SITE.mounds[0].volume_m3
-    # Towards a point: the face moves to the region's edge nearest it.
-    toward = (x1 + 50.0, y0)
-    point = {"toward_x_m": toward[0], "toward_y_m": toward[1]}
-    far = service.get(f"/api/v1/sites/{site_id}/faces/proposed", params=point)
-    moved = far.json()["data"][0]
-    distance = math.hypot(moved["x_m"] - toward[0], moved["y_m"] - toward[1])
-    assert distance <= math.hypot(face["x_m"] - toward[0], face["y_m"] - toward[1])
     # The proposal, sent back as a placed face, is a request the service accepts.
     body = plan_body()
     placed = {k: face[k] for k in ("face_id", "x_m", "y_m", "heading_rad", "region_id")}
@@ -35,12 +28,10 @@ def test_proposed_faces_lie_on_their_cut_region_and_a_plan_takes_them_as_placed(
     assert created.status_code == 202, created.text
 
 
-def test_proposed_faces_refuse_half_a_point_and_a_site_without_design(service: Service) -> None:
+def test_proposed_faces_need_a_design_and_follow_the_sites_access(service: Service) -> None:
     site = service.post("/api/v1/sites", json={"name": "bare"}).json()
     assert service.get(f"/api/v1/sites/{site['id']}/faces/proposed").status_code == 409
     site_id = site_with_surfaces(service)
-    half = service.get(f"/api/v1/sites/{site_id}/faces/proposed", params={"toward_x_m": 3.0})
-    assert half.status_code == 422 and half.json()["field"] == "toward_x_m"
     outsider = service.make_key("site_manager", (site["id"],))
     assert service.get(f"/api/v1/sites/{site_id}/faces/proposed", outsider).status_code == 404
 

@@ -4820,12 +4820,7 @@ export interface operations {
     };
     get_proposed_faces: {
         parameters: {
-            query?: {
-                /** @description a point to face (m) */
-                toward_x_m?: number;
-                /** @description with toward_x_m (m) */
-                toward_y_m?: number;
-            };
+            query?: never;
             header?: never;
             path: {
                 site_id: number;
