@@ -143,17 +143,16 @@ test("a UTM site from the dashboard alone: surveys, cut/fill, a plan, a cycle on
     await expect(design.getByTestId("upload-design-summary")).toContainText("cut ");
 
     // The cut/fill against its closed form: DEPTH_M over the surveyed area, within 0.5 % (the API's and the page's).
-    // Soft: a miss is reported, and the plan, the cycle and the delivery are still checked.
     const { url, admin } = service();
     const headers = { Authorization: `Bearer ${admin}` };
     const cutFill = (await (await fetch(`${url}/api/v1/sites/${siteId}/cutfill`, { headers })).json()) as { volumes: { cut_bank_m3: number; fill_m3: number; compared_area_m2: number } };
-    expect.soft(Math.abs(cutFill.volumes.cut_bank_m3 - CUT_M3) / CUT_M3, `cut ${cutFill.volumes.cut_bank_m3} m³ against ${CUT_M3} m³`).toBeLessThanOrEqual(TOLERANCE);
-    expect.soft(Math.abs(cutFill.volumes.compared_area_m2 - SURVEYED_AREA_M2) / SURVEYED_AREA_M2, `compared on ${cutFill.volumes.compared_area_m2} m²`).toBeLessThanOrEqual(TOLERANCE);
+    expect(Math.abs(cutFill.volumes.cut_bank_m3 - CUT_M3) / CUT_M3, `cut ${cutFill.volumes.cut_bank_m3} m³ against ${CUT_M3} m³`).toBeLessThanOrEqual(TOLERANCE);
+    expect(Math.abs(cutFill.volumes.compared_area_m2 - SURVEYED_AREA_M2) / SURVEYED_AREA_M2, `compared on ${cutFill.volumes.compared_area_m2} m²`).toBeLessThanOrEqual(TOLERANCE);
     await page.getByRole("link", { name: "Back to the site" }).click();
     const summaries = page.getByTestId("file-summaries");
     await expect(summaries).toContainText("compared on");
     const shownCut = Number(/cut ([\d,]+) m³/.exec((await summaries.textContent()) ?? "")?.[1].replaceAll(",", ""));
-    expect.soft(Math.abs(shownCut - CUT_M3) / CUT_M3, `the page's cut ${shownCut} m³`).toBeLessThanOrEqual(TOLERANCE);
+    expect(Math.abs(shownCut - CUT_M3) / CUT_M3, `the page's cut ${shownCut} m³`).toBeLessThanOrEqual(TOLERANCE);
     await expect(page.getByText("Drawing the map…")).toHaveCount(0);
     await expect(page.getByTestId("map-canvas")).toHaveAttribute("data-drawn", "yes");
     await expect.poll(() => mapColourCount(page)).toBeGreaterThan(5);
