@@ -69,9 +69,17 @@ class FaceGeometry:
 
 
 def place_face(
-    cut_fill: CutFillGrid, region: EarthworkRegion, face_id: str, x_m: float, y_m: float, heading_rad: float | None
+    cut_fill: CutFillGrid,
+    region: EarthworkRegion,
+    face_id: str,
+    x_m: float,
+    y_m: float,
+    heading_rad: float | None,
+    field: str | None = None,
 ) -> FaceGeometry:
-    """A face with its toe at (x_m, y_m); the heading is the uphill direction there unless given."""
+    """A face with its toe at (x_m, y_m); the heading is the uphill direction there unless given.
+
+    ``field`` is the request's field for the face (``faces.0``), named in a refusal."""
     if heading_rad is None:
         heading_rad = uphill_heading_rad(cut_fill, region, x_m, y_m)
     distances = np.arange(0.0, SECTION_LENGTH_M + 1e-9, SECTION_STEP_M)
@@ -79,7 +87,12 @@ def place_face(
     ys = y_m + distances * math.sin(heading_rad)
     ground = interpolate_cells(cut_fill.grid, cut_fill.current_m, xs, ys)
     if not (cut_fill.surveyed(x_m, y_m) and np.isfinite(ground[0])):
-        raise PlanInputError(f"face {face_id}'s toe ({x_m:.1f}, {y_m:.1f}) m is off the surveyed terrain")
+        remedy = "" if field is None else ": move it onto surveyed ground"
+        raise PlanInputError(
+            f"face {face_id}'s toe ({x_m:.1f}, {y_m:.1f}) m is off the surveyed terrain (a hole or a no-data edge "
+            f"of the survey){remedy}",
+            field=field,
+        )
     ground = _held_past_gaps(ground)
     heights = np.maximum(ground - ground[0], 0.0)
     height_m = float(heights.max())
@@ -87,7 +100,8 @@ def place_face(
         raise PlanInputError(
             f"face {face_id} at ({x_m:.1f}, {y_m:.1f}) m rises only {height_m:.2f} m within {SECTION_LENGTH_M:g} m "
             f"along heading {math.degrees(heading_rad):.0f} deg; a loader needs at least {MIN_FACE_HEIGHT_M} m of "
-            "face: place the face where the cut is deeper, or turn it towards the slope"
+            "face: place the face where the cut is deeper, or turn it towards the slope",
+            field=field,
         )
     width_m, length_m = _region_span_m(cut_fill, region, heading_rad)
     mean_cut_m = region.volume_m3 / max(region.area_m2, 1e-9)
@@ -119,8 +133,9 @@ def propose_face(cut_fill: CutFillGrid, region: EarthworkRegion, face_id: str, d
         edge = region.cells & shapely.intersects_xy(cut_fill.overlap, centres_x, centres_y)
     if not edge.any():
         raise PlanInputError(
-            f"cut region {region.region_id} has no cell centre on the surveyed ground: place face {face_id} "
-            "by hand, or compare on smaller cells (options.cell_size_m)"
+            f"cut region {region.region_id} has no cell centre on the surveyed ground, so the planner cannot "
+            f"propose its face {face_id}: place a face by hand, or compare on smaller cells (options.cell_size_m)",
+            field="faces",
         )
     rows, cols = np.nonzero(edge)
     xs = grid.x0_m + (cols + 0.5) * grid.cell_size_m
@@ -142,7 +157,15 @@ def propose_face(cut_fill: CutFillGrid, region: EarthworkRegion, face_id: str, d
         if _digs_into(cut_fill, region, face):
             return face
     if first_refusal is not None:
-        raise first_refusal
+        # The toe was the planner's choice, not the request's: say so, and point at the faces list, where a
+        # site manager places the face by hand (no field of the request holds the proposed toe).
+        tried = min(len(order), MAX_FACE_TRIALS)
+        raise PlanInputError(
+            f"the planner proposed face {face_id} for cut region {region.region_id} (no face was given) but none of "
+            f"the {tried} edge cells it tried holds a face; the nearest: {first_refusal}. Place a face by hand in "
+            "the faces list",
+            field="faces",
+        ) from None
     return place_face(cut_fill, region, face_id, float(xs[order[0]]), float(ys[order[0]]), None)
 
 

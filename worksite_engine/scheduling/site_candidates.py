@@ -141,15 +141,19 @@ def _faces(
             out.append(propose_face(cut_fill, by_id[region_id], f"{region_id}-face", region_dumps))
         return tuple(out)
     out = []
-    for placement in request.faces:
+    for index, placement in enumerate(request.faces):
         region = (
             by_id.get(placement.region_id) if placement.region_id else _nearest(regions, placement.x_m, placement.y_m)
         )
         if region is None:
             raise PlanInputError(
-                f"face {placement.face_id} names cut region {placement.region_id}, which does not exist"
+                f"face {placement.face_id} names cut region {placement.region_id}, which does not exist",
+                field=f"faces.{index}.region_id",
             )
-        out.append(place_face(cut_fill, region, placement.face_id, placement.x_m, placement.y_m, placement.heading_rad))
+        field = f"faces.{index}"
+        out.append(
+            place_face(cut_fill, region, placement.face_id, placement.x_m, placement.y_m, placement.heading_rad, field)
+        )
     return tuple(out)
 
 

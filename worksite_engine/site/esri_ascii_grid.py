@@ -14,7 +14,7 @@ import numpy as np
 
 from worksite_engine.site.decoded_size import UNBOUNDED, DecodedSizeLimits
 from worksite_engine.site.errors import TerrainFileError
-from worksite_engine.site.linear_units import metres_per_unit
+from worksite_engine.site.linear_units import conversion_notes, metres_per_unit
 from worksite_engine.site.terrain_checks import check_grid
 from worksite_engine.site.terrain_surface import TerrainSurface
 
@@ -74,14 +74,16 @@ def parse_esri_ascii_grid(
     x0 = header["xllcorner"] if "xllcorner" in header else header["xllcenter"] - 0.5 * cell_size
     y0 = header["yllcorner"] if "yllcorner" in header else header["yllcenter"] - 0.5 * cell_size
     if linear_unit is None:
-        notes.append("ESRI ASCII grids do not state a unit; coordinates and elevations were read as metres.")
-    elif factor != 1.0:
-        notes.append(f"Converted coordinates and elevations from {unit} to metres (1 {unit} = {factor!r} m).")
+        unit_notes = ["ESRI ASCII grids do not state a unit; coordinates and elevations were read as metres."]
+    else:
+        unit_notes = conversion_notes(unit, unit)
+    notes.extend(unit_notes)
     elevation_m = elevation * factor
     check_grid(elevation_m, cell_size * factor, "The ESRI ASCII grid")
     return TerrainSurface(
         source_format="esri_ascii_grid",
         source_linear_unit=unit,
+        unit_notes=tuple(unit_notes),
         elevation_m=elevation_m,
         cell_size_m=cell_size * factor,
         x0_m=x0 * factor,

@@ -30,7 +30,7 @@ from numpy.typing import NDArray
 from worksite_engine.site.decoded_size import UNBOUNDED, DecodedSizeLimits
 from worksite_engine.site.errors import TerrainFileError
 from worksite_engine.site.grid_upload import MIN_GRID_CELL_SIZE_M
-from worksite_engine.site.site_crs import SiteTransform
+from worksite_engine.site.site_crs import SiteTransform, crs_label
 
 MAX_RESAMPLED_CELLS = 40_000_000  # about 1.3 GB of float64 working arrays at most; a site DEM is far smaller
 
@@ -126,6 +126,13 @@ def _resampled(grid: SourceGrid, transform: SiteTransform, label: str, limits: D
     row_f = (grid.north - source_y) / grid.dy - 0.5
     trimmed = _trimmed(_sample(grid.elevation_m, row_f, col_f).reshape(out_rows, out_cols))
     if trimmed is None:
+        outside = transform.outside_area_of_use()  # the outline's transform above set where the raster lies
+        if outside is not None:  # a wrong CRS, the file's or the site's: say which two were used (decision #818)
+            raise TerrainFileError(
+                f"{label}, read in {crs_label(transform.source)}, {outside}, so none of its cells falls on the "
+                "site: check the file's CRS (the upload's crs, if the file declares none) and the site's.",
+                field="crs",
+            )
         raise TerrainFileError(f"{label} has no valid cell once placed on the site.")
     elevation, (top, left) = trimmed
     x0_trim = x0_m + left * cell_m

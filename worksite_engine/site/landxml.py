@@ -28,7 +28,7 @@ import numpy as np
 
 from worksite_engine.site.decoded_size import UNBOUNDED, DecodedSizeLimits
 from worksite_engine.site.errors import SurfaceChoiceRequiredError, TerrainFileError
-from worksite_engine.site.linear_units import metres_per_unit
+from worksite_engine.site.linear_units import conversion_notes, metres_per_unit
 from worksite_engine.site.terrain_checks import check_tin
 from worksite_engine.site.terrain_surface import TerrainSurface
 from worksite_engine.site.tin_geometry import drop_unused_vertices
@@ -216,7 +216,7 @@ def parse_landxml(
             f"The file is XML but not LandXML: its root element is <{reader.root}>, not <LandXML>.", line=1
         )
     surface = _chosen_surface(reader, surface_name)
-    unit, xy_factor, z_factor, unit_notes = _units(reader, linear_unit)
+    unit, z_unit, xy_factor, z_factor, unit_notes = _units(reader, linear_unit)
     vertices_m, line_of_point = _points(surface, xy_factor, z_factor)
     faces, face_notes = _faces(surface, line_of_point)
     label = f"LandXML surface {surface.name!r}"
@@ -246,6 +246,8 @@ def parse_landxml(
         crs=reader.crs,
         notes=tuple(notes),
         skipped_invisible_face_count=surface.invisible_face_count,
+        unit_notes=tuple(unit_notes),
+        elevation_linear_unit=None if z_unit == unit else z_unit,
     )
 
 
@@ -283,8 +285,8 @@ def _chosen_surface(reader: _LandXmlReader, surface_name: str | None) -> _Surfac
     return surface
 
 
-def _units(reader: _LandXmlReader, linear_unit: str | None) -> tuple[str, float, float, list[str]]:
-    """Declared unit name, metres per unit for x/y and for z, and notes."""
+def _units(reader: _LandXmlReader, linear_unit: str | None) -> tuple[str, str, float, float, list[str]]:
+    """Unit names for x/y and for z, metres per unit for each, and the notes on how they were read."""
     if reader.linear_unit is None:
         if linear_unit is None:
             raise TerrainFileError(
@@ -293,7 +295,8 @@ def _units(reader: _LandXmlReader, linear_unit: str | None) -> tuple[str, float,
                 field="linear_unit",
             )
         factor = metres_per_unit(linear_unit)
-        return linear_unit, factor, factor, [f"Units not declared in the file; read as {linear_unit}, as chosen."]
+        notes = [f"Units not declared in the file; read as {linear_unit}, as chosen."]
+        return linear_unit, linear_unit, factor, factor, notes
     line = reader.units_line
     try:
         xy_factor = metres_per_unit(reader.linear_unit, field="linearUnit")
@@ -308,15 +311,7 @@ def _units(reader: _LandXmlReader, linear_unit: str | None) -> tuple[str, float,
             line=line,
             field="linear_unit",
         )
-    notes = []
-    if xy_factor == z_factor != 1.0:
-        notes.append(f"Converted coordinates and elevations from {z_unit} to metres (1 {z_unit} = {z_factor!r} m).")
-    else:
-        if xy_factor != 1.0:
-            notes.append(f"Converted coordinates from {reader.linear_unit} to metres (1 unit = {xy_factor!r} m).")
-        if z_factor != 1.0:
-            notes.append(f"Converted elevations from {z_unit} to metres (1 unit = {z_factor!r} m).")
-    return reader.linear_unit, xy_factor, z_factor, notes
+    return reader.linear_unit, z_unit, xy_factor, z_factor, conversion_notes(reader.linear_unit, z_unit)
 
 
 def _points(surface: _SurfaceData, xy_factor: float, z_factor: float) -> tuple[np.ndarray, dict[str, int]]:

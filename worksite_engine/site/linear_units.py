@@ -68,3 +68,25 @@ def metres_per_unit(unit: str, *, field: str = "linear_unit") -> float:
             field=field,
         )
     return factor
+
+
+def conversion_notes(xy_unit: str, z_unit: str) -> list[str]:
+    """What converting a file's x, y from ``xy_unit`` and its elevations from ``z_unit`` to metres did, as notes
+    (none when both are metres). Parsers and placement word it alike, so placement can replace a parser's note."""
+    xy_factor, z_factor = metres_per_unit(xy_unit), metres_per_unit(z_unit)
+    if xy_factor == z_factor != 1.0:
+        return [f"Converted coordinates and elevations from {z_unit} to metres (1 {z_unit} = {z_factor!r} m)."]
+    notes = []
+    if xy_factor != 1.0:
+        notes.append(f"Converted coordinates from {xy_unit} to metres (1 {xy_unit} = {xy_factor!r} m).")
+    if z_factor != 1.0:
+        notes.append(f"Converted elevations from {z_unit} to metres (1 {z_unit} = {z_factor!r} m).")
+    return notes
+
+
+def elevation_clause(z_unit: str) -> str:
+    """How a file's elevations were read, as the end of a sentence."""
+    factor = metres_per_unit(z_unit)
+    if factor == 1.0:
+        return "its elevations were read as metres"
+    return f"its elevations were converted from {z_unit} to metres (1 {z_unit} = {factor!r} m)"

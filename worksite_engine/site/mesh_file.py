@@ -25,7 +25,7 @@ import trimesh
 from worksite_engine.site.decoded_size import UNBOUNDED, DecodedSizeLimits
 from worksite_engine.site.errors import TerrainFileError
 from worksite_engine.site.file_type import file_type_of
-from worksite_engine.site.linear_units import metres_per_unit
+from worksite_engine.site.linear_units import conversion_notes, metres_per_unit
 from worksite_engine.site.terrain_checks import check_tin
 from worksite_engine.site.terrain_surface import TerrainSurface
 from worksite_engine.site.tin_geometry import drop_unused_vertices
@@ -104,11 +104,11 @@ def parse_mesh(
         )
     unit = linear_unit or "meter"
     factor = metres_per_unit(unit)
-    notes = []
     if linear_unit is None:
-        notes.append(f"{file_type.upper()} files do not state a unit; coordinates were read as metres.")
-    elif factor != 1.0:
-        notes.append(f"Converted coordinates from {unit} to metres (1 {unit} = {factor!r} m).")
+        unit_notes = [f"{file_type.upper()} files do not state a unit; coordinates were read as metres."]
+    else:
+        unit_notes = conversion_notes(unit, unit)
+    notes = list(unit_notes)
     if up_axis == "y":
         vertices = np.column_stack([vertices[:, 0], -vertices[:, 2], vertices[:, 1]])
         notes.append("Turned the mesh from y-up to z-up.")
@@ -132,6 +132,7 @@ def parse_mesh(
         vertices_m=vertices_m,
         faces=faces,
         notes=tuple(notes),
+        unit_notes=tuple(unit_notes),
     )
 
 

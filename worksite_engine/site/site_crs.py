@@ -257,8 +257,8 @@ class SiteTransform:
                 f"{crs_label(self.site.base_crs)} (outside the area either CRS covers); check the file's CRS.",
                 field="crs",
             )
-        if base_x.size:
-            self.__dict__["_base_centre_m"] = (float(np.median(base_x)), float(np.median(base_y)))
+        if x_arr.size:  # where the upload lies, for outside_area_of_use
+            self.__dict__["_source_centre"] = (float(np.median(x_arr)), float(np.median(y_arr)))
         return self.site.from_base_m(base_x, base_y)
 
     def inverse(
@@ -277,13 +277,21 @@ class SiteTransform:
 
     def area_of_use_note(self) -> str | None:
         """A warning when the last transformed points lie outside the site CRS's area of use (a wrong CRS?)."""
-        centre = self.__dict__.get("_base_centre_m")
+        outside = self.outside_area_of_use()
+        return None if outside is None else f"The upload {outside}: check that the file's CRS is the right one."
+
+    def outside_area_of_use(self) -> str | None:
+        """Where the last transformed points lie, when outside the site CRS's area of use, as the end of a sentence
+        ("lies at ... outside the area the site's EPSG:2056 (...) is defined for (...)"); None when inside."""
+        centre = self.__dict__.get("_source_centre")
         area = self.site.base_crs.area_of_use
-        if centre is None or area is None:
+        geodetic = self.source.geodetic_crs
+        if centre is None or area is None or geodetic is None:
             return None
-        to_lonlat = Transformer.from_crs(self.site.base_crs, self.site.base_crs.geodetic_crs, always_xy=True)
-        factor = self._base_m_per_unit
-        lon, lat = (float(v) for v in to_lonlat.transform(centre[0] / factor, centre[1] / factor))
+        # Located through the file's own CRS: through the site's, a point far outside its area comes back
+        # at a wrong longitude (an oblique projection's inverse, far from its centre).
+        to_lonlat = Transformer.from_crs(self.source, geodetic, always_xy=True)
+        lon, lat = (float(v) for v in to_lonlat.transform(*centre))
         west, south, east, north = area.bounds
         margin = AREA_OF_USE_MARGIN_DEG
         in_lat = south - margin <= lat <= north + margin
@@ -294,9 +302,8 @@ class SiteTransform:
         if math.isfinite(lon) and math.isfinite(lat) and in_lat and in_lon:
             return None
         return (
-            f"The upload lies at {lat:.3f} deg latitude, {lon:.3f} deg longitude, outside the area the site's "
-            f"{crs_label(self.site.base_crs)} is defined for ({west:g} to {east:g} E, {south:g} to {north:g} N): "
-            "check that the file's CRS is the right one."
+            f"lies at {lat:.3f} deg latitude, {lon:.3f} deg longitude, outside the area the site's "
+            f"{crs_label(self.site.base_crs)} is defined for ({west:g} to {east:g} E, {south:g} to {north:g} N)"
         )
 
     def operation_note(self) -> str | None:

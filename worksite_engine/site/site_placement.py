@@ -27,7 +27,7 @@ from pyproj import CRS
 from worksite_engine.site.decoded_size import UNBOUNDED, DecodedSizeLimits
 from worksite_engine.site.errors import CrsError
 from worksite_engine.site.grid_resampling import SourceGrid, place_grid
-from worksite_engine.site.linear_units import metres_per_unit
+from worksite_engine.site.linear_units import elevation_clause, metres_per_unit
 from worksite_engine.site.site_crs import (
     SITE_COORDINATES,
     UNREFERENCED_SITE,
@@ -189,7 +189,8 @@ def place_terrain(
 
     A TIN's points are transformed one by one; a grid is placed by :func:`~.grid_resampling.place_grid`
     (a resampled grid bounded by ``limits``' cells).
-    With a CRS, the CRS's axis unit governs x and y (the file's unit still governs elevations).
+    With a CRS, the CRS's axis unit governs x and y (the file's unit still governs elevations); the parser's
+    notes on its units then give way to one sentence saying both (decision #816).
     """
     notes = [*surface.notes, source.note]
     transform = source.transform
@@ -198,9 +199,11 @@ def place_terrain(
     file_m_per_unit = metres_per_unit(surface.source_linear_unit)
     crs_m_per_unit = transform.source_m_per_unit
     if crs_m_per_unit is not None and crs_m_per_unit != file_m_per_unit:
+        notes = [note for note in notes if note not in surface.unit_notes]
+        z_unit = surface.elevation_linear_unit or surface.source_linear_unit
         notes.append(
-            f"{label}'s x and y were read in its CRS's unit ({crs_m_per_unit!r} m), not in "
-            f"{surface.source_linear_unit} as its units say; its elevations stay in {surface.source_linear_unit}."
+            f"{label}'s x and y were read in its CRS's unit (1 unit = {crs_m_per_unit!r} m), not in "
+            f"{surface.source_linear_unit}; {elevation_clause(z_unit)}."
         )
     if surface.kind == "tin":
         assert surface.vertices_m is not None

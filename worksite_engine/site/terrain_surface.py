@@ -63,6 +63,11 @@ class TerrainSurface:
         from, as ``EPSG:3857 (WGS 84 / Pseudo-Mercator)``, or None when it was in site coordinates.
     notes
         What was converted, assumed or skipped, one sentence each, to show after the upload.
+    unit_notes
+        The sentences of ``notes`` that say how the file's own unit was read for x, y and elevations. Placement
+        replaces them when a CRS's axis unit governs x and y instead (decision #816).
+    elevation_linear_unit
+        Unit of the file's elevations where it differs from ``source_linear_unit`` (LandXML's elevationUnit).
     skipped_invisible_face_count
         LandXML faces marked invisible (``<F i="1">``) and left out.
     """
@@ -79,6 +84,8 @@ class TerrainSurface:
     crs: str | None = None
     notes: tuple[str, ...] = field(default_factory=tuple)
     skipped_invisible_face_count: int = 0
+    unit_notes: tuple[str, ...] = ()
+    elevation_linear_unit: str | None = None
 
     def __post_init__(self) -> None:
         is_tin = self.vertices_m is not None or self.faces is not None
