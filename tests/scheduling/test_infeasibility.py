@@ -73,6 +73,21 @@ def test_truck_haul_short() -> None:
     assert "add trucks" in found.sentence
 
 
+def test_truck_haul_short_of_a_goal_the_loaders_could_not_load_either_names_the_loaders_limit() -> None:
+    # The loaders at their fastest cycle (tiny_instance's figures): 3 t in 420 s and 5 t in 440 s, 1 h.
+    loaders_t = 3.0 * 3600.0 / 420.0 + 5.0 * 3600.0 / 440.0  # 66.6 t
+    allocation = allocate(tiny_instance(goal_t=80.0, haul_rate_t_per_h=30.0))
+    found = allocation.infeasibility
+    assert found is not None and found.kind == "truck_haul", allocation.message
+    assert "add trucks (about" in found.sentence
+    assert f"the loaders could load at most about {loaders_t:,.0f} t in the 1 h shift" in found.sentence
+    assert "a loader or a longer shift" in found.sentence
+    # Trucks alone would do for 45 t: the sentence asks for trucks only.
+    enough = allocate(tiny_instance(goal_t=45.0, haul_rate_t_per_h=30.0)).infeasibility
+    assert enough is not None and enough.kind == "truck_haul"
+    assert "loaders could load" not in enough.sentence and "add trucks (about" in enough.sentence
+
+
 def test_truck_stand_and_fill_zone_both_full() -> None:
     instance = tiny_instance(goal_t=45.0, haul_rate_t_per_h=30.0)
     fill = DumpPoint("D2", Pose(0.0, 30.0, 0.0), "fill", capacity_bank_m3=5.0)

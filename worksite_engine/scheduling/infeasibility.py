@@ -209,26 +209,52 @@ def _capacity_diagnosis(
     # The trucks must also haul the tonnes short over the shift: finite even when this goal got no
     # haul at all in the relaxation (another goal took it, or the stands have no trucks).
     needed_rate = rate + missing_t / hours
+    # More trucks help only up to what the loaders can load: past that, name the loaders' limit too (#814).
+    loaders_t = loaders_limit_t(instance, goal, hours)
+    action = f"add trucks (about {needed_rate:,.0f} t/h would do) or lower the goal"
+    if loaders_t < goal.tonnes - SHORTFALL_TOLERANCE_T:
+        action = (
+            f"the loaders could load at most about {loaders_t:,.0f} t in the {hours:g} h shift even with trucks "
+            f"enough, so add trucks (about {needed_rate:,.0f} t/h) and a loader or a longer shift, or lower the goal"
+        )
     return Infeasibility(
         "truck_haul",
         f"the trucks at {', '.join(goal.dump_ids)} haul {rate:,.0f} t/h, {rate * hours:,.0f} t over the {hours:g} h "
-        f"shift; goal {goal.goal_id} needs {goal.tonnes:,.0f} t and falls {missing_t:,.0f} t short{also}: add trucks "
-        f"(about {needed_rate:,.0f} t/h would do) or lower the goal",
+        f"shift; goal {goal.goal_id} needs {goal.tonnes:,.0f} t and falls {missing_t:,.0f} t short{also}: {action}",
         shortfall=missing_t,
         unit="t",
         shortfall_t_by_goal=by_goal,
     )
 
 
-def _best_rate_t_per_h(instance: PlanInstance, goal: ProductionGoal) -> float:
+def _vehicle_rates_t_per_h(instance: PlanInstance, goal: ProductionGoal, *, fastest: bool) -> list[float]:
+    """Each loader's best rate into the goal's dump points, high first: at its candidates' figures, or with
+    ``fastest`` at each candidate's quickest cycle along its face's advance (an upper bound)."""
     region_of = {f.face_id: f.region_id for f in instance.faces}
-    rates = [
-        c.payload_kg / 1000.0 / (c.cycle_time_s / SECONDS_PER_HOUR)
-        for v in instance.vehicles
-        for c in useful_candidates(instance, v)
-        if region_of[c.face_id] == goal.region_id and c.dump_id in goal.dump_ids
-    ]
-    return max(rates, default=0.0)
+    rates = []
+    for v in instance.vehicles:
+        own = []
+        for c in useful_candidates(instance, v):
+            if region_of[c.face_id] != goal.region_id or c.dump_id not in goal.dump_ids:
+                continue
+            table = instance.advance_tables.get(c.candidate_id)
+            time_s = min((c.cycle_time_s, *table.cycle_time_s)) if fastest and table else c.cycle_time_s
+            if time_s > 0.0:
+                own.append(c.payload_kg / 1000.0 / (time_s / SECONDS_PER_HOUR))
+        if own:
+            rates.append(max(own))
+    return sorted(rates, reverse=True)
+
+
+def _best_rate_t_per_h(instance: PlanInstance, goal: ProductionGoal) -> float:
+    return max(_vehicle_rates_t_per_h(instance, goal, fastest=False), default=0.0)
+
+
+def loaders_limit_t(instance: PlanInstance, goal: ProductionGoal, hours: float) -> float:
+    """The most the loaders could load into the goal's dump points in ``hours``, trucks never short: each
+    at its quickest cycle without a pause, one loader per face of the goal's region (an upper bound)."""
+    faces = sum(1 for f in instance.faces if f.region_id == goal.region_id)
+    return hours * sum(_vehicle_rates_t_per_h(instance, goal, fastest=True)[:faces])
 
 
 def _hours_diagnosis(instance: PlanInstance, *, time_limit_s: float) -> Infeasibility:
