@@ -28,7 +28,7 @@ from worksite_engine.scheduling.allocation import REQUIRED_GAP, allocate
 from worksite_engine.scheduling.allocation_model import ModelVariant, build_allocation_model
 from worksite_engine.scheduling.binding import describe_binding
 from worksite_engine.scheduling.instance import PlanInstance
-from worksite_engine.scheduling.sequencing import sequence
+from worksite_engine.scheduling.sequencing import lay_out
 
 PLAN_TARGET_S = 10.0
 
@@ -71,7 +71,8 @@ def main() -> None:
         gaps.append(allocation.mip_gap if allocation.mip_gap is not None else float("inf"))
         assert allocation.status in ("optimal", "gap_not_reached"), allocation.message
         # A plan stopped above 1 % by the time limit is still sequenced and timed; the gap target says it missed.
-        timelines = sequence(instance, replace(allocation, status="optimal"))
+        # Laid out, not refused: one allocation is not priced for its trucks' waits (the plan's passes are).
+        timelines = lay_out(instance, replace(allocation, status="optimal")).timelines
         done = time.perf_counter()
         plan.append(done - started)
         allocation_only.append(allocated - started)

@@ -8,6 +8,7 @@ import pytest
 
 from benchmarks.generated_site import generated_site
 from tests.scheduling.problems import tiny_instance
+from worksite_engine.scheduling.advance_pricing import allocate_along_advance
 from worksite_engine.scheduling.allocation import Allocation, allocate
 from worksite_engine.scheduling.instance import PlanInputError, PlanInstance
 from worksite_engine.scheduling.sequencing import sequence
@@ -59,8 +60,9 @@ def test_tiny_plan_timelines() -> None:
 
 
 def test_generated_site_timelines_with_moves() -> None:
-    instance = generated_site(shift_h=3.0, goal_share=0.5)
-    allocation = allocate(instance)
+    # Its stands are truck-paced: one allocation is not priced for the trucks' waits, the plan's passes are.
+    instance, allocation, _ = allocate_along_advance(generated_site(shift_h=3.0, goal_share=0.5), lambda i, a: i)
+    assert allocation.ok, allocation.message
     timelines = sequence(instance, allocation)
     check_timelines(instance, allocation, timelines)
 

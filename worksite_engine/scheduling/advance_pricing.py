@@ -13,6 +13,10 @@ volume dug before it, which its own counts decide. So it is solved in passes:
    against 2.4 % when every price only rose);
 3. until the schedule of a pass, timed at the advance, fits every block (``lay_out``'s overruns).
 
+A cycle's price in a block includes the time its loader then waits for a truck (``truck_pacing.py``):
+the allocation's haul row caps a block's tonnes at the stand's rate, but trucks that come and go
+take buckets only as they stand there, so a block at that cap overruns unless its waits are budgeted.
+
 The cost limit is applied once the prices have settled without it: the first pass's prices are not
 what the plan pays, and a limit judged on them refuses plans that fit it (the diagnosis then names
 the cost of the settled allocation).
@@ -27,10 +31,12 @@ from worksite_engine.scheduling.allocation import Allocation, allocate
 from worksite_engine.scheduling.allocation_model import SECONDS_PER_HOUR
 from worksite_engine.scheduling.instance import PlanInstance
 from worksite_engine.scheduling.sequencing import dug_before_m3, lay_out
+from worksite_engine.scheduling.shift_money import IDLE_FUEL_G_PER_S
 
-# Passes after the first: the held-out test site settles in 3-5; six leaves room, and each pass is one
-# allocation solve (well under a second on that site).
-MAX_REPRICING_PASSES = 6
+# Passes after the first: the held-out test site settles in 3-5, the generated site's truck-paced
+# stands (waits priced in, decision #812) in 7; ten leaves room, and each pass is one allocation
+# solve (about a second on those sites).
+MAX_REPRICING_PASSES = 10
 
 Reprice = Callable[[PlanInstance, Allocation], PlanInstance]
 
@@ -46,9 +52,14 @@ def block_figures(
     shift = instance.constraints
     dug = dug_before_m3(instance, allocation)
     ran: dict[tuple[str, int], list[tuple[float, float]]] = {}
-    for block, event in lay_out(instance, allocation).cycles:
+    for placed in lay_out(instance, allocation).cycles:
+        event = placed.event
         assert event.candidate_id is not None and event.fuel_g is not None
-        ran.setdefault((event.candidate_id, block), []).append((event.duration_s, event.fuel_g))
+        # A cycle holds its loader until its bucket is in a truck: the allocation budgets and pays
+        # that wait with the cycle (decision #812), at idle fuel.
+        held_s = event.duration_s + placed.truck_wait_s
+        fuel_g = event.fuel_g + placed.truck_wait_s * IDLE_FUEL_G_PER_S
+        ran.setdefault((event.candidate_id, placed.block), []).append((held_s, fuel_g))
     out: dict[tuple[str, int], tuple[float, float]] = {}
     for c in instance.candidates:
         for b in range(shift.block_count):

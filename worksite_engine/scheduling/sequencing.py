@@ -5,7 +5,9 @@ Block by block, a vehicle that stands at a new face moves there at the block's s
 start), then runs the block's cycles, grouped by candidate so that cycles to one dump point follow
 each other. Between blocks with work it waits for the next one to begin: the allocation budgets
 each block on its own, so starting early would borrow time the next block's move may need. The
-allocation's move reserve is the longest travel into the face, so the real move always fits.
+allocation's move reserve is the longest travel into the face, so the real move always fits. At a
+truck stand a cycle's bucket waits for a truck under the rules the simulation plays
+(``truck_pacing.py``), and the wait is a planned, paid wait on the timeline (decision #811).
 
 Each cycle lasts its candidate's time at the face's advance when it runs (``instance.advance_tables``),
 and burns its fuel there: the face's dug volume is counted block by block over every vehicle (one
@@ -22,6 +24,7 @@ from worksite_engine.scheduling.allocation import Allocation
 from worksite_engine.scheduling.allocation_model import SECONDS_PER_HOUR
 from worksite_engine.scheduling.instance import PlanInputError, PlanInstance
 from worksite_engine.scheduling.timeline import TimelineEvent, VehicleTimeline
+from worksite_engine.scheduling.truck_pacing import truck_pacers
 
 OVERRUN_TOLERANCE_S = 1e-6
 
@@ -49,12 +52,21 @@ def travel_s(instance: PlanInstance, from_id: str, to_id: str) -> float:
 
 
 @dataclass(frozen=True)
+class PlacedCycle:
+    """A cycle as laid out: its block, its event, and how long its loader then waited for a truck."""
+
+    block: int
+    event: TimelineEvent
+    truck_wait_s: float
+
+
+@dataclass(frozen=True)
 class Schedule:
     """The allocation laid out: timelines, the blocks that overflow, and each cycle with its block."""
 
     timelines: tuple[VehicleTimeline, ...]
     overruns: tuple[BlockOverrun, ...]
-    cycles: tuple[tuple[int, TimelineEvent], ...]  # (block, cycle event), every vehicle's
+    cycles: tuple[PlacedCycle, ...]  # every vehicle's, in the order their buckets were ready
 
 
 def sequence(instance: PlanInstance, allocation: Allocation) -> tuple[VehicleTimeline, ...]:
@@ -83,31 +95,41 @@ def dug_before_m3(instance: PlanInstance, allocation: Allocation) -> dict[tuple[
 
 
 def lay_out(instance: PlanInstance, allocation: Allocation) -> Schedule:
-    """The timelines at the faces' advance, and the blocks they overflow (none: the allocation is a schedule)."""
+    """The timelines at the faces' advance, and the blocks they overflow (none: the allocation is a schedule).
+
+    Block by block, the vehicles' cycles are laid out together in the order their buckets are
+    ready, so that a truck stand's trucks (``truck_pacing.py``) take them in time order: a loader
+    whose bucket finds no truck waits at the dump point until one stands there.
+    """
     if not allocation.ok:
         raise ValueError(f"the allocation is {allocation.status}, not a plan: {allocation.message}")
     shift = instance.constraints
     by_id = {c.candidate_id: c for c in instance.candidates}
     dug = dug_before_m3(instance, allocation)  # advanced in place as the cycles are laid out
-    timelines = []
+    pacers = truck_pacers(instance)
+    order = [v.vehicle_id for v in instance.vehicles]
+    events: dict[str, list[TimelineEvent]] = {v: [] for v in order}
+    position = {v: v for v in order}
     overruns: list[BlockOverrun] = []
-    cycles: list[tuple[int, TimelineEvent]] = []
-    for vehicle in instance.vehicles:
-        v = vehicle.vehicle_id
-        events: list[TimelineEvent] = []
-        position = v
-        work_blocks = sorted(
-            {b for (vid, _, b) in allocation.cycle_counts if vid == v}
-            | {b for (vid, b) in allocation.stands if vid == v}
-        )
-        for b in work_blocks:
-            block_start_s = b * shift.block_length_h * SECONDS_PER_HOUR
-            block_end_s = block_start_s + shift.block_hours(b) * SECONDS_PER_HOUR
-            now = block_start_s
-            if events and events[-1].end_s < block_start_s:
-                events.append(TimelineEvent("wait", events[-1].end_s, block_start_s))
-            elif events:  # the last block overran (reported below): this one starts when it ends
-                now = events[-1].end_s
+    cycles: list[PlacedCycle] = []
+    blocks = sorted({b for (_, _, b) in allocation.cycle_counts} | {b for (_, b) in allocation.stands})
+    for b in blocks:
+        block_start_s = b * shift.block_length_h * SECONDS_PER_HOUR
+        block_end_s = block_start_s + shift.block_hours(b) * SECONDS_PER_HOUR
+        now: dict[str, float] = {}
+        pending: dict[str, list[str]] = {}
+        for v in order:
+            if (
+                not any(vid == v and bb == b for (vid, _, bb) in allocation.cycle_counts)
+                and (v, b) not in allocation.stands
+            ):
+                continue
+            mine = events[v]
+            now[v] = block_start_s
+            if mine and mine[-1].end_s < block_start_s:
+                mine.append(TimelineEvent("wait", mine[-1].end_s, block_start_s))
+            elif mine:  # the last block overran (reported below): this one starts when it ends
+                now[v] = mine[-1].end_s
             face = allocation.stands.get((v, b))
             block_cycles = sorted(
                 (cid, k) for (vid, cid, bb), k in allocation.cycle_counts.items() if vid == v and bb == b
@@ -115,24 +137,45 @@ def lay_out(instance: PlanInstance, allocation: Allocation) -> Schedule:
             faces = {by_id[cid].face_id for cid, _ in block_cycles}
             if face is None or faces - {face}:
                 raise SequencingError(f"{v} runs cycles at {sorted(faces)} in block {b} but stands at {face}")
-            if face != position:
-                duration = travel_s(instance, position, face)
-                events.append(TimelineEvent("move", now, now + duration, from_id=position, to_id=face))
-                now += duration
-                position = face
-            for cid, count in block_cycles:
-                candidate = by_id[cid]
-                for _ in range(count):
-                    removed = dug[face, b]
-                    time_s, fuel_g = instance.figures_at(candidate, removed)
-                    event = TimelineEvent(
-                        "cycle", now, now + time_s, candidate_id=cid, fuel_g=fuel_g, removed_bank_m3=removed
-                    )
-                    events.append(event)
-                    cycles.append((b, event))
-                    now += time_s
-                    dug[face, b] = removed + candidate.bank_m3_per_cycle
-            if now > block_end_s + OVERRUN_TOLERANCE_S:
-                overruns.append(BlockOverrun(v, b, now - block_end_s))
-        timelines.append(VehicleTimeline(v, tuple(events)))
-    return Schedule(tuple(timelines), tuple(overruns), tuple(cycles))
+            if face != position[v]:
+                duration = travel_s(instance, position[v], face)
+                mine.append(TimelineEvent("move", now[v], now[v] + duration, from_id=position[v], to_id=face))
+                now[v] += duration
+                position[v] = face
+            pending[v] = [cid for cid, count in block_cycles for _ in range(count)]
+        while any(pending.values()):
+            # The bucket ready first goes first: each face has one loader a block, so its advance is its own.
+            ready = {
+                v: now[v] + instance.figures_at(by_id[cids[0]], dug[position[v], b])[0]
+                for v, cids in pending.items()
+                if cids
+            }
+            v = min(ready, key=lambda vid: (ready[vid], order.index(vid)))
+            candidate = by_id[pending[v].pop(0)]
+            face = position[v]
+            removed = dug[face, b]
+            time_s, fuel_g = instance.figures_at(candidate, removed)
+            event = TimelineEvent(
+                "cycle",
+                now[v],
+                now[v] + time_s,
+                candidate_id=candidate.candidate_id,
+                fuel_g=fuel_g,
+                removed_bank_m3=removed,
+            )
+            events[v].append(event)
+            now[v] = event.end_s
+            dug[face, b] = removed + candidate.bank_m3_per_cycle
+            pacer = pacers.get(candidate.dump_id)
+            into_truck_s = pacer.dump_s(event.end_s, candidate.payload_kg) if pacer is not None else None
+            waited_s = 0.0
+            if into_truck_s is not None and into_truck_s > event.end_s + OVERRUN_TOLERANCE_S:
+                events[v].append(TimelineEvent("wait", event.end_s, into_truck_s))
+                waited_s = into_truck_s - event.end_s
+                now[v] = into_truck_s
+            cycles.append(PlacedCycle(b, event, waited_s))
+        for v, end_s in now.items():
+            if end_s > block_end_s + OVERRUN_TOLERANCE_S:
+                overruns.append(BlockOverrun(v, b, end_s - block_end_s))
+    timelines = tuple(VehicleTimeline(v, tuple(events[v])) for v in order)
+    return Schedule(timelines, tuple(overruns), tuple(cycles))

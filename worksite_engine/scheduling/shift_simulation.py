@@ -44,6 +44,7 @@ from worksite_engine.scheduling.shift_outcome import (
     vehicle_outcome,
 )
 from worksite_engine.scheduling.timeline import VehicleTimeline
+from worksite_engine.scheduling.truck_pacing import is_paced, stand_payload_kg
 from worksite_engine.scheduling.trucks import TruckStand
 from worksite_engine.scheduling.variation import CYCLE_TIME_CV, TRAVEL_TIME_CV, TRUCK_TRIP_CV, sample_time_s
 
@@ -96,11 +97,11 @@ class _Site:
         self.stands: dict[str, TruckStand] = {}
         for dump, stream in zip(instance.dumps, streams[len(instance.vehicles) :], strict=True):
             # A truck stand without a truck count or haul rate is served without waiting (trucks not modelled).
-            if dump.kind == "truck" and dump.truck_count is not None and dump.haul_rate_t_per_h is not None:
+            if is_paced(dump):
                 self.stands[dump.dump_id] = TruckStand(
                     self.env,
                     dump,
-                    dump.truck_payload_kg or options.truck_payload_kg,
+                    stand_payload_kg(dump, options.truck_payload_kg),
                     options.truck_trip_cv,
                     np.random.default_rng(stream),
                 )

@@ -1,8 +1,6 @@
-"""Trucks at a stand: they queue to be loaded, leave when full, and come back after a round trip (decision #107).
-
-A stand's ``truck_count`` trucks share ``haul_rate_t_per_h``: the tonnes per hour they carry away
-when the loaders keep them full without waiting. So one truck is away (haul, tip, return) for
-``truck_count * payload / haul_rate``; loading time comes on top, which the loaders set.
+"""Trucks at a stand in SimPy: they queue to be loaded, leave when full, and come back after a round trip
+(decision #107). The rules (round, first arrivals, when a truck is full) are ``truck_pacing.py``'s,
+which the plan's sequencing plays too; here trip times vary.
 """
 
 from __future__ import annotations
@@ -15,11 +13,15 @@ import numpy as np
 import simpy
 
 from worksite_engine.scheduling.instance import DumpPoint, PlanInputError
-from worksite_engine.scheduling.shift_outcome import KG_PER_TONNE, SECONDS_PER_HOUR, TruckVisit
+from worksite_engine.scheduling.shift_outcome import KG_PER_TONNE, TruckVisit
+from worksite_engine.scheduling.truck_pacing import (
+    away_after_load_s,
+    first_arrival_s,
+    leaves_full,
+    round_s,
+    trucks_running,
+)
 from worksite_engine.scheduling.variation import sample_time_s
-
-# The shortest time a truck can be away: haul, tip and return take at least a minute on any site (judgement).
-MIN_AWAY_S = 60.0
 
 
 @dataclass
@@ -40,14 +42,15 @@ class TruckStand:
     ) -> None:
         assert dump.truck_count is not None and dump.haul_rate_t_per_h is not None
         self.env = env
+        self.dump = dump
         self.dump_id = dump.dump_id
         self.truck_count = dump.truck_count
         if dump.truck_count < 0:
             raise PlanInputError(f"truck stand {dump.dump_id} has {dump.truck_count} trucks: give zero or more")
         self.payload_kg = payload_kg
         self.haul_rate_t_per_h = dump.haul_rate_t_per_h
-        count = dump.truck_count if dump.haul_rate_t_per_h > 0.0 else 0  # no haul rate: nothing leaves
-        self.away_s = count * payload_kg / KG_PER_TONNE / dump.haul_rate_t_per_h * SECONDS_PER_HOUR if count else 0.0
+        count = trucks_running(dump)
+        self.away_s = round_s(dump, payload_kg) if count else 0.0
         self.trip_cv = trip_cv
         self.rng = rng
         self.waiting: simpy.Store = simpy.Store(env)
@@ -56,7 +59,7 @@ class TruckStand:
         self.trucks = [Truck(k) for k in range(count)]
         for truck in self.trucks:
             # Spread over one round trip, as a haul already running at the shift's start would be.
-            env.process(self._run(truck, truck.index * self.away_s / count))
+            env.process(self._run(truck, first_arrival_s(dump, payload_kg, truck.index)))
 
     def _run(self, truck: Truck, first_arrival_s: float) -> Generator[simpy.Event, Any, None]:
         yield self.env.timeout(first_arrival_s)
@@ -76,9 +79,7 @@ class TruckStand:
         waiting, loading included, so a truck's whole round (loading plus away) is count x load / rate.
         """
         assert truck.first_load_s is not None and truck.visits
-        loading_s = float(self.env.now) - truck.first_load_s
-        round_s = self.truck_count * truck.load_kg / KG_PER_TONNE / self.haul_rate_t_per_h * SECONDS_PER_HOUR
-        return max(round_s - loading_s, MIN_AWAY_S)
+        return away_after_load_s(self.dump, truck.load_kg, float(self.env.now) - truck.first_load_s)
 
     def truck_for_bucket(self, patience_s: float) -> Generator[simpy.Event, Any, Truck | None]:
         """The truck a loader dumps into: a part-loaded one, else the first waiting; None after ``patience_s``."""
@@ -99,7 +100,7 @@ class TruckStand:
         if truck.first_load_s is None:
             truck.first_load_s = float(self.env.now)
         truck.load_kg += bucket_kg
-        if self.payload_kg - truck.load_kg < bucket_kg - 1e-6:
+        if leaves_full(self.payload_kg, truck.load_kg, bucket_kg):
             truck.visits.append(self._visit(truck, float(self.env.now)))
             assert truck.departed is not None
             truck.departed.succeed()
