@@ -73,8 +73,8 @@ class DumpPoint:
     kind: str  # "truck" or "fill"
     # Fill zone: bank cubic metres it can take. Truck stand: None.
     capacity_bank_m3: float | None = None
-    # Truck stand: trucks serving it, and what they haul away per hour when loading took no time (their
-    # count x payload over the time a truck is away: haul, tip, return). Fill zone: None.
+    # Truck stand: trucks serving it, and what they haul away per hour, loading included (decision 122:
+    # a truck's whole round, loading plus haul, tip and return, is count x payload / rate). Fill zone: None.
     truck_count: int | None = None
     haul_rate_t_per_h: float | None = None
     truck_payload_kg: float | None = None  # None: TRUCK_PAYLOAD_KG
