@@ -26,7 +26,7 @@ def test_unreachable_pose_fails_with_the_reason_and_no_trajectory(service: Servi
     document = reference_scenario(solver={"max_iterations": 10})
     job = service.wait_for_job(_submit(service, document))
     assert job["status"] == "failed"
-    assert "no plan" in job["message"] and "iteration limit" in job["message"]
+    assert "no plan" in job["message"] and "iteration budget" in job["message"]
     result = service.get(job["result_url"]).json()
     assert result["status"] == "failed" and result["trajectory_url"] is None and result["fuel_g"] is None
     assert service.get(f"{job['url']}/result/trajectory").status_code == 404
