@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from fastapi.testclient import TestClient
 
 from backend.app import create_app
@@ -73,8 +75,13 @@ def test_rasters_give_the_terrain_elevation_and_soil_classes(service: Service) -
     assert len(grids["elevation_m"]) == grids["row_count"]
     assert {len(row) for row in grids["elevation_m"]} == {grids["column_count"]}
     low, high = grids["elevation_range_m"]
-    # Sampled cell centres lie within the surveyed range, and span most of it.
-    assert summary["elevation_min_m"] - 1e-6 <= low < high <= summary["elevation_max_m"] + 1e-6
+    # Sampled points lie within the surveyed range, and span most of it. At the survey's edge the
+    # surface carries a cell's slope out to its edge (decision 721: planes exact up to the edge), so a
+    # point may pass the outermost centres by at most half a cell's step along each axis.
+    survey = np.loadtxt(TERRAIN_DIR / "landlab_west_bijou_gully.asc", skiprows=6)
+    survey[survey == 0.0] = np.nan  # the file's NODATA_value
+    half_steps_m = sum(float(np.nanmax(np.abs(np.diff(survey, axis=axis)))) / 2.0 for axis in (0, 1))
+    assert summary["elevation_min_m"] - half_steps_m <= low < high <= summary["elevation_max_m"] + half_steps_m
     assert high - low > 0.8 * (summary["elevation_max_m"] - summary["elevation_min_m"])
     assert grids["soil_classes"] == [] and {v for row in grids["soil_class_index"] for v in row} == {-1}
     other = service.post("/api/v1/sites", json={"name": "other"}).json()["id"]
