@@ -26,7 +26,14 @@ test("the demo plan: KPIs and map on the site page, then Gantt, costs and produc
   await expect(page.getByRole("group", { name: "Planned production" })).toContainText("t/h");
   await expect(page.getByRole("group", { name: "Cost" })).toContainText("€");
   await expect(page.getByText("Drawing the map…")).toHaveCount(0);
-  await expect(page.getByRole("checkbox", { name: "large-30t-1" })).toBeVisible();
+  // One path toggle per vehicle the plan's paths name (the plan chooses which of the fleet work).
+  const { url: base, admin: key } = service();
+  const paths = (await (await fetch(`${base}/api/v1/plans/1/paths`, { headers: { Authorization: `Bearer ${key}` } })).json()) as {
+    features: { properties: { vehicle_id: string } }[];
+  };
+  const pathVehicles = [...new Set(paths.features.map((path) => path.properties.vehicle_id))];
+  expect(pathVehicles.length).toBeGreaterThan(0);
+  for (const vehicle of pathVehicles) await expect(page.getByRole("checkbox", { name: vehicle, exact: true })).toBeVisible();
   await expect.poll(() => mapColourCount(page)).toBeGreaterThan(5);
   // Hiding a vehicle's paths redraws the map without them.
   const before = await mapColourCount(page);
