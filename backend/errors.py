@@ -120,7 +120,7 @@ def install_error_handlers(app: FastAPI) -> None:
 
     @app.exception_handler(WorksiteInputError)
     async def _input_error(_request: Request, exc: WorksiteInputError) -> JSONResponse:
-        return JSONResponse(_body(str(exc), getattr(exc, "field", None), getattr(exc, "line", None)), status_code=422)
+        return JSONResponse(_body(str(exc), exc.field, getattr(exc, "line", None)), status_code=422)
 
     @app.exception_handler(Exception)
     async def _unexpected(_request: Request, exc: Exception) -> JSONResponse:

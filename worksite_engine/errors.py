@@ -14,7 +14,15 @@ class WorksiteError(Exception):
 
 
 class WorksiteInputError(WorksiteError):
-    """The input (a scenario, a machine-model file, an upload) is not usable."""
+    """The input (a scenario, a machine-model file, an upload) is not usable.
+
+    ``field`` is the request field a site manager changes to fix it (``machine``, ``faces.0``), when there
+    is one; the service returns it beside the sentence, and a form shows the sentence there.
+    """
+
+    def __init__(self, message: str, field: str | None = None) -> None:
+        super().__init__(message)
+        self.field = field
 
 
 class MachineModelError(WorksiteInputError):
@@ -22,14 +30,7 @@ class MachineModelError(WorksiteInputError):
 
 
 class UnknownMachineError(WorksiteInputError):
-    """A scenario names a machine model that has no parameter file.
-
-    ``field`` is the request field that names it (``machine``, ``fleet.0.machine_model``), when known.
-    """
-
-    def __init__(self, message: str, field: str | None = None) -> None:
-        super().__init__(message)
-        self.field = field
+    """A scenario names a machine model that has no parameter file (``field``: ``fleet.0.machine_model``...)."""
 
 
 class ScenarioError(WorksiteInputError):

@@ -33,13 +33,8 @@ TRUCK_PAYLOAD_KG = 28_000.0
 class PlanInputError(WorksiteInputError):
     """A plan's input cannot be planned as given (unknown machine, empty fleet, negative rates...).
 
-    ``field`` is the request field a site manager changes to fix it (``faces.0``, ``faces``), when there is one;
-    the service returns it beside the sentence, and the plan form shows the sentence there.
+    ``field`` (of :class:`WorksiteInputError`) is ``faces.0``, ``faces`` and the like.
     """
-
-    def __init__(self, message: str, field: str | None = None) -> None:
-        super().__init__(message)
-        self.field = field
 
 
 @dataclass(frozen=True)

@@ -20,10 +20,9 @@ class SiteFileError(WorksiteInputError):
     def __init__(
         self, message: str, *, line: int | None = None, column: int | None = None, field: str | None = None
     ) -> None:
-        super().__init__(message)
+        super().__init__(message, field)
         self.line = line
         self.column = column
-        self.field = field
 
 
 # The error a shared reader raises: the caller's own subclass, so a height grid and a material grid refuse alike.

@@ -22,10 +22,6 @@ EDGE_SLACK_M = 1e-3
 class OffTerrainError(WorksiteInputError):
     """A pose lies outside the site's terrain; ``field`` names the request field that holds it."""
 
-    def __init__(self, message: str, field: str) -> None:
-        super().__init__(message)
-        self.field = field
-
 
 @dataclass(frozen=True)
 class NamedPose:
