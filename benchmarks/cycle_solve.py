@@ -41,6 +41,7 @@ from api_schemas.scenario import load_scenario_file
 from benchmarks.site_geometries import random_cycle
 from worksite_engine.optimal_control import loading_cycle
 from worksite_engine.optimal_control.cycle_ladder import solve_cycle
+from worksite_engine.vehicle.loading_cycle_model import pile_parameter_values
 
 SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "cycle_reference.json"
 COLD_TARGET_S, WARM_TARGET_S = 1.0, 0.2
@@ -56,7 +57,7 @@ scenario = load_scenario_file(pathlib.Path(sys.argv[1]))
 wall, cpu = time.perf_counter(), time.process_time()
 solution = solve_cycle(scenario)
 wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
-problem, _ = loading_cycle._cycle_problem(loading_cycle._problem_key(scenario))
+problem = loading_cycle.build_cycle_problem(scenario)
 print(json.dumps({"wall": wall, "cpu": cpu, "verified": solution.verified, "iterations": solution.raw.iterations,
                   "construction": solution.construction_time_s, "compiled": problem.compiled,
                   "cycle_s": solution.cycle_time_s, "message": solution.message}))
@@ -64,13 +65,15 @@ print(json.dumps({"wall": wall, "cpu": cpu, "verified": solution.verified, "iter
 
 
 def baseline_s(scenario: CycleScenario) -> float:
-    problem, model = loading_cycle._cycle_problem(loading_cycle._problem_key(scenario))
+    built, _ = loading_cycle.cycle_problem(scenario)
+    model = built.model
     x = np.zeros(model.state_count)
     x[0], x[1] = 150.0, 20.0
     machine = model.machine
     values = {"payload_kg": 0.0, "gear_direction": 1.0, "lift_pumping": 0.0, "digging": 1.0, "vehicle_moving": 1.0}
     values["linkage_coupled"] = 1.0  # as the cycle's digging stages (decision #76)
     values["gear_ratio"] = machine.driveline.turbine_to_final_drive_ratio
+    values.update(pile_parameter_values(loading_cycle.pile_setting(scenario, machine)))
     u, p = np.zeros(model.control_count), np.array([values[name] for name in model.parameter_names])
     u[0] = 50.0
     started = time.perf_counter()

@@ -27,7 +27,7 @@ from api_schemas.solution import (
     TransportSolution,
 )
 from worksite_engine.errors import ScenarioError, SolverTimeoutError, WorksiteInputError
-from worksite_engine.optimal_control.cycle_ladder import solve_cycle
+from worksite_engine.optimal_control.cycle_ladder import nearest_neighbour, solve_cycle
 from worksite_engine.optimal_control.gears import gear_number, stage_gear_ratio
 from worksite_engine.optimal_control.loading_cycle import (
     DiggingResult,
@@ -309,14 +309,19 @@ def summarize_material_upload(
 
 
 def solve(
-    scenario: Scenario, warm_start: CycleSolution | None = None, progress: ProgressListener | None = None
+    scenario: Scenario,
+    warm_start: CycleSolution | None = None,
+    progress: ProgressListener | None = None,
+    neighbour: tuple[CycleScenario, CycleSolution] | None = None,
 ) -> CycleSolution:
-    """Solve a scenario, optionally warm-started from a previous solution of a similar scenario.
+    """Solve a scenario, optionally warm-started from a previous solution of a similar scenario, or (a
+    cycle) seeded from a solved ``neighbour`` (another face or dump of the site: the ladder's primal start
+    and its continuation; see :mod:`worksite_engine.optimal_control.cycle_ladder`).
 
     ``progress`` hears real milestones: building, each IPOPT iteration (as a share of the iteration
     limit, which is an upper bound, so the fraction never runs backwards) and verification.
     """
-    solver = _solver_for(scenario)
+    solver = _solver_for(scenario, neighbour)
     if progress is None:
         return solver(scenario, warm_start, None)
     limit = scenario.solver.max_iterations
@@ -401,9 +406,11 @@ def dig(machine_id: str, material_id: str, resistance: str) -> DiggingResult:
     return solve_digging(machine_id, material_id, resistance)
 
 
-def _solver_for(scenario: Scenario) -> Callable[..., CycleSolution]:
+def _solver_for(
+    scenario: Scenario, neighbour: tuple[CycleScenario, CycleSolution] | None = None
+) -> Callable[..., CycleSolution]:
     if isinstance(scenario, CycleScenario):
-        return lambda s, warm, listener: solve_cycle(s, warm_start=warm, on_iteration=listener)
+        return lambda s, warm, listener: solve_cycle(s, warm_start=warm, on_iteration=listener, neighbour=neighbour)
     return lambda s, warm, listener: solve_transport(s, warm_start=warm, on_iteration=listener)
 
 
@@ -419,7 +426,9 @@ def _stopping_listener(should_stop: StopCheck) -> ProgressListener:
 def solve_cost_group(
     group: list[tuple[str, dict[str, Any]]], should_stop: StopCheck | None = None
 ) -> list[dict[str, Any]]:
-    """Solve candidate cycles of one NLP structure in order, each warm-started from the last verified one.
+    """Solve candidate cycles of one NLP structure in order, each seeded from the nearest one solved before it
+    (:func:`~worksite_engine.optimal_control.cycle_ladder.nearest_neighbour`: the same face with another
+    dump, the same dump with another face), so the order alone, never which process runs it, decides.
 
     Runs in a worker process for :func:`worksite_engine.scheduling.cycle_costs.solve_cycle_costs`; a
     candidate the optimizer refuses or fails is reported with its reason, and priced by nothing; one the
@@ -427,7 +436,7 @@ def solve_cost_group(
     ``should_stop`` is asked before each solve and at each IPOPT iteration: once it says stop, the
     solves finished so far are returned, and the one it cut short is not (its figures mean nothing).
     """
-    warm: CycleSolution | None = None
+    solved: list[tuple[CycleScenario, CycleSolution]] = []
     out: list[dict[str, Any]] = []
     listener = None if should_stop is None else _stopping_listener(should_stop)
     for key, document in group:
@@ -435,7 +444,7 @@ def solve_cost_group(
             break
         scenario = CycleScenario.model_validate(document)
         try:
-            solution = solve(scenario, warm_start=warm, progress=listener)
+            solution = solve(scenario, progress=listener, neighbour=nearest_neighbour(scenario, solved))
         except WorksiteInputError as exc:
             out.append(CycleCost(key, "failed", str(exc), None, None, 0.0, None).as_dict())
             continue
@@ -443,7 +452,8 @@ def solve_cost_group(
             break
         wire = to_schema(scenario, solution)
         ok = wire.status == "optimal"
-        warm = solution if ok else warm
+        if ok:
+            solved.append((scenario, solution))
         cost = CycleCost(
             key=key,
             status=wire.status,

@@ -86,11 +86,11 @@ def test_an_unreachable_dump_is_refused_before_the_nlp_naming_the_pose() -> None
             "bounds": reference.bounds.model_copy(update={"transport_stage_duration_s": (0.5, 20.0)}),
         }
     )
-    built = loading_cycle._cycle_problem.cache_info().currsize
+    built = loading_cycle.build_count
     with pytest.raises(ScenarioError, match=r"\(400\.0, -4\.0\) m heading 1\.571 rad") as refused:
         solve_cycle(far)
     assert "cannot be reached" in str(refused.value)
-    assert loading_cycle._cycle_problem.cache_info().currsize == built  # no NLP was built for it
+    assert loading_cycle.build_count == built  # no NLP was built for it
 
 
 def test_the_home_neighbour_stands_on_the_targets_side_of_the_pile() -> None:

@@ -239,3 +239,24 @@ def test_bad_specs_are_refused(spec: dict, fragment: str) -> None:
         pile_profile_from_spec(spec)
     assert fragment in str(info.value)
     assert isinstance(info.value, WorksiteInputError)
+
+
+@pytest.mark.parametrize("profile", PROFILES, ids=lambda p: p.structure_key())
+def test_the_parametric_form_is_the_profile_at_its_own_values(profile: PileProfile) -> None:
+    # One formula over a parameter vector: with symbols for the values, substituted afterwards, it gives the
+    # numeric profile (np.interp for the polyline) everywhere, the toe and beyond the last point included.
+    values = ca.SX.sym("v", len(profile.parameter_values()))
+    x = ca.SX.sym("x")
+    f = ca.Function("h", [x, values], [profile.parametric_height_ca(x, ca.vertsplit(values))])
+    symbolic = np.array([float(f(v, profile.parameter_values())) for v in XS])
+    assert np.allclose(symbolic, profile.height_m(XS), rtol=0.0, atol=1e-12)
+    assert len(profile.parameter_names()) == len(profile.parameter_values())
+
+
+def test_polylines_of_one_point_count_share_a_structure_and_differ_in_values() -> None:
+    a = PolylinePile((0.0, 1.0, 2.0), (0.0, 1.0, 2.0))  # one straight slope: no kink to skip
+    b = PolylinePile((0.0, 0.5, 3.0), (0.0, 2.0, 1.5))
+    assert a.structure_key() == b.structure_key() == "polyline/3"
+    assert a.parameter_values() != b.parameter_values()
+    assert PolylinePile((0.0, 1.0), (0.0, 1.0)).structure_key() != a.structure_key()
+    assert StraightPile(math.radians(30.0)).structure_key() != StraightPile(math.radians(30.0), 2.0).structure_key()

@@ -12,7 +12,7 @@ from worksite_engine import api
 from worksite_engine.optimal_control.loading_cycle import pile_setting
 from worksite_engine.units import STANDARD_GRAVITY_M_S2
 from worksite_engine.vehicle.bucket_pose import cylinders_for_tip, level_tilt_cylinder_m, tip_ahead_m
-from worksite_engine.vehicle.loading_cycle_model import loading_cycle_model
+from worksite_engine.vehicle.loading_cycle_model import loading_cycle_model, pile_parameter_values
 from worksite_engine.vehicle.params import load_machine
 
 SCENARIO = Path(__file__).resolve().parents[2] / "scenarios" / "cycle_reference.json"
@@ -34,6 +34,7 @@ def _evaluate(state: dict[str, float], coupled: float, vehicle_moving: float = 0
         digging=1.0,
         vehicle_moving=vehicle_moving,
         linkage_coupled=coupled,
+        **pile_parameter_values(SETTING),
     )
     p = np.array([parameters[name] for name in MODEL.parameter_names])
     x_dot = np.asarray(MODEL.dynamics(x, u, p)).ravel()

@@ -4,8 +4,10 @@ A site's cost table needs a verified optimal cycle for every dig face and dump p
 geometry must not leave a hole. The ladder, in the pile's frame (:mod:`.pile_frame`), tries in turn:
 
 1. the direct starts of :func:`.loading_cycle.solve_cycle_in_frame`: the caller's warm start, if
-   any; the geometric guess; a monotone restart from its last iterate; the separately solved
-   phases (the report's sec. 2.2.3 method);
+   any; the solved neighbour's trajectory as a primal start, if one is given (the nearest candidate
+   of a site solved before: the same face with another dump, or the same dump with another face);
+   the geometric guess; a monotone restart from its last iterate; the separately solved phases (the
+   report's sec. 2.2.3 method);
 2. continuation from a solved neighbour: the given ``neighbour``, else the same cycle with the
    truck where the report's scene puts it (14 m back from the toe and 4 m aside, on the target's
    side). The dump pose and the payload are then moved towards the target in steps, each warm-started
@@ -27,13 +29,21 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
+
+import numpy as np
 
 from api_schemas.cycle_scenario import CycleScenario
 from worksite_engine.optimal_control.gears import CumulativeIterations
-from worksite_engine.optimal_control.loading_cycle import check_cycle_scenario, solve_cycle_in_frame
+from worksite_engine.optimal_control.loading_cycle import (
+    check_cycle_scenario,
+    pile_heights_m,
+    problem_structure_key,
+    solve_cycle_in_frame,
+)
 from worksite_engine.optimal_control.pile_frame import PileFrame
 from worksite_engine.optimal_control.problem import WARM_MAX_ITERATIONS, IterationListener
-from worksite_engine.optimal_control.solution import CycleSolution
+from worksite_engine.optimal_control.solution import CycleSolution, SolveRung
 
 # The report's scene (sec. 4.2.2) in the pile's frame: the truck 14 m back and 4 m to the side of the
 # toe, facing across the loader's way out. Mirrored to the target's side of the pile's axis.
@@ -52,6 +62,45 @@ LADDER_BUDGETS = {
     "continuation_steps": CONTINUATION_STEPS,
     "max_continuation_solves": MAX_CONTINUATION_SOLVES,
 }
+
+
+# Neighbour distance (nearest_neighbour): metres of dump offset per radian of dump heading, per metre of
+# mean pile-height difference and per unit of relative payload difference. Judgement: a radian of turn at
+# the dump changes the V about as much as moving the truck 3 m; the pile's shape and the payload change the
+# dig, which the solves found harder to carry across than the transport.
+HEADING_WEIGHT_M_PER_RAD = 3.0
+SHAPE_WEIGHT = 10.0
+PAYLOAD_WEIGHT_M = 10.0
+# The pile's heights are compared over this depth into the face (about a bucket's reach and a half).
+SHAPE_DEPTH_M = 4.0
+
+
+def neighbour_distance(a: CycleScenario, b: CycleScenario) -> float:
+    """How far apart two cycles are for a solve (in each one's pile frame): the dump's offset, its heading,
+    the pile's shape and the payload; infinite when they do not share one built problem."""
+    if problem_structure_key(a) != problem_structure_key(b):
+        return math.inf
+    pa, pb = PileFrame.of(a).scenario_in_frame(a), PileFrame.of(b).scenario_in_frame(b)
+    offset_m = math.hypot(pa.dump.x_m - pb.dump.x_m, pa.dump.y_m - pb.dump.y_m)
+    turn_rad = abs(_wrapped_rad(pa.dump.heading_rad - pb.dump.heading_rad))
+    depths = np.linspace(0.0, SHAPE_DEPTH_M, 41)
+    shape_m = float(np.mean(np.abs(pile_heights_m(a, depths) - pile_heights_m(b, depths))))
+    payload = abs(a.payload_kg - b.payload_kg) / max(a.payload_kg, b.payload_kg)
+    return offset_m + HEADING_WEIGHT_M_PER_RAD * turn_rad + SHAPE_WEIGHT * shape_m + PAYLOAD_WEIGHT_M * payload
+
+
+def nearest_neighbour(
+    target: CycleScenario, solved: Sequence[tuple[CycleScenario, CycleSolution]]
+) -> tuple[CycleScenario, CycleSolution] | None:
+    """The verified solve nearest ``target`` (neighbour_distance; the earliest of equals), if any shares its problem."""
+    best: tuple[float, tuple[CycleScenario, CycleSolution]] | None = None
+    for candidate in solved:
+        if not candidate[1].verified:
+            continue
+        distance = neighbour_distance(target, candidate[0])
+        if math.isfinite(distance) and (best is None or distance < best[0]):
+            best = (distance, candidate)
+    return None if best is None else best[1]
 
 
 def _wrapped_rad(angle_rad: float) -> float:
@@ -160,7 +209,8 @@ def _climb(
     neighbour: tuple[CycleScenario, CycleSolution] | None,
 ) -> CycleSolution:
     """One climb of the ladder for ``target`` (in the pile's frame)."""
-    direct = solve_cycle_in_frame(target, warm_start=warm_start, on_iteration=listener)
+    seed = neighbour[1] if neighbour is not None and neighbour[1].verified else None
+    direct = solve_cycle_in_frame(target, warm_start=warm_start, on_iteration=listener, seed=seed)
     if direct.verified or direct.stopped:
         return direct
     reasons = [f"direct starts: {direct.message}"]
@@ -182,6 +232,7 @@ def _climb(
         return final
     if final is not None:
         final.message = f"{final.message} by {how} (the direct starts failed: {direct.message})"
+        final.rung = SolveRung.CONTINUATION
         return final
     reasons.append(how)
     direct.message = "; ".join(reasons)

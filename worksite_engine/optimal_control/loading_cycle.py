@@ -27,7 +27,7 @@ import json
 import math
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cache
 
 import casadi as ca
@@ -51,7 +51,7 @@ from worksite_engine.optimal_control.reachability import (
     check_reachable,
     min_turning_radius_m,
 )
-from worksite_engine.optimal_control.solution import STOPPED_STATUSES, CycleSolution
+from worksite_engine.optimal_control.solution import STOPPED_STATUSES, CycleSolution, SolveRung
 from worksite_engine.optimal_control.stage import Interval, Stage
 from worksite_engine.optimal_control.transport import initial_guess as transport_guess
 from worksite_engine.optimal_control.transport import (
@@ -67,7 +67,12 @@ from worksite_engine.soil.pile_profiles import PileProfile, pile_profile_from_sp
 from worksite_engine.soil.resistance import PileResistance, pile_resistance
 from worksite_engine.vehicle.bucket_pose import rack_back_limit, tip_reach_polynomial
 from worksite_engine.vehicle.control_models import ControlModel, min_lift_accel_m_s2
-from worksite_engine.vehicle.loading_cycle_model import PileSetting, loading_cycle_model
+from worksite_engine.vehicle.loading_cycle_model import (
+    CYCLE_PARAMETER_NAMES,
+    PileSetting,
+    loading_cycle_model,
+    pile_parameter_values,
+)
 from worksite_engine.vehicle.params import MachineParams, load_machine
 
 STAGE_NAMES = (
@@ -139,6 +144,11 @@ def _pile_profile(scenario: CycleScenario) -> PileProfile:
         return pile_profile_from_spec(scenario.pile.profile_spec())
     except SoilInputError as exc:
         raise ScenarioError(f"pile: {exc}") from exc
+
+
+def pile_heights_m(scenario: CycleScenario, depths_m: np.ndarray) -> np.ndarray:
+    """The scenario's pile surface height (m) at ``depths_m`` into the pile from its toe."""
+    return np.asarray(_pile_profile(scenario).height_m(depths_m), dtype=float)
 
 
 def pile_setting(scenario: CycleScenario, machine: MachineParams) -> PileSetting:
@@ -266,6 +276,8 @@ def cycle_stages(model: ControlModel, scenario: CycleScenario, profile: PileProf
     n_transport = scenario.mesh.transport_intervals_per_stage
     n_digging = scenario.mesh.digging_intervals_per_stage
     stroke = machine.lift.lift_cylinder_stroke_m
+    # The pile's shape, fixed in these stages; a built problem takes it per solve (see _cycle_problem).
+    shape_values = dict(zip(profile.parameter_names(), profile.parameter_values(), strict=True))
     peak = float(np.max(profile.height_m(np.linspace(0.0, machine.geometry.bucket_reach_m, 200))))
     digging_states = {
         "tip_x_m": (0.0, machine.geometry.bucket_reach_m),
@@ -289,7 +301,7 @@ def cycle_stages(model: ControlModel, scenario: CycleScenario, profile: PileProf
     clear_of_truck = ca.Function("clear_of_truck", [p_end, q], [behind + DUMP_CLEARANCE_M])
 
     def transport(name: str, direction: float, lifting: bool, pinned: tuple[str, ...], payload: bool) -> Stage:
-        parameters = {"gear_direction": direction, "lift_pumping": 1.0 if lifting else 0.0}
+        parameters = {"gear_direction": direction, "lift_pumping": 1.0 if lifting else 0.0, **shape_values}
         parameters.update(digging=0.0, vehicle_moving=1.0, linkage_coupled=0.0)
         if not payload:
             parameters["payload_kg"] = 0.0
@@ -320,19 +332,11 @@ def cycle_stages(model: ControlModel, scenario: CycleScenario, profile: PileProf
             end_inequality=clear_of_truck if direction < 0 else None,
         )
 
-    tip_x, tip_z = ca.SX.sym("tip_x"), ca.SX.sym("tip_z")
-    x_end = ca.SX.sym("x_end", model.state_count)
-    on_surface = ca.Function(
-        "tip_on_pile_surface",
-        [x_end],
-        [
-            ca.substitute(
-                profile.surface_residual_m(tip_x, tip_z),
-                ca.vertcat(tip_x, tip_z),
-                ca.vertcat(x_end[model.index("tip_x_m")], x_end[model.index("tip_z_m")]),
-            )
-        ],
-    )
+    # Eq. 125: the tip ends on the pile's surface, whose shape is among the model's parameters.
+    x_end, p_model = ca.SX.sym("x_end", model.state_count), ca.SX.sym("p", len(model.parameter_names))
+    shape = ca.vertsplit(p_model)[len(CYCLE_PARAMETER_NAMES) :]
+    surface_m = profile.parametric_height_ca(x_end[model.index("tip_x_m")], shape)
+    on_surface = ca.Function("tip_on_pile_surface", [x_end, p_model], [x_end[model.index("tip_z_m")] - surface_m])
 
     def digging(name: str, moving: bool, pinned: tuple[str, ...], end: ca.Function | None) -> Stage:
         return Stage(
@@ -347,6 +351,7 @@ def cycle_stages(model: ControlModel, scenario: CycleScenario, profile: PileProf
                 "vehicle_moving": 1.0 if moving else 0.0,
                 "linkage_coupled": 1.0,  # the tip follows the linkage (#76)
                 "payload_kg": 0.0,
+                **shape_values,
                 # In neutral no gear is engaged and the ratio has no effect; moving, the gear is chosen per solve.
                 **({} if moving else {"gear_ratio": machine.driveline.turbine_to_final_drive_ratio}),
             },
@@ -383,32 +388,53 @@ def cycle_stages(model: ControlModel, scenario: CycleScenario, profile: PileProf
     ]
 
 
-def _problem_key(scenario: CycleScenario) -> str:
-    """What fixes the NLP's structure: machine, pile shape, material, resistance, mesh and solver.
+def problem_structure_key(scenario: CycleScenario) -> str:
+    """What fixes the NLP's structure: machine, material, resistance, mesh, solver, and the pile's structure
+    (its kind, and a polyline's point count; never its numbers).
 
-    Poses, payload, weights and bounds enter as bounds and parameters, so moving the pile or
-    adding payload re-solves the same built problem.
+    Poses, payload, weights, bounds and the pile's shape enter as bounds and parameters, so moving the pile,
+    adding payload or digging another face of the same structure re-solves the same built problem.
     """
     fixed = scenario.model_dump(
         mode="json", include={"machine", "material", "moisture", "resistance", "rolling_resistance", "mesh", "solver"}
     )
-    fixed["pile"] = scenario.pile.profile_spec()
+    fixed["pile_structure"] = _pile_profile(scenario).structure_key()
     return json.dumps(fixed, sort_keys=True)
 
 
-@cache
-def _cycle_problem(key: str) -> tuple[MultiStageProblem, ControlModel]:
-    """Built once per structure and memoized per process."""
-    fixed = json.loads(key)
-    scenario = CycleScenario.model_validate(
-        {
-            **fixed,
-            "kind": "cycle",
-            "payload_kg": 1.0,  # placeholders: these enter as bounds and parameters, not structure
-            "pile": {**fixed["pile"], "x_m": 0.0, "y_m": 0.0, "heading_rad": 0.0},
-            "dump": {"x_m": 10.0, "y_m": 0.0, "heading_rad": 0.0},
-        }
-    )
+@dataclass(frozen=True)
+class BuiltCycleProblem:
+    """One built six-stage NLP and its model, shared by every scenario of its structure in this process."""
+
+    problem: MultiStageProblem
+    model: ControlModel
+    _phases: dict[tuple[int, int], MultiStageProblem] = field(default_factory=dict)
+
+    def phase(self, first: int, last: int) -> MultiStageProblem:
+        """Stages ``first:last`` as a problem of their own (the same stages and settings), built on first use."""
+        if (first, last) not in self._phases:
+            self._phases[first, last] = MultiStageProblem(
+                self.problem.stages[first:last],
+                self.problem.collocation_degree,
+                self.problem.settings,
+                shared_parameters=self.problem.shared_parameters,
+            )
+        return self._phases[first, last]
+
+
+# Built problems of this process, by problem_structure_key (the first scenario of a structure builds it).
+_BUILT: dict[str, BuiltCycleProblem] = {}
+# How many problems this process has built, for tests that assert piles share one.
+build_count = 0
+
+
+def cycle_problem(scenario: CycleScenario) -> tuple[BuiltCycleProblem, bool]:
+    """The built NLP for ``scenario``'s structure, and whether this call built it."""
+    global build_count
+    key = problem_structure_key(scenario)
+    known = _BUILT.get(key)
+    if known is not None:
+        return known, False
     machine = scenario_machine(scenario)
     setting = pile_setting(scenario, machine)
     model = loading_cycle_model(machine, setting)
@@ -422,30 +448,28 @@ def _cycle_problem(key: str) -> tuple[MultiStageProblem, ControlModel]:
         # and never failed, adaptive 121 s with two failed starts.
         mu_strategy="monotone",
     )
-    problem = MultiStageProblem(
-        cycle_stages(model, scenario, setting.profile), scenario.mesh.collocation_degree, settings
-    )
-    return problem, model
+    # The stages of this scenario with the pile's shape left to each solve: what the built problem holds
+    # is the structure alone, which is what lets every face of a site share it.
+    shape = setting.profile.parameter_names()
+    stages = [stage.supplying(shape) for stage in cycle_stages(model, scenario, setting.profile)]
+    problem = MultiStageProblem(stages, scenario.mesh.collocation_degree, settings, shared_parameters=shape)
+    built = BuiltCycleProblem(problem, model)
+    _BUILT[key] = built
+    build_count += 1
+    return built, True
 
 
 def build_cycle_problem(scenario: CycleScenario) -> MultiStageProblem:
     """The built NLP that solving ``scenario`` will use, built now if this process has not built it yet."""
-    return _cycle_problem(_problem_key(scenario))[0]
+    return cycle_problem(scenario)[0].problem
 
 
 # The cycle's phases as stage ranges: transport after dumping, bucket loading, transport with lifting.
 PHASES: tuple[tuple[int, int], ...] = ((0, 2), (2, 4), (4, 6))
 
 
-@cache
-def _phase_problem(key: str, first: int, last: int) -> MultiStageProblem:
-    """One phase of the cycle as a problem of its own (the same stages and settings), memoized per process."""
-    problem, _model = _cycle_problem(key)
-    return MultiStageProblem(problem.stages[first:last], problem.collocation_degree, problem.settings)
-
-
 def solved_phases(
-    key: str,
+    built: BuiltCycleProblem,
     stages: list[Stage],
     start: dict[str, float],
     ends: list[dict[str, EndValue]],
@@ -463,7 +487,7 @@ def solved_phases(
     values: list[StageValues] = []
     state = dict(start)
     for first, last in PHASES:
-        raw = _phase_problem(key, first, last).solve(
+        raw = built.phase(first, last).solve(
             state,
             ends[first:last],
             parameters,
@@ -668,18 +692,19 @@ def solve_cycle_in_frame(
     warm_start: CycleSolution | None = None,
     on_iteration: IterationListener | None = None,
     fall_back: bool = True,
+    seed: CycleSolution | None = None,
 ) -> CycleSolution:
     """Build (or reuse) the six-stage problem for ``scenario``, solve it, judge it and verify it: the
     direct starts of the solve ladder (:func:`~worksite_engine.optimal_control.cycle_ladder.solve_cycle`,
-    which callers use), in whatever frame ``scenario`` is written. With ``fall_back`` False a failed warm
-    start is only restarted monotone from its own iterate, never cold (a continuation step, which the
-    ladder halves instead)."""
+    which callers use), in whatever frame ``scenario`` is written. ``warm_start`` is trusted with its
+    multipliers; ``seed``, a solved neighbour (another face or dump), gives only its point, as a primal
+    start tried before the geometric guess. With ``fall_back`` False a failed warm start is only restarted
+    monotone from its own iterate, never cold (a continuation step, which the ladder halves instead)."""
     started = time.perf_counter()
     _machine, setting, where = check_cycle_scenario(scenario)
-    key = _problem_key(scenario)
-    built = _cycle_problem.cache_info().currsize
-    problem, model = _cycle_problem(key)
-    construction_time_s = problem.construction_time_s if _cycle_problem.cache_info().currsize > built else 0.0
+    built, built_now = cycle_problem(scenario)
+    problem, model = built.problem, built.model
+    construction_time_s = problem.construction_time_s if built_now else 0.0
     stages = cycle_stages(model, scenario, setting.profile)
     start, ends = boundary_conditions(scenario, where)
     guesses: list[list[StageValues]] = []
@@ -692,7 +717,7 @@ def solve_cycle_in_frame(
 
     listener = CumulativeIterations(on_iteration) if on_iteration is not None else None
 
-    parameters = cycle_parameters(scenario)
+    parameters = {**cycle_parameters(scenario), **pile_parameter_values(setting)}
     dump = dict(zip(DUMP_PARAMETERS, (scenario.dump.x_m, scenario.dump.y_m, scenario.dump.heading_rad), strict=True))
 
     def with_dump(gears: StageGears) -> StageGears:
@@ -720,6 +745,7 @@ def solve_cycle_in_frame(
     def restarted(gears: StageGears, failed: CycleSolution) -> CycleSolution:
         """A warm restart from ``failed``'s last iterate with the monotone barrier update (decision #79)."""
         rescued = run(gears, [], failed.raw, rescue=True)
+        rescued.rung = SolveRung.MONOTONE_RESTART
         if rescued.verified:
             rescued.message = f"{rescued.message} on a monotone restart from its last iterate ({failed.message})"
         else:
@@ -733,18 +759,27 @@ def solve_cycle_in_frame(
         ``initial_guess: "solved_phases"``)."""
         if warm is not None and warm.ok:
             warmed = run(gears, [], warm.raw)
+            warmed.rung = SolveRung.WARM_START
             if warmed.verified or warmed.stopped:
                 return warmed
             if not fall_back:  # a continuation step, which the ladder halves if this fails too
                 return restarted(gears, warmed)
+        neighbour = problem.primal_from(seed.raw) if seed is not None and seed.verified else None
+        if neighbour is not None:
+            seeded = run(gears, [], neighbour)
+            seeded.rung = SolveRung.NEIGHBOUR
+            if seeded.verified or seeded.stopped:
+                return seeded
         first = run(gears, guess(), None) if scenario.initial_guess == "geometric" else None
+        if first is not None:
+            first.rung = SolveRung.GEOMETRIC_GUESS
         if first is not None and (first.verified or first.stopped):
             return first
         if first is not None and not first.ok:  # it may be circling a degenerate optimum
             rescued = restarted(gears, first)
             if rescued.verified or rescued.stopped:
                 return rescued
-        phases, halted = solved_phases(key, stages, start, ends, guess(), parameters, with_dump(gears), listener)
+        phases, halted = solved_phases(built, stages, start, ends, guess(), parameters, with_dump(gears), listener)
         if halted is not None:  # not judged as the cycle's own solve: it says why the phase was stopped
             stop = dataclasses.replace(
                 problem.primal_start(start, ends, phases, stages),
@@ -753,6 +788,7 @@ def solve_cycle_in_frame(
             )
             return judged_solution(stages, stop, scenario.payload_kg, construction_time_s, started)
         second = run(gears, phases, problem.primal_start(start, ends, phases, stages))
+        second.rung = SolveRung.SOLVED_PHASES
         if first is not None and second.ok:
             second.message = (
                 f"{second.message} after restarting from the separately solved phases "

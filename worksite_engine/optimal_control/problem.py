@@ -29,6 +29,7 @@ numbers of order one.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -209,6 +210,9 @@ class MultiStageProblem:
     collocation_degree: int = 3
     settings: SolverSettings = field(default_factory=SolverSettings)
     construction_time_s: float = 0.0
+    # Model parameters every stage takes from the solve's ``parameters`` (after PROBLEM_PARAMETER_NAMES)
+    # rather than fixing them: a pile's shape, so that one built problem serves every pile of a structure.
+    shared_parameters: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         started = time.perf_counter()
@@ -237,8 +241,8 @@ class MultiStageProblem:
         return ca.Function("radau_interval", [x0, xc, u, p, h], [ca.vertcat(*residuals), x_end, fuel])
 
     def _build(self) -> None:
-        global_p = ca.MX.sym("problem_p", len(PROBLEM_PARAMETER_NAMES))
-        param = dict(zip(PROBLEM_PARAMETER_NAMES, ca.vertsplit(global_p), strict=True))
+        global_p = ca.MX.sym("problem_p", len(self.parameter_names))
+        param = dict(zip(self.parameter_names, ca.vertsplit(global_p), strict=True))
         # Each stage's solve parameters follow the problem's own in the NLP's parameter vector.
         stage_symbols = [
             {name: ca.MX.sym(f"{stage.name}_{name}") for name in stage.solve_parameters} for stage in self.stages
@@ -296,7 +300,7 @@ class MultiStageProblem:
                 constraints.append((states[:, 0] - previous_last_node) / ca.DM(model.state_scale))
             previous_last_node = states[:, n]
             if stage.end_constraint is not None:
-                constraints.append(ca.vec(stage.end_constraint(states[:, n])))
+                constraints.append(ca.vec(stage.end_constraint(states[:, n], model_p)))
             if stage.end_inequality is not None:
                 solve_values = ca.vertcat(*symbols.values())
                 inequalities.append(ca.vec(stage.end_inequality(states[:, n], solve_values)))
@@ -336,6 +340,11 @@ class MultiStageProblem:
         self._solver("cold", listened=False)  # the plain cold solver is always needed: build it now
         if self._library is None and mode == "compile":
             self._library = compile_library(self._key, self._solvers[("cold", False)])
+
+    @property
+    def parameter_names(self) -> tuple[str, ...]:
+        """What :meth:`solve`'s ``parameters`` must give: the payload, the cost's weights, the shared ones."""
+        return PROBLEM_PARAMETER_NAMES + self.shared_parameters
 
     @property
     def compiled(self) -> bool:
@@ -456,6 +465,22 @@ class MultiStageProblem:
             lam_g=np.zeros(self._constraint_count),
         )
 
+    def primal_from(self, raw: RawSolve) -> RawSolve | None:
+        """Another scene's solution of this problem's layout as a primal start (its point, no multipliers), or
+        None if its layout differs. A full warm start (multipliers too, barrier 1e-8) trusts a point closely;
+        from a different face or dump it spent 150 iterations at 0.15 s each before failing, where a primal
+        start from the same point took 37-61 iterations at 0.03 s (the planning benchmark's faces)."""
+        if raw.primal.size != self._scale.size:
+            return None
+        return dataclasses.replace(
+            raw,
+            converged=False,
+            return_status=PRIMAL_START,
+            message="a solved neighbour's point",
+            lam_x=np.zeros_like(raw.primal),
+            lam_g=np.zeros(self._constraint_count),
+        )
+
     def solve(
         self,
         start_state: Mapping[str, float],
@@ -481,7 +506,7 @@ class MultiStageProblem:
         given = stage_parameters or [{} for _ in self.stages]
         solved = [stage.solved_values(values) for stage, values in zip(self.stages, given, strict=True)]
         p = np.array(
-            [parameters[name] for name in PROBLEM_PARAMETER_NAMES]
+            [parameters[name] for name in self.parameter_names]
             + [value for values in solved for value in values.values()],
             dtype=float,
         )

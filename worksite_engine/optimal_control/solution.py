@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from enum import StrEnum
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -14,6 +15,18 @@ from worksite_engine.optimal_control.stage import Stage
 
 # IPOPT statuses after which a caller should not try again: a cancellation, or the wall-clock safety net.
 STOPPED_STATUSES = {"User_Requested_Stop", "Maximum_WallTime_Exceeded", "Maximum_CpuTime_Exceeded"}
+
+
+class SolveRung(StrEnum):
+    """Which start of the solve ladder (:mod:`.cycle_ladder`) gave a solution."""
+
+    WARM_START = "warm start"  # the caller's own earlier solution, trusted with its multipliers
+    NEIGHBOUR = "neighbour"  # a solved neighbour's trajectory as a primal start
+    GEOMETRIC_GUESS = "geometric guess"
+    MONOTONE_RESTART = "monotone restart"  # from a failed start's last iterate, monotone barrier
+    SOLVED_PHASES = "solved phases"  # the report's sec. 2.2.3 start: each phase solved on its own
+    CONTINUATION = "continuation"  # walked in steps from a solved neighbour
+
 
 if TYPE_CHECKING:
     from worksite_engine.optimal_control.gears import GearTrial
@@ -38,6 +51,7 @@ class CycleSolution:
     verification: Verification | None = None
     gear_trials: list[GearTrial] = field(default_factory=list)  # a gear search's solves, in order
     frame: PileFrame = SITE_FRAME  # where ``raw`` lives, against the site's coordinates
+    rung: SolveRung | None = None  # the ladder's start that gave this solution (None: a single solve)
 
     @property
     def ok(self) -> bool:

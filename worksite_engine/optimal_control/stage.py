@@ -8,6 +8,7 @@ transport phase live in :mod:`worksite_engine.optimal_control.transport`.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -31,8 +32,9 @@ class Stage:
     whole problem) and the stage's ``solve_parameters`` (given per stage and
     per solve, so that a gear search re-solves one built problem).
     ``end_pinned_states`` are given values (or intervals) at solve time;
-    ``end_constraint``, if any, maps the stage's last state to residuals held
-    at zero (the bucket tip ending on the pile's surface, eq. 125);
+    ``end_constraint``, if any, maps (the stage's last state, its model
+    parameter vector) to residuals held at zero (the bucket tip ending on the
+    pile's surface, eq. 125, whose shape is a model parameter);
     ``end_inequality``, if any, maps (last state, this stage's solve parameters
     in ``solve_parameters`` order) to values held at or below zero (the loader
     backing clear of the truck before it turns, decision #78).
@@ -54,6 +56,12 @@ class Stage:
         both = set(self.solve_parameters) & set(self.model_parameters)
         if both:
             raise ValueError(f"stage {self.name}: {sorted(both)} are both fixed and given per solve")
+
+    def supplying(self, names: tuple[str, ...]) -> Stage:
+        """This stage with the model parameters ``names`` no longer fixed: a problem built from it takes them
+        per solve (:attr:`~worksite_engine.optimal_control.problem.MultiStageProblem.shared_parameters`)."""
+        kept = {name: value for name, value in self.model_parameters.items() if name not in names}
+        return dataclasses.replace(self, model_parameters=kept)
 
     def solved_values(self, given: Mapping[str, float]) -> dict[str, float]:
         """This stage's solve parameters out of ``given``, in ``solve_parameters`` order."""

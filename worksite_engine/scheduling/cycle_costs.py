@@ -2,10 +2,10 @@
 
 Every figure the allocation prices comes from a verified six-stage cycle solve (never a guess): a
 candidate whose solve fails is left out of the plan with the solver's reason. Solves are grouped by
-face and machine model, because those fix the NLP's structure (pile profile, material, machine):
-inside a group each solve is warm-started from the last one, and groups run in parallel on the
-caller's executor (worker processes). A store (in memory here; the service keeps one in its database)
-answers repeated inputs without solving.
+what fixes the NLP's structure (machine, material, the pile profile's kind and point count; a face's
+shape is a parameter): inside a group, solved in order in one process, each solve is seeded from the
+nearest one solved before it, and groups run in parallel on the caller's executor (worker processes).
+A store (in memory here; the service keeps one in its database) answers repeated inputs without solving.
 
 Only what the inputs decide is stored: verified costs, and structural verdicts (an unreachable or
 refused cycle, an infeasible one, an iteration budget spent). A solve the wall-clock safety net
@@ -26,12 +26,14 @@ from typing import Any, Protocol
 
 from api_schemas.cycle_scenario import CycleScenario
 from worksite_engine.optimal_control.cycle_ladder import LADDER_BUDGETS
+from worksite_engine.optimal_control.loading_cycle import problem_structure_key
 
 # Bump when a model, a solver setting or the cost's meaning changes: stored costs of older models
 # then miss, and are solved again, instead of being priced as if they were today's. 2: iteration
 # budgets decide a solve, and a wall-clock stop is never stored (decision #784); the stores of version
-# 1 hold such stops as if they were verdicts.
-COST_MODEL_VERSION = "cycle-costs-2"
+# 1 hold such stops as if they were verdicts. 3: a face's shape is an NLP parameter and each solve is
+# seeded from its nearest solved neighbour, so a failure stored by 2 may solve now (issue 25).
+COST_MODEL_VERSION = "cycle-costs-3"
 FUEL_MODEL = (
     "optimizer plan on the control-oriented cycle model (report eq. 29-51, 92-117); "
     "see the plan's fuel_note for its gap to the full-order replay"
@@ -100,9 +102,9 @@ def cycle_key(scenario: CycleScenario) -> str:
 
 
 def structure_group(scenario: CycleScenario) -> str:
-    """Scenarios of one group share an NLP structure (machine, material, pile profile), so warm starts carry."""
-    pile = scenario.pile.profile_spec()
-    return json.dumps([scenario.machine, scenario.material, scenario.moisture, pile], sort_keys=True)
+    """Scenarios of one group share one built NLP (machine, material, the pile's structure, not its shape), so
+    each is seeded from its nearest solved neighbour in the group: another face, another dump."""
+    return problem_structure_key(scenario)
 
 
 ProgressCallback = Callable[[int, int], None]  # (solved or found, total)

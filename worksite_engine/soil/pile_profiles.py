@@ -18,6 +18,13 @@ Profiles:
   an optional flat crest, and a smooth face y = H tanh(tan(slope) x / H).
 * :class:`PolylinePile` - a terrain cross-section, linear between points.
 
+Parameters. Each profile's shape is a fixed formula of a few numbers, its ``parameter_values()``
+(a parabola's crest height and distance, a polyline's distances and heights). The formula is
+written once, :meth:`PileProfile.formula`, over a parameter vector that may be numbers or CasADi
+symbols, so an optimal-control problem can take a pile's shape as NLP parameters: every pile of
+one ``structure_key()`` (a kind, and for a polyline its point count) then shares one built and
+compiled problem (issue 25; docs/model-decisions.md).
+
 Fill area. The report's digging constraint (sec. 2.2.2.5: "the cross-sectional
 area A should be greater or equal to 1 m^2", the shaded area of its Fig. 20, and
 the state A of eq. 142/150) is the area between the bucket-tip path and the pile
@@ -79,8 +86,29 @@ class PileProfile(ABC):
     piecewise_linear: ClassVar[bool]
 
     @abstractmethod
+    def parameter_values(self) -> tuple[float, ...]:
+        """The numbers :meth:`formula` takes, in :meth:`parameter_names` order."""
+
+    @abstractmethod
+    def parameter_names(self) -> tuple[str, ...]:
+        """Names of the shape's parameters (an NLP's parameter names), with units."""
+
+    def structure_key(self) -> str:
+        """What fixes the formula's form: piles with equal keys differ only in their parameter values."""
+        return self.kind
+
+    @classmethod
+    @abstractmethod
+    def formula(cls, x: Any, values: Any, ops: _Ops) -> Any:
+        """The surface height at x for parameter vector ``values`` (numbers or CasADi symbols)."""
+
     def _height(self, x: Any, ops: _Ops) -> Any:
-        """The surface height at x with the given operations (one formula for numpy and CasADi)."""
+        return self.formula(x, self.parameter_values(), ops)
+
+    def parametric_height_ca(self, x: Any, values: Any) -> Any:
+        """h(x) for this pile's structure with the shape's parameters ``values`` (CasADi symbols): a pile
+        of the same structure_key is then a change of parameter values, not of the expression."""
+        return self.formula(x, values, _CASADI)
 
     @abstractmethod
     def breakpoints_m(self) -> tuple[float, ...]:
@@ -144,9 +172,17 @@ class ParabolaPile(PileProfile):
         _positive(self.peak_height_m, "peak_height_m")
         _positive(self.peak_distance_m, "peak_distance_m")
 
-    def _height(self, x: Any, ops: _Ops) -> Any:
-        s = ops.fmin(ops.fmax(x, 0.0), 2.0 * self.peak_distance_m) / self.peak_distance_m
-        return self.peak_height_m * s * (2.0 - s)
+    def parameter_values(self) -> tuple[float, ...]:
+        return (self.peak_height_m, self.peak_distance_m)
+
+    def parameter_names(self) -> tuple[str, ...]:
+        return ("pile_peak_height_m", "pile_peak_distance_m")
+
+    @classmethod
+    def formula(cls, x: Any, values: Any, ops: _Ops) -> Any:
+        height, distance = values[0], values[1]
+        s = ops.fmin(ops.fmax(x, 0.0), 2.0 * distance) / distance
+        return height * s * (2.0 - s)
 
     def breakpoints_m(self) -> tuple[float, ...]:
         return (0.0, 2.0 * self.peak_distance_m)
@@ -179,9 +215,20 @@ class StraightPile(PileProfile):
         if self.crest_height_m is not None:
             _positive(self.crest_height_m, "crest_height_m")
 
-    def _height(self, x: Any, ops: _Ops) -> Any:
-        face = math.tan(self.slope_rad) * ops.fmax(x, 0.0)
-        return face if self.crest_height_m is None else ops.fmin(face, self.crest_height_m)
+    def parameter_values(self) -> tuple[float, ...]:
+        slope = math.tan(self.slope_rad)
+        return (slope,) if self.crest_height_m is None else (slope, self.crest_height_m)
+
+    def parameter_names(self) -> tuple[str, ...]:
+        return ("pile_slope_tan",) if self.crest_height_m is None else ("pile_slope_tan", "pile_crest_height_m")
+
+    def structure_key(self) -> str:
+        return self.kind if self.crest_height_m is None else f"{self.kind}/crest"
+
+    @classmethod
+    def formula(cls, x: Any, values: Any, ops: _Ops) -> Any:
+        face = values[0] * ops.fmax(x, 0.0)
+        return face if len(values) == 1 else ops.fmin(face, values[1])
 
     def breakpoints_m(self) -> tuple[float, ...]:
         if self.crest_height_m is None:
@@ -209,8 +256,16 @@ class CurvedPile(PileProfile):
         _tan_slope(self.toe_slope_rad, "toe_slope_rad")
         _positive(self.max_height_m, "max_height_m")
 
-    def _height(self, x: Any, ops: _Ops) -> Any:
-        return self.max_height_m * ops.tanh(math.tan(self.toe_slope_rad) * ops.fmax(x, 0.0) / self.max_height_m)
+    def parameter_values(self) -> tuple[float, ...]:
+        return (math.tan(self.toe_slope_rad), self.max_height_m)
+
+    def parameter_names(self) -> tuple[str, ...]:
+        return ("pile_toe_slope_tan", "pile_max_height_m")
+
+    @classmethod
+    def formula(cls, x: Any, values: Any, ops: _Ops) -> Any:
+        slope, height = values[0], values[1]
+        return height * ops.tanh(slope * ops.fmax(x, 0.0) / height)
 
     def breakpoints_m(self) -> tuple[float, ...]:
         return (0.0,)
@@ -253,18 +308,29 @@ class PolylinePile(PileProfile):
         y0 = float(elevations_m[0]) if toe_elevation_m is None else float(toe_elevation_m)
         return cls(tuple(float(d) - x0 for d in distances_m), tuple(float(e) - y0 for e in elevations_m))
 
-    def _slopes(self) -> np.ndarray:
-        return np.diff(self.heights_m) / np.diff(self.distances_m)
+    def parameter_values(self) -> tuple[float, ...]:
+        return (*self.distances_m, *self.heights_m)
 
-    def _height(self, x: Any, ops: _Ops) -> Any:
-        xs = self.distances_m
-        clamped = ops.fmin(ops.fmax(x, xs[0]), xs[-1])
-        height = self.heights_m[0] + 0.0 * clamped
-        previous = 0.0
-        for x_i, slope in zip(xs[:-1], self._slopes(), strict=True):
-            if slope != previous:
-                height = height + (float(slope) - previous) * ops.fmax(clamped - x_i, 0.0)
-            previous = float(slope)
+    def parameter_names(self) -> tuple[str, ...]:
+        count = len(self.distances_m)
+        return (*(f"pile_distance_{k}_m" for k in range(count)), *(f"pile_height_{k}_m" for k in range(count)))
+
+    def structure_key(self) -> str:
+        return f"{self.kind}/{len(self.distances_m)}"
+
+    @classmethod
+    def formula(cls, x: Any, values: Any, ops: _Ops) -> Any:
+        """The interpolation as a sum of ramps over the point range (every ramp kept, even one whose slope
+        does not change, so that the expression's form depends on the point count alone)."""
+        count = len(values) // 2
+        xs, ys = values[:count], values[count:]
+        clamped = ops.fmin(ops.fmax(x, xs[0]), xs[count - 1])
+        height = ys[0] + 0.0 * clamped
+        previous: Any = 0.0
+        for k in range(count - 1):
+            slope = (ys[k + 1] - ys[k]) / (xs[k + 1] - xs[k])
+            height = height + (slope - previous) * ops.fmax(clamped - xs[k], 0.0)
+            previous = slope
         return height
 
     def height_m(self, x_m: Any) -> Any:

@@ -14,7 +14,9 @@ plus the bucket tip's digging states. Parameters switch what each stage does:
 * ``linkage_coupled`` (0/1): with 1 (the cycle's digging stages) the tip's distance ahead of the
   machine follows the linkage, as described below; with 0 (the digging phase alone, the report's
   problem of eq. 79-91) the report's kinematics;
-* ``gear_direction``, ``lift_pumping``, ``gear_ratio``, ``payload_kg`` as in the transport model.
+* ``gear_direction``, ``lift_pumping``, ``gear_ratio``, ``payload_kg`` as in the transport model;
+* the pile's shape, its profile's ``parameter_names()`` after those (a parabola's crest, a polyline's
+  points): the model is one expression per profile structure, so all the faces of a site share it.
 
 Digging model (report eq. 65-69 and 112-117, in the pile's own frame: ``tip_x_m`` is the
 distance from the pile's toe along the loader's heading into the pile, ``tip_z_m`` the height):
@@ -120,14 +122,29 @@ class PileSetting:
     bulk_density_kg_m3: float
 
 
+def cycle_parameter_names(pile: PileSetting) -> tuple[str, ...]:
+    """The cycle model's parameters: the switches and gear of CYCLE_PARAMETER_NAMES, then the pile's shape."""
+    return CYCLE_PARAMETER_NAMES + pile.profile.parameter_names()
+
+
+def pile_parameter_values(pile: PileSetting) -> dict[str, float]:
+    """The pile's shape as the cycle model's parameter values, by name."""
+    profile = pile.profile
+    return dict(zip(profile.parameter_names(), profile.parameter_values(), strict=True))
+
+
 def loading_cycle_model(machine: MachineParams, pile: PileSetting) -> ControlModel:
-    """The six-stage cycle's model for one machine and one pile (profile, material, resistance model)."""
+    """The six-stage cycle's model for one machine, material and resistance model, and one pile structure:
+    the pile's shape (``pile.profile``'s values) enters as parameters, so any pile of the same
+    ``structure_key()`` is the same model with other parameter values."""
+    names = cycle_parameter_names(pile)
     x = ca.SX.sym("x", len(CYCLE_STATE_NAMES))
     u = ca.SX.sym("u", len(CYCLE_CONTROL_NAMES))
-    p = ca.SX.sym("p", len(CYCLE_PARAMETER_NAMES))
+    p = ca.SX.sym("p", len(names))
     state = dict(zip(CYCLE_STATE_NAMES, ca.vertsplit(x), strict=True))
     control = dict(zip(CYCLE_CONTROL_NAMES, ca.vertsplit(u), strict=True))
-    payload_kg, gear_direction, lift_pumping, gear_ratio, digging, vehicle_moving, coupled = ca.vertsplit(p)
+    switches, shape = ca.vertsplit(p)[: len(CYCLE_PARAMETER_NAMES)], ca.vertsplit(p)[len(CYCLE_PARAMETER_NAMES) :]
+    payload_kg, gear_direction, lift_pumping, gear_ratio, digging, vehicle_moving, coupled = switches
     geometry = machine.geometry
 
     tip_x, tip_z, angle = state["tip_x_m"], state["tip_z_m"], state["bucket_angle_rad"]
@@ -135,7 +152,7 @@ def loading_cycle_model(machine: MachineParams, pile: PileSetting) -> ControlMod
     relative_speed = bucket_speed + geometry.bucket_tip_radius_m * bucket_rate  # eq. 68-69: v_L + R omega_t
     # Cutting depth max(h(x) - z, 0), smoothed over DEPTH_SMOOTHING_M: a hard kink where the tip meets
     # the surface made the resistance switch on and off and the verifying integrator chatter there.
-    below = pile.profile.height_ca(tip_x) - tip_z
+    below = pile.profile.parametric_height_ca(tip_x, shape) - tip_z
     depth = 0.5 * (below + ca.sqrt(below**2 + DEPTH_SMOOTHING_M**2))
     force_h, force_n = pile.resistance.forces_ca(depth)
     force_h, force_n = digging * force_h, digging * force_n
@@ -196,7 +213,7 @@ def loading_cycle_model(machine: MachineParams, pile: PileSetting) -> ControlMod
         machine=machine,
         state_names=CYCLE_STATE_NAMES,
         control_names=CYCLE_CONTROL_NAMES,
-        parameter_names=CYCLE_PARAMETER_NAMES,
+        parameter_names=names,
         state_scale=CYCLE_STATE_SCALE,
         control_scale=CYCLE_CONTROL_SCALE,
         output_names=CYCLE_OUTPUT_NAMES,
