@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Create .venv (Python 3.11+), install every Python package from requirements.lock (pinned, with hashes;
-# dev tools and the Dask engine included), then the project itself, and build the dashboard.
+# dev tools and the Dask engine included), then the project itself, build the dashboard and compile the
+# shared solver structures.
 # Safe to re-run: when the lock and pyproject.toml are unchanged since the last install, nothing is reinstalled.
 # To upgrade the pins: bash scripts/upgrade_lock.sh.
 set -euo pipefail
@@ -26,3 +27,9 @@ if [ "$(cat "$stamp" 2>/dev/null)" != "$wanted" ] || ! .venv/bin/python -c "impo
 fi
 # The dashboard: its npm packages (from package-lock.json) and its build, when missing or stale.
 bash scripts/build_frontend.sh
+# The shared NLP structures (the report's scenes, a site face per machine model), compiled into the solver
+# cache once per machine so that a first solve loads them (about 4 min of gcc the first time; a re-run only
+# finds them). WORKSITE_SOLVER_CACHE=off skips it.
+if [ "${WORKSITE_SOLVER_CACHE:-use}" != "off" ]; then
+  .venv/bin/worksite compile-solvers --jobs 2 >&2
+fi

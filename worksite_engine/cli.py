@@ -273,6 +273,17 @@ def _machines(_args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _compile_solvers(args: argparse.Namespace) -> int:
+    from worksite_engine.solver_cache_settings import cache_dir
+    from worksite_engine.solver_structures import compile_structures, structure_scenarios
+
+    for outcome in compile_structures(structure_scenarios(), args.jobs):
+        state = "compiled" if outcome.compiled else f"not compiled: {outcome.reason or 'see the solver cache settings'}"
+        print(f"{outcome.label:<40} {state} ({outcome.seconds:.1f} s)")
+    print(f"solver cache: {cache_dir()}")
+    return EXIT_OK
+
+
 # Adds more subcommands to the ``worksite`` parser: the service's (serve, keys) live in backend/cli.py,
 # which stands above the engine and hands them in, so the engine never imports the service.
 CommandAdder = Callable[[Any], None]
@@ -330,6 +341,11 @@ def build_parser(more_commands: CommandAdder | None = None) -> argparse.Argument
     plan.set_defaults(run=_plan)
     machines = commands.add_parser("machines", help="list the machine models")
     machines.set_defaults(run=_machines)
+    compile_solvers = commands.add_parser(
+        "compile-solvers", help="compile the shared NLP structures into the solver cache (run by scripts/setup.sh)"
+    )
+    compile_solvers.add_argument("--jobs", type=int, default=2, help="structures compiled at once (default 2)")
+    compile_solvers.set_defaults(run=_compile_solvers)
     add_vehicle_parser(commands)
     if more_commands is not None:
         more_commands(commands)

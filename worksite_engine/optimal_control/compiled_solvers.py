@@ -12,12 +12,8 @@ library is never used.
 Compiling is slow (about 40 s of CPU for the cycle at ``-O0``; ``-O1`` took 4 min and gained
 nothing that matters, since IPOPT's linear algebra, not the function evaluations, dominates), so
 it is never done per job: ``worksite compile-solvers`` fills the cache for the shipped scenarios,
-and ``WORKSITE_SOLVER_CACHE=compile`` makes any build compile what it misses. Settings
-(environment, read at each build):
-
-* ``WORKSITE_SOLVER_CACHE``: ``use`` (default: load what is cached, compile nothing), ``compile``
-  or ``off``;
-* ``WORKSITE_SOLVER_CACHE_DIR``: where the libraries live (default ``~/.cache/worksite-planner/solvers``).
+and ``WORKSITE_SOLVER_CACHE=compile`` makes any build compile what it misses. Settings:
+:mod:`worksite_engine.solver_cache_settings`.
 """
 
 from __future__ import annotations
@@ -32,25 +28,10 @@ from typing import Any
 
 import casadi as ca
 
-CACHE_MODES = ("use", "compile", "off")
+from worksite_engine.solver_cache_settings import SolverCacheError, cache_dir, cache_mode
+
 COMPILE_FLAGS = ("-O0", "-fPIC", "-shared")
 COMPILE_TIMEOUT_S = 900.0
-
-
-class SolverCacheError(RuntimeError):
-    """The cache's settings are wrong, or a compile failed; the message says which."""
-
-
-def cache_mode() -> str:
-    mode = os.environ.get("WORKSITE_SOLVER_CACHE", "use").strip().lower()
-    if mode not in CACHE_MODES:
-        raise SolverCacheError(f"WORKSITE_SOLVER_CACHE={mode!r} is not one of {', '.join(CACHE_MODES)}")
-    return mode
-
-
-def cache_dir() -> Path:
-    configured = os.environ.get("WORKSITE_SOLVER_CACHE_DIR", "").strip()
-    return Path(configured) if configured else Path.home() / ".cache" / "worksite-planner" / "solvers"
 
 
 def nlp_key(nlp: dict[str, Any]) -> str:

@@ -25,6 +25,7 @@ import numpy as np
 from scipy.optimize import brentq, least_squares
 
 from worksite_engine.vehicle.linkage import bucket_orientation_rad, height_above_ground_m, tip_position_m
+from worksite_engine.vehicle.linkage_fit_store import stored_fit
 from worksite_engine.vehicle.params import MachineParams
 
 
@@ -166,20 +167,26 @@ def tip_reach_polynomial(machine: MachineParams) -> ReachPolynomial:
     """A least-squares fit, over the linkage's own poses (both strokes sampled), of the tip's reach
     beyond ``bucket_reach_m`` against its height and pitch. Cubic: 1.5 mm RMS and 6.5 mm at worst for
     ``reference-midsize`` (tests/vehicle/test_bucket_pose.py checks poses between the samples)."""
-    reach = machine.geometry.bucket_reach_m
-    ahead, height, pitch = _sampled_poses(machine, 31, 41)
-    used = (height <= REACH_FIT_MAX_HEIGHT_M) & (pitch >= REACH_FIT_PITCH_RAD[0]) & (pitch <= REACH_FIT_PITCH_RAD[1])
-    ahead, height, pitch = ahead[used], height[used], pitch[used]
     exponents = tuple((i, j) for i in range(REACH_FIT_DEGREE + 1) for j in range(REACH_FIT_DEGREE + 1 - i))
-    design = np.stack([height**i * pitch**j for i, j in exponents], axis=1)
-    coefficients, *_ = np.linalg.lstsq(design, ahead - reach, rcond=None)
-    residual = design @ coefficients - (ahead - reach)
-    return ReachPolynomial(
-        exponents,
-        tuple(float(c) for c in coefficients),
-        float(np.sqrt(np.mean(residual**2))),
-        float(np.max(np.abs(residual))),
-    )
+
+    def fit() -> dict[str, Any]:
+        reach = machine.geometry.bucket_reach_m
+        ahead, height, pitch = _sampled_poses(machine, 31, 41)
+        used = (
+            (height <= REACH_FIT_MAX_HEIGHT_M) & (pitch >= REACH_FIT_PITCH_RAD[0]) & (pitch <= REACH_FIT_PITCH_RAD[1])
+        )
+        ahead, height, pitch = ahead[used], height[used], pitch[used]
+        design = np.stack([height**i * pitch**j for i, j in exponents], axis=1)
+        coefficients, *_ = np.linalg.lstsq(design, ahead - reach, rcond=None)
+        residual = design @ coefficients - (ahead - reach)
+        return {
+            "coefficients": [float(c) for c in coefficients],
+            "rms_error_m": float(np.sqrt(np.mean(residual**2))),
+            "max_error_m": float(np.max(np.abs(residual))),
+        }
+
+    kept = stored_fit("tip_reach", machine, fit)
+    return ReachPolynomial(exponents, tuple(kept["coefficients"]), kept["rms_error_m"], kept["max_error_m"])
 
 
 @dataclass(frozen=True)
@@ -200,7 +207,11 @@ def rack_back_limit(machine: MachineParams) -> HeightPolynomial:
     0.66 rad at 1 m for ``reference-midsize``). Fitted to the largest pitch of the linkage's poses in 5 cm
     bands of tip height, up to REACH_FIT_MAX_HEIGHT_M.
     """
-    _ahead, height, pitch = _sampled_poses(machine, 91, 121)
-    bands = np.arange(0.0, REACH_FIT_MAX_HEIGHT_M + 1e-9, 0.05)
-    largest = [pitch[np.abs(height - band) < 0.025].max() for band in bands]
-    return HeightPolynomial(tuple(float(c) for c in np.polyfit(bands, largest, 3)[::-1]))
+
+    def fit() -> dict[str, Any]:
+        _ahead, height, pitch = _sampled_poses(machine, 91, 121)
+        bands = np.arange(0.0, REACH_FIT_MAX_HEIGHT_M + 1e-9, 0.05)
+        largest = [pitch[np.abs(height - band) < 0.025].max() for band in bands]
+        return {"coefficients": [float(c) for c in np.polyfit(bands, largest, 3)[::-1]]}
+
+    return HeightPolynomial(tuple(stored_fit("rack_back", machine, fit)["coefficients"]))
