@@ -27,14 +27,11 @@ from api_schemas.solution import (
     TransportSolution,
 )
 from worksite_engine.errors import ScenarioError, SolverTimeoutError, WorksiteInputError
+from worksite_engine.optimal_control.cycle_checks import check_cycle_scenario
 from worksite_engine.optimal_control.cycle_ladder import nearest_neighbour, solve_cycle
+from worksite_engine.optimal_control.digging import DiggingResult, solve_digging
 from worksite_engine.optimal_control.gears import gear_number, stage_gear_ratio
-from worksite_engine.optimal_control.loading_cycle import (
-    DiggingResult,
-    build_cycle_problem,
-    check_cycle_scenario,
-    solve_digging,
-)
+from worksite_engine.optimal_control.loading_cycle import build_cycle_problem
 from worksite_engine.optimal_control.problem import StageValues
 from worksite_engine.optimal_control.solution import CycleSolution
 from worksite_engine.optimal_control.stage import Stage
@@ -353,7 +350,7 @@ def to_schema(scenario: Scenario, solution: CycleSolution) -> TransportSolution:
     machine = load_machine(scenario.machine)
     trajectory = None
     if good:
-        columns = solution.trajectory(scenario.payload_kg)
+        columns = solution.trajectory()
         trajectory = {
             name: values.tolist() if name == "stage" else np.asarray(values, dtype=float).tolist()
             for name, values in columns.items()

@@ -11,6 +11,8 @@ from api_schemas.scenario import TransportScenario, parse_scenario
 from worksite_engine.optimal_control import transport
 from worksite_engine.optimal_control.compiled_solvers import SolverCacheError, cache_mode
 from worksite_engine.optimal_control.problem import MultiStageProblem
+from worksite_engine.optimal_control.time_fuel import PROBLEM_PARAMETERS
+from worksite_engine.optimal_control.transport_guess import v_stage_guess
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 
@@ -19,13 +21,13 @@ def _small_problem(scenario: TransportScenario) -> MultiStageProblem:
     # A coarse mesh keeps the compile to seconds; the cache treats any structure alike.
     model = transport.machine_transport_model(scenario.machine)
     stages = transport.scenario_stages(model, scenario)
-    return MultiStageProblem(stages, 2, transport.solver_settings(scenario))
+    return MultiStageProblem(stages, 2, transport.solver_settings(scenario), shared_parameters=PROBLEM_PARAMETERS)
 
 
 def _solve(problem: MultiStageProblem, scenario: TransportScenario) -> tuple[bool, float, int]:
     start, ends = transport.boundary_conditions(scenario)
     stages = transport.scenario_stages(problem.stages[0].model, scenario)
-    guess = transport.initial_guess(stages, start, ends[-1])
+    guess = v_stage_guess(stages, start, ends[-1])
     gears = [{"gear_ratio": problem.stages[0].model.machine.driveline.turbine_to_final_drive_ratio}] * 2
     parameters = {"payload_kg": scenario.payload_kg, "weight_time": 100.0, "weight_fuel": 1.0}
     raw = problem.solve(start, ends, parameters, guess, bounds_from=stages, stage_parameters=gears)

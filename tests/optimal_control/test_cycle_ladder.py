@@ -61,7 +61,7 @@ def test_a_scene_turned_and_moved_into_site_coordinates_plans_the_same_cycle() -
     assert there.cycle_time_s == pytest.approx(here.cycle_time_s, rel=5e-3)
     assert there.fuel_g == pytest.approx(here.fuel_g, rel=5e-3)
     # The trajectory is handed out in site coordinates: it starts and ends at the moved truck.
-    columns = there.trajectory(moved.payload_kg)
+    columns = there.trajectory()
     for k in (0, -1):
         assert math.hypot(columns["x_m"][k] - moved.dump.x_m, columns["y_m"][k] - moved.dump.y_m) < 1e-6
         assert math.remainder(columns["heading_rad"][k] - moved.dump.heading_rad, 2 * math.pi) == pytest.approx(0.0)
@@ -74,7 +74,7 @@ def test_explicit_site_bounds_keep_their_axes_and_still_bind() -> None:
     assert PileFrame.of(boxed).rotation_rad == 0.0
     solution = solve_cycle(boxed)
     assert solution.verified, solution.message
-    x = solution.trajectory(boxed.payload_kg)["x_m"]
+    x = solution.trajectory()["x_m"]
     assert x.min() >= 490.0 - 1e-6 and x.max() <= 520.0 + 1e-6
 
 

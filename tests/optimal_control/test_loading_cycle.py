@@ -14,14 +14,10 @@ from api_schemas.cycle_scenario import CycleScenario
 from api_schemas.scenario import parse_scenario
 from worksite_engine import api
 from worksite_engine.errors import ScenarioError, WorksiteInputError
+from worksite_engine.optimal_control.cycle_checks import check_cycle_scenario
 from worksite_engine.optimal_control.cycle_ladder import solve_cycle
-from worksite_engine.optimal_control.loading_cycle import (
-    DIGGING_MAX_SPEED_M_S,
-    DIGGING_MAX_TIME_S,
-    STAGE_NAMES,
-    check_cycle_scenario,
-    solve_digging,
-)
+from worksite_engine.optimal_control.cycle_stages import DIGGING_MAX_SPEED_M_S, STAGE_NAMES
+from worksite_engine.optimal_control.digging import DIGGING_MAX_TIME_S, solve_digging
 from worksite_engine.optimal_control.solution import CycleSolution
 from worksite_engine.soil.materials import material_ids
 from worksite_engine.vehicle.bucket_pose import rack_back_limit, tip_reach_polynomial
@@ -259,4 +255,4 @@ def test_when_every_rung_fails_the_solve_says_so_and_hands_out_no_plan(reference
     assert "restarted from the separately solved phases" in solution.message
     assert "the neighbour with the truck at the report's place did not solve" in solution.message
     with pytest.raises(ValueError, match="no trajectory"):
-        solution.trajectory(scenario.payload_kg)
+        solution.trajectory()

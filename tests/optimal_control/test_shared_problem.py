@@ -15,11 +15,12 @@ import pytest
 
 from api_schemas.cycle_scenario import CycleScenario
 from api_schemas.scenario import parse_scenario
-from worksite_engine.optimal_control import loading_cycle
+from worksite_engine.optimal_control import cycle_checks, cycle_guess, cycle_stages, loading_cycle
 from worksite_engine.optimal_control.cycle_ladder import nearest_neighbour, neighbour_distance, solve_cycle
 from worksite_engine.optimal_control.gears import planning_gears
 from worksite_engine.optimal_control.problem import MultiStageProblem
 from worksite_engine.optimal_control.solution import SolveRung
+from worksite_engine.optimal_control.time_fuel import PROBLEM_PARAMETERS
 from worksite_engine.vehicle.loading_cycle_model import pile_parameter_values
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
@@ -66,20 +67,22 @@ def test_the_shape_as_parameters_gives_what_the_shape_as_structure_gives(solved:
     # A second formulation: the concave face's shape fixed in the NLP's expressions (the layout before
     # issue 25), solved cold from the same geometric guess as the parametric problem solved cold.
     scenario = CONCAVE
-    _machine, setting, where = loading_cycle.check_cycle_scenario(scenario)
+    _machine, setting, where = cycle_checks.check_cycle_scenario(scenario)
     built = loading_cycle.build_cycle_problem(scenario)
     model = loading_cycle.cycle_problem(scenario)[0].model
-    stages = loading_cycle.cycle_stages(model, scenario, setting.profile)
-    fixed = MultiStageProblem(stages, scenario.mesh.collocation_degree, built.settings)
-    start, ends = loading_cycle.boundary_conditions(scenario, where)
-    guess = loading_cycle.initial_guess(stages, start, ends, where, setting.profile)
+    stages = cycle_stages.cycle_stages(model, scenario, setting.profile)
+    fixed = MultiStageProblem(
+        stages, scenario.mesh.collocation_degree, built.settings, shared_parameters=PROBLEM_PARAMETERS
+    )
+    start, ends = cycle_stages.boundary_conditions(scenario, where)
+    guess = cycle_guess.initial_guess(stages, start, ends, where, setting.profile)
     pose = (scenario.dump.x_m, scenario.dump.y_m, scenario.dump.heading_rad)
-    dump = dict(zip(loading_cycle.DUMP_PARAMETERS, pose, strict=True))
+    dump = dict(zip(cycle_stages.DUMP_PARAMETERS, pose, strict=True))
     gears = [
-        {**g, **dump} if loading_cycle.DUMP_PARAMETERS[0] in s.solve_parameters else g
+        {**g, **dump} if cycle_stages.DUMP_PARAMETERS[0] in s.solve_parameters else g
         for s, g in zip(stages, planning_gears(model.machine, stages), strict=True)
     ]
-    parameters = loading_cycle.cycle_parameters(scenario)
+    parameters = cycle_stages.cycle_parameters(scenario)
     as_structure = fixed.solve(start, ends, parameters, guess, bounds_from=stages, stage_parameters=gears)
     as_parameters = built.solve(
         start,
@@ -108,3 +111,16 @@ def loading_cycle_reference() -> CycleScenario:
     scenario = parse_scenario(json.loads((SCENARIOS / "cycle_reference.json").read_text()))
     assert isinstance(scenario, CycleScenario)
     return scenario
+
+
+@pytest.mark.parametrize("face", ["straight", "concave"])
+def test_the_objective_as_stage_data_is_eq_118_over_the_solved_durations_and_fuel(solved: dict, face: str) -> None:
+    # A second formulation of the objective the stages list as data: eq. 118 summed by hand from the solution's
+    # durations and fuel, with the scenario's normalized weights.
+    solution = solved[face]
+    weights = cycle_stages.cycle_parameters(STRAIGHT if face == "straight" else CONCAVE)
+    by_hand = weights["weight_time"] * solution.cycle_time_s + weights["weight_fuel"] * solution.fuel_g
+    assert solution.raw.cost == pytest.approx(by_hand, rel=1e-12)
+    assert set(solution.raw.cost_terms) == {"time_s", "fuel_g"}
+    assert solution.raw.cost_terms["time_s"] == pytest.approx(weights["weight_time"] * solution.cycle_time_s, rel=1e-12)
+    assert sum(solution.raw.cost_terms.values()) == pytest.approx(solution.raw.cost, rel=1e-12)

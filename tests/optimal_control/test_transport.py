@@ -11,10 +11,11 @@ import pytest
 from api_schemas.scenario import TransportBounds, TransportScenario, parse_scenario
 from worksite_engine import api
 from worksite_engine.errors import ScenarioError
+from worksite_engine.optimal_control.scenario_bounds import POSITION_MARGIN_M
 from worksite_engine.optimal_control.transport import (
-    POSITION_MARGIN_M,
     machine_transport_model,
     scenario_stages,
+    solve_transport,
     transport_problem,
 )
 from worksite_engine.vehicle.params import load_machine
@@ -244,3 +245,15 @@ def test_a_warm_start_that_fails_falls_back_to_a_cold_start(reference_scenario: 
     solution = api.solve(reference_scenario, warm_start=broken)
     assert solution.verified
     assert solution.raw.cost == pytest.approx(good.raw.cost, rel=1e-6)
+
+
+def test_the_objective_as_stage_data_is_eq_49_over_the_solved_durations_and_fuel(
+    reference_scenario: TransportScenario,
+) -> None:
+    # A second formulation of the objective the stages list as data: the scenario's weights times the
+    # solution's own time and fuel, summed by hand.
+    solution = solve_transport(reference_scenario)
+    weights = reference_scenario.weights
+    by_hand = weights.time * solution.cycle_time_s + weights.fuel * solution.fuel_g
+    assert solution.raw.cost == pytest.approx(by_hand, rel=1e-12)
+    assert solution.raw.cost_terms["fuel_g"] == pytest.approx(weights.fuel * solution.fuel_g, rel=1e-12)

@@ -57,7 +57,8 @@ from worksite_engine.baseline.scene import BaselineScene
 from worksite_engine.errors import WorksiteError
 from worksite_engine.evaluation.plan_replay import plan_engine_speed, plan_pedals, state_at
 from worksite_engine.evaluation.transport_evaluation import baseline_scene
-from worksite_engine.optimal_control.loading_cycle import CARRY_LIFT_CYLINDER_M, STAGE_NAMES, pile_setting
+from worksite_engine.optimal_control.cycle_scene import pile_setting
+from worksite_engine.optimal_control.cycle_stages import CARRY_LIFT_CYLINDER_M, STAGE_NAMES
 from worksite_engine.trajectory_files import table_csv
 from worksite_engine.vehicle.bucket_pose import cylinders_for_tip, level_tilt_cylinder_m, tip_ahead_m
 from worksite_engine.vehicle.machine_assembly import machine_model

@@ -40,7 +40,7 @@ from worksite_engine.baseline.scene import BaselineScene
 from worksite_engine.baseline.testbed_replay import TestbedReplay, replay_on_testbed
 from worksite_engine.errors import WorksiteError
 from worksite_engine.evaluation.plan_replay import plan_engine_speed, plan_pedals, state_at
-from worksite_engine.optimal_control.transport import bounds_around
+from worksite_engine.optimal_control.scenario_bounds import bounds_around
 from worksite_engine.testbed.errors import TrackingDivergedError
 from worksite_engine.trajectory_files import table_csv
 from worksite_engine.vehicle.machine_assembly import machine_model

@@ -15,7 +15,7 @@ geometry must not leave a hole. The ladder, in the pile's frame (:mod:`.pile_fra
    ``MAX_CONTINUATION_SOLVES`` solves in all. Only the target's own verified solution is handed back.
 
 It gives up only with every rung's reason. Impossible cycles never reach it: they are refused
-first, with a sentence, by :func:`.loading_cycle.check_cycle_scenario`.
+first, with a sentence, by :func:`.cycle_checks.check_cycle_scenario`.
 
 Iteration budgets decide every rung (the scenario's ``solver.max_iterations`` cold,
 :data:`.problem.WARM_MAX_ITERATIONS` warm), so the ladder's result depends on its inputs alone. The
@@ -34,13 +34,10 @@ from collections.abc import Sequence
 import numpy as np
 
 from api_schemas.cycle_scenario import CycleScenario
+from worksite_engine.optimal_control.cycle_checks import check_cycle_scenario
+from worksite_engine.optimal_control.cycle_scene import pile_heights_m
 from worksite_engine.optimal_control.gears import CumulativeIterations
-from worksite_engine.optimal_control.loading_cycle import (
-    check_cycle_scenario,
-    pile_heights_m,
-    problem_structure_key,
-    solve_cycle_in_frame,
-)
+from worksite_engine.optimal_control.loading_cycle import problem_structure_key, solve_cycle_in_frame
 from worksite_engine.optimal_control.pile_frame import PileFrame
 from worksite_engine.optimal_control.problem import WARM_MAX_ITERATIONS, IterationListener
 from worksite_engine.optimal_control.solution import CycleSolution, SolveRung

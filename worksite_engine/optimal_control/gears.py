@@ -28,6 +28,7 @@ import numpy as np
 from api_schemas.common import GearSelection
 from worksite_engine.optimal_control.solution import CycleSolution
 from worksite_engine.optimal_control.stage import Stage
+from worksite_engine.optimal_control.time_fuel import PAYLOAD
 from worksite_engine.vehicle.params import MachineParams
 
 GEAR_PARAMETER = "gear_ratio"
@@ -95,7 +96,7 @@ def holds_a_stop(stage: Stage, ratio: float, payload_kg: float) -> bool:
     state[model.index("engine_speed_rad_s")] = stage.state_interval("engine_speed_rad_s")[0]
     controls = np.zeros(model.control_count)
     controls[model.control_names.index("brake_torque_n_m")] = stage.control_interval("brake_torque_n_m")[1]
-    p = stage.parameter_vector(payload_kg, {GEAR_PARAMETER: ratio})
+    p = stage.parameter_vector({PAYLOAD: payload_kg, GEAR_PARAMETER: ratio})
     x_dot = np.asarray(model.dynamics(state, controls, p), dtype=float).ravel()
     direction = stage.model_parameters["gear_direction"]
     return bool(x_dot[model.index("final_drive_speed_rad_s")] * direction <= 0.0)

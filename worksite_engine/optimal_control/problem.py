@@ -13,10 +13,16 @@ stays positive where it divides). An equality constraint joins the last node
 of each stage to the first node of the next, so states are continuous across
 stages.
 
+The objective and the constraints beyond bounds and dynamics are each stage's data
+(:mod:`~worksite_engine.optimal_control.terms`): this module transcribes whatever terms a
+stage lists and names no quantity of its own, except that it always integrates the model's
+fuel rate, which every solve reports per stage.
+
 Everything that changes from one scenario to the next (start state, pinned end
-values, bounds, payload, weights, each stage's gear) enters the NLP as bounds or parameters, so
-a problem is built once per stage structure and re-solved without rebuilding,
-which is what makes warm re-solves cheap.
+values, bounds, the problem's named parameters such as the costs' weights, each
+stage's solve parameters) enters the NLP as bounds or parameters, so a problem is
+built once per stage structure and re-solved without rebuilding, which is what
+makes warm re-solves cheap.
 
 Pure minimum-time/fuel problems with controls entering linearly have
 bang-bang and singular arcs that slow IPOPT down; a small penalty on the
@@ -32,7 +38,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -40,9 +46,17 @@ import casadi as ca
 import numpy as np
 
 from worksite_engine.optimal_control.compiled_solvers import cache_mode, cached_library, compile_library, nlp_key
+from worksite_engine.optimal_control.ipopt_statuses import (
+    CONVERGED_STATUSES,
+    PLAIN_STATUS_MESSAGES,
+    SAFETY_STOP_STATUSES,
+    SAFETY_WALL_TIME_S,
+)
+from worksite_engine.optimal_control.iteration_callback import IterationCallback, IterationListener
+from worksite_engine.optimal_control.radau import radau_interval_function
 from worksite_engine.optimal_control.stage import Stage
+from worksite_engine.optimal_control.terms import DurationCost, Holds, RunningCost, TerminalCost, weight_names
 
-PROBLEM_PARAMETER_NAMES: tuple[str, ...] = ("payload_kg", "weight_time", "weight_fuel")
 # A warm start that needs more iterations than this has lost its advantage over a cold start (about 90 for
 # the six-stage cycle; warm re-solves take 15-55): it is stopped, and callers start cold instead.
 WARM_MAX_ITERATIONS = 150
@@ -52,34 +66,6 @@ WARM_PUSH, WARM_MU_INIT = 1e-8, 1e-8
 PRIMAL_START = "primal start"
 # nlpsol options that take a derivative function, and the name each solver gives it ("nlp_" + name).
 DERIVATIVES = (("grad_f", "grad_f"), ("jac_g", "jac_g"), ("hess_lag", "hess_l"))
-
-# IPOPT statuses that mean the returned point is a local optimum to tolerance.
-CONVERGED_STATUSES = {"Solve_Succeeded"}
-# IPOPT statuses of a solve cut off by the clock: the machine's load, not the solve's inputs, decided
-# them, so they are transient (never stored, never blamed on the input) (decision #781).
-SAFETY_STOP_STATUSES = {"Maximum_WallTime_Exceeded", "Maximum_CpuTime_Exceeded"}
-# The wall-clock safety net of one IPOPT call, s. Iteration budgets decide whether a solve converges;
-# this only stops a call the machine has slowed past all reason. It is over 10x the longest call the
-# iteration budgets allow on this 2-core machine unloaded (decision #782: 500 cold iterations of a
-# terrain face took about 40 s at 0.08 s each), so a quiet or moderately loaded machine never meets it.
-SAFETY_WALL_TIME_S = 600.0
-
-PLAIN_STATUS_MESSAGES = {
-    "Solve_Succeeded": "the optimizer converged to an optimal trajectory",
-    "Solved_To_Acceptable_Level": "the optimizer stopped at a point that is only acceptable, not optimal",
-    "Infeasible_Problem_Detected": "no trajectory satisfies the constraints: the end pose cannot be reached "
-    "within the bounds (position, speed, stage duration) given",
-    "Maximum_Iterations_Exceeded": "the optimizer did not converge within its iteration budget",
-    "Maximum_CpuTime_Exceeded": "the optimizer was stopped by its wall-clock safety limit before it finished: the "
-    "machine was too busy, a transient failure of this run that is not kept",
-    "Maximum_WallTime_Exceeded": "the optimizer was stopped by its wall-clock safety limit before it finished: the "
-    "machine was too busy, a transient failure of this run that is not kept",
-    "Restoration_Failed": "the optimizer could not find a feasible trajectory (restoration failed)",
-    "Search_Direction_Becomes_Too_Small": "the optimizer stalled before converging",
-    "Diverging_Iterates": "the optimizer diverged; the scenario is probably unbounded or ill-posed",
-    "Invalid_Number_Detected": "the model produced an invalid number (NaN or infinity) during the solve",
-    "User_Requested_Stop": "the solve was cancelled",
-}
 
 
 @dataclass(frozen=True)
@@ -105,6 +91,14 @@ class StageValues:
     duration_s: float
     fuel_g: float = math.nan
     parameters: dict[str, float] = field(default_factory=dict)  # the stage's solve parameters
+    # The problem's parameters this stage's model could take (a stage's fixed values still win over them).
+    supplied: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def given(self) -> dict[str, float]:
+        """Every value this stage was solved with besides its fixed ones, for
+        :meth:`~worksite_engine.optimal_control.stage.Stage.parameter_vector`."""
+        return {**self.supplied, **self.parameters}
 
 
 @dataclass
@@ -121,33 +115,13 @@ class RawSolve:
     primal: np.ndarray
     lam_x: np.ndarray
     lam_g: np.ndarray
+    # Each objective term's weighted value, by the term's name (they sum to ``cost``).
+    cost_terms: dict[str, float] = field(default_factory=dict)
 
     @property
     def safety_stopped(self) -> bool:
         """The wall-clock safety net stopped this call: its outcome says how busy the machine was, nothing more."""
         return self.return_status in SAFETY_STOP_STATUSES
-
-
-def _radau_coefficients(degree: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Lagrange-basis coefficients on [0, 1] at 0 and the Radau points.
-
-    Returns (C, D, B): C[r, j] is the derivative of basis polynomial r at
-    point j, D[r] its value at 1 (the interval's end) and B[r] its integral
-    over [0, 1] (quadrature weights).
-    """
-    tau = np.concatenate([[0.0], np.asarray(ca.collocation_points(degree, "radau"))])
-    size = degree + 1
-    derivative, continuity, quadrature = np.zeros((size, size)), np.zeros(size), np.zeros(size)
-    for r in range(size):
-        basis = np.poly1d([1.0])
-        for k in range(size):
-            if k != r:
-                basis *= np.poly1d([1.0, -tau[k]]) / (tau[r] - tau[k])
-        continuity[r] = basis(1.0)
-        slope = np.polyder(basis)
-        derivative[r] = [slope(t) for t in tau]
-        quadrature[r] = np.polyint(basis)(1.0)
-    return derivative, continuity, quadrature
 
 
 @dataclass
@@ -158,48 +132,23 @@ class _StageLayout:
     duration: int
 
 
+def _named_vector(
+    stage: Stage, supplied: Mapping[str, ca.MX], vectors: dict[tuple[str, ...], ca.MX], names: tuple[str, ...]
+) -> ca.MX:
+    """The vector of ``names``' values in ``stage``: fixed by it, or from the NLP's parameters (``supplied``);
+    built once per stage and list of names (``vectors``), so the model's own vector is shared by its uses."""
+    if names not in vectors:
+        unknown = [k for k in names if k not in stage.model_parameters and k not in supplied]
+        if unknown:
+            raise ValueError(f"stage {stage.name}: {unknown} are neither fixed, given per stage nor shared")
+        vectors[names] = ca.vertcat(
+            *[stage.model_parameters[k] if k in stage.model_parameters else supplied[k] for k in names]
+        )
+    return vectors[names]
+
+
 # A stage's end value for a pinned state: exact, or an interval (low, high).
 EndValue = float | tuple[float, float]
-
-# Called after every IPOPT iteration with the iteration count; returning True asks IPOPT to stop.
-IterationListener = Callable[[int], bool]
-
-
-class _IterationCallback(ca.Callback):  # type: ignore[misc]
-    """IPOPT's per-iteration hook, forwarding the iteration count to whoever listens to this solve.
-
-    CasADi fixes the callback when the solver is built, so one callback lives with the problem and
-    the listener is swapped per solve; a non-zero return value makes IPOPT stop (User_Requested_Stop).
-    """
-
-    def __init__(self, variable_count: int, constraint_count: int, parameter_count: int) -> None:
-        ca.Callback.__init__(self)
-        self._sizes = {"x": variable_count, "lam_x": variable_count, "g": constraint_count}
-        self._sizes.update(lam_g=constraint_count, p=parameter_count, lam_p=parameter_count, f=1)
-        self.listener: IterationListener | None = None
-        self.iteration = 0
-        self.construct("iteration_callback", {})
-
-    def get_n_in(self) -> int:
-        return int(ca.nlpsol_n_out())
-
-    def get_n_out(self) -> int:
-        return 1
-
-    def get_name_in(self, i: int) -> str:
-        return str(ca.nlpsol_out(i))
-
-    def get_name_out(self, i: int) -> str:
-        return "stop"
-
-    def get_sparsity_in(self, i: int) -> ca.Sparsity:
-        size = self._sizes.get(str(ca.nlpsol_out(i)), 0)
-        return ca.Sparsity.dense(size) if size else ca.Sparsity(0, 0)
-
-    def eval(self, arguments: Sequence[ca.DM]) -> list[int]:
-        listener = self.listener
-        self.iteration += 1
-        return [int(bool(listener(self.iteration)))] if listener is not None else [0]
 
 
 @dataclass
@@ -210,8 +159,9 @@ class MultiStageProblem:
     collocation_degree: int = 3
     settings: SolverSettings = field(default_factory=SolverSettings)
     construction_time_s: float = 0.0
-    # Model parameters every stage takes from the solve's ``parameters`` (after PROBLEM_PARAMETER_NAMES)
-    # rather than fixing them: a pile's shape, so that one built problem serves every pile of a structure.
+    # What every solve's ``parameters`` gives, in the NLP parameter vector's order: the model parameters
+    # the stages take from the solve rather than fix (a payload; a pile's shape, so that one built problem
+    # serves every pile of a structure) and the costs' weights (any left out follow, see parameter_names).
     shared_parameters: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
@@ -220,25 +170,14 @@ class MultiStageProblem:
         self.construction_time_s = time.perf_counter() - started
 
     # -- construction -------------------------------------------------------
-    def _interval_function(self, stage: Stage) -> ca.Function:
-        """Collocation on one interval: (x0, Xc, u, p, h) -> (scaled residuals, x_end, fuel_g)."""
-        model = stage.model
-        d = self.collocation_degree
-        derivative, continuity, quadrature = _radau_coefficients(d)
-        x0 = ca.SX.sym("x0", model.state_count)
-        xc = ca.SX.sym("xc", model.state_count, d)
-        u = ca.SX.sym("u", model.control_count)
-        p = ca.SX.sym("p", len(model.parameter_names))
-        h = ca.SX.sym("h")
-        points = [x0] + [xc[:, j] for j in range(d)]
-        scale = ca.DM(model.state_scale)
-        residuals, fuel = [], 0.0
-        for j in range(1, d + 1):
-            slope = sum(derivative[r, j] * points[r] for r in range(d + 1))
-            residuals.append((h * model.dynamics(points[j], u, p) - slope) / scale)
-            fuel = fuel + quadrature[j] * h * model.fuel_rate_g_s(points[j], u, p)
-        x_end = sum(continuity[r] * points[r] for r in range(d + 1))
-        return ca.Function("radau_interval", [x0, xc, u, p, h], [ca.vertcat(*residuals), x_end, fuel])
+    def _check_parameters(self, stage: Stage) -> None:
+        """Every model parameter the stage does not fix comes from the solve, by name."""
+        given = set(self.parameter_names) | set(stage.solve_parameters)
+        missing = [n for n in stage.model.parameter_names if n not in stage.model_parameters and n not in given]
+        if missing:
+            raise ValueError(
+                f"stage {stage.name}: model parameters {missing} are neither fixed, given per stage nor shared"
+            )
 
     def _build(self) -> None:
         global_p = ca.MX.sym("problem_p", len(self.parameter_names))
@@ -254,9 +193,10 @@ class MultiStageProblem:
         constraints: list[ca.MX] = []
         self._layouts = []
         stage_fuel: list[ca.MX] = []
-        durations: list[ca.MX] = []
         increments: list[ca.MX] = []
         inequalities: list[ca.MX] = []  # path constraints, h <= 0, after every equality in g
+        # The objective's terms by name: the first stage's term (its weight and kind) and every stage's part.
+        terms: dict[str, tuple[DurationCost | RunningCost | TerminalCost, list[ca.MX]]] = {}
         offset = 0
         previous_last_node: ca.MX | None = None
         d = self.collocation_degree
@@ -271,56 +211,76 @@ class MultiStageProblem:
             offset += rows * cols
             return symbol * ca.repmat(ca.DM(scale), 1, cols), index
 
-        interval_functions: dict[int, ca.Function] = {}
+        interval_functions: dict[tuple[int, ...], ca.Function] = {}
         for stage, symbols in zip(self.stages, stage_symbols, strict=True):
+            self._check_parameters(stage)
             model = stage.model
             n, nx = stage.intervals, model.state_count
-            # Stages sharing a model share its collocation function (parameters differ, not the function).
-            if id(model) not in interval_functions:
-                interval_functions[id(model)] = self._interval_function(stage)
-            interval = interval_functions[id(model)].map(n)
+            integrands = [model.fuel_rate_g_s]
+            for cost in stage.costs:
+                if isinstance(cost, RunningCost) and all(cost.integrand is not f for f in integrands):
+                    integrands.append(cost.integrand)
+            # Stages sharing a model and integrands share their collocation function (parameters differ).
+            key = (id(model), *(id(f) for f in integrands))
+            if key not in interval_functions:
+                interval_functions[key] = radau_interval_function(model, integrands, self.collocation_degree)
+            interval = interval_functions[key].map(n)
             supplied = {**param, **symbols}  # what the NLP's parameter vector gives this stage
-            model_p = ca.vertcat(
-                *[
-                    stage.model_parameters[name] if name in stage.model_parameters else supplied[name]
-                    for name in model.parameter_names
-                ]
-            )
+            vectors: dict[tuple[str, ...], ca.MX] = {}
+            model_p = _named_vector(stage, supplied, vectors, model.parameter_names)
             states, state_index = new_block(f"{stage.name}_X", nx, n + 1, model.state_scale)
             inner, inner_index = new_block(f"{stage.name}_Xc", nx, n * d, model.state_scale)
             controls, control_index = new_block(f"{stage.name}_U", model.control_count, n, model.control_scale)
             duration, duration_index = new_block(f"{stage.name}_T", 1, 1, (1.0,))
-            residuals, x_end, fuel = interval(states[:, :n], inner, controls, ca.repmat(model_p, 1, n), duration / n)
-            if model.path_constraints is not None:
-                limits = model.path_constraints.map(n)(states[:, :n], controls, ca.repmat(model_p, 1, n))
+            residuals, x_end, integrals = interval(
+                states[:, :n], inner, controls, ca.repmat(model_p, 1, n), duration / n
+            )
+            path_functions = [model.path_constraints] if model.path_constraints is not None else []
+            path_functions += [constraint.function for constraint in stage.path_constraints]
+            for function in path_functions:
+                limits = function.map(n)(states[:, :n], controls, ca.repmat(model_p, 1, n))
                 inequalities.append(ca.vec(limits))
             constraints.append(ca.vec(residuals))
             constraints.append(ca.vec((x_end - states[:, 1:]) / ca.repmat(ca.DM(model.state_scale), 1, n)))
             if previous_last_node is not None:
                 constraints.append((states[:, 0] - previous_last_node) / ca.DM(model.state_scale))
             previous_last_node = states[:, n]
-            if stage.end_constraint is not None:
-                constraints.append(ca.vec(stage.end_constraint(states[:, n], model_p)))
-            if stage.end_inequality is not None:
-                solve_values = ca.vertcat(*symbols.values())
-                inequalities.append(ca.vec(stage.end_inequality(states[:, n], solve_values)))
+            for end in stage.end_constraints:
+                residual = ca.vec(end.function(states[:, n], _named_vector(stage, supplied, vectors, end.parameters)))
+                (constraints if end.holds is Holds.EQUAL_ZERO else inequalities).append(residual)
             self._layouts.append(_StageLayout(state_index, inner_index, control_index, int(duration_index[0, 0])))
-            stage_fuel.append(ca.sum2(fuel))
-            durations.append(duration)
+            totals = ca.sum2(integrals)
+            by_integrand = [totals] if len(integrands) == 1 else ca.vertsplit(totals)
+            stage_fuel.append(by_integrand[0])
+            for cost in stage.costs:
+                if isinstance(cost, DurationCost):
+                    part = duration
+                elif isinstance(cost, RunningCost):
+                    part = by_integrand[next(i for i, f in enumerate(integrands) if f is cost.integrand)]
+                else:
+                    part = cost.function(states[:, n], _named_vector(stage, supplied, vectors, cost.parameters))
+                first, parts = terms.setdefault(cost.name, (cost, []))
+                if type(first) is not type(cost) or first.weight != cost.weight:
+                    raise ValueError(f"cost {cost.name!r}: stage {stage.name} weights or measures it otherwise")
+                parts.append(part)
             # Scaled control increments, for the smoothness regularization (see module docstring).
             increments.append(ca.vec(ca.diff(controls, 1, 1) / ca.repmat(ca.DM(model.control_scale), 1, n - 1)))
 
-        total_time = ca.sum1(ca.vertcat(*durations))
+        weighted = {name: param[term.weight] * ca.sum1(ca.vertcat(*parts)) for name, (term, parts) in terms.items()}
+        values = list(weighted.values())
+        objective = values[0] if values else ca.MX(0.0)
+        for value in values[1:]:
+            objective = objective + value
         fuel_by_stage = ca.vertcat(*stage_fuel)
-        cost = param["weight_time"] * total_time + param["weight_fuel"] * ca.sum1(fuel_by_stage)
+        self._term_names = tuple(weighted)
         regularization = self.settings.control_smoothing * ca.sumsqr(ca.vertcat(*increments))
         w_hat = ca.vertcat(*variables)
         self._equality_count = int(ca.vertcat(*constraints).numel())
         g = ca.vertcat(*constraints, *inequalities)
         self._scale = np.concatenate(scales)
         self._constraint_count = int(g.numel())
-        self._nlp: dict[str, Any] = {"x": w_hat, "p": problem_p, "f": cost + regularization, "g": g}
-        self._report = ca.Function("report", [w_hat, problem_p], [cost, fuel_by_stage])
+        self._nlp: dict[str, Any] = {"x": w_hat, "p": problem_p, "f": objective + regularization, "g": g}
+        self._report = ca.Function("report", [w_hat, problem_p], [objective, fuel_by_stage, ca.vertcat(*values)])
         self._solver_options: dict[str, Any] = {
             "ipopt.print_level": 0,
             "print_time": False,
@@ -332,7 +292,7 @@ class MultiStageProblem:
             "ipopt.mu_strategy": self.settings.mu_strategy,
         }
         self._solvers: dict[tuple[str, bool], ca.Function] = {}
-        self._iteration_callback: _IterationCallback | None = None
+        self._iteration_callback: IterationCallback | None = None
         # A library compiled by an earlier process replaces the expansion and derivative generation.
         mode = cache_mode()
         self._key = nlp_key(self._nlp) if mode != "off" else ""
@@ -343,8 +303,10 @@ class MultiStageProblem:
 
     @property
     def parameter_names(self) -> tuple[str, ...]:
-        """What :meth:`solve`'s ``parameters`` must give: the payload, the cost's weights, the shared ones."""
-        return PROBLEM_PARAMETER_NAMES + self.shared_parameters
+        """What :meth:`solve`'s ``parameters`` must give: the shared parameters, then any weight of the stages'
+        costs they leave out."""
+        weights = weight_names([cost for stage in self.stages for cost in stage.costs])
+        return self.shared_parameters + tuple(w for w in weights if w not in self.shared_parameters)
 
     @property
     def compiled(self) -> bool:
@@ -382,7 +344,7 @@ class MultiStageProblem:
                 options["ipopt.mu_strategy"] = "monotone"
             if listened:
                 if self._iteration_callback is None:
-                    self._iteration_callback = _IterationCallback(
+                    self._iteration_callback = IterationCallback(
                         self._scale.size, self._constraint_count, self._parameter_count
                     )
                 options["iteration_callback"] = self._iteration_callback
@@ -497,7 +459,8 @@ class MultiStageProblem:
         ``on_iteration`` hears each IPOPT iteration and may stop the solve by returning True.
         ``bounds_from`` replaces the built stages' bounds (same models, meshes and pins: only the
         bounds differ, e.g. a site's limits), so a built problem serves scenarios that differ in them.
-        ``stage_parameters`` gives each stage's solve parameters (none needed for stages without any).
+        ``parameters`` gives every name of :attr:`parameter_names`; ``stage_parameters`` each stage's solve
+        parameters (none needed for stages without any).
         ``rescue`` restarts from ``warm_start``, an iterate that did not converge, with IPOPT's monotone
         barrier update: near a degenerate optimum the adaptive update can cycle between two points for
         hundreds of iterations (the dual infeasibility stuck at 1e-3), where the monotone one converges in
@@ -505,6 +468,9 @@ class MultiStageProblem:
         lower, upper = self._bounds(start_state, end_values, bounds_from)
         given = stage_parameters or [{} for _ in self.stages]
         solved = [stage.solved_values(values) for stage, values in zip(self.stages, given, strict=True)]
+        missing = [name for name in self.parameter_names if name not in parameters]
+        if missing:
+            raise ValueError(f"the solve needs parameters {missing}")
         p = np.array(
             [parameters[name] for name in self.parameter_names]
             + [value for values in solved for value in values.values()],
@@ -536,8 +502,9 @@ class MultiStageProblem:
         status = str(stats.get("return_status", "unknown"))
         primal = np.array(result["x"]).ravel()
         physical = primal * self._scale
-        cost, stage_fuel = self._report(primal, p)
+        cost, stage_fuel, term_values = self._report(primal, p)
         stage_fuel = np.array(stage_fuel).ravel()
+        supplied = {name: float(parameters[name]) for name in self.parameter_names}
         stages = [
             StageValues(
                 states=physical[layout.states],
@@ -545,8 +512,9 @@ class MultiStageProblem:
                 duration_s=float(physical[layout.duration]),
                 fuel_g=float(stage_fuel[k]),
                 parameters=solved[k],
+                supplied={name: v for name, v in supplied.items() if name in stage.model.parameter_names},
             )
-            for k, layout in enumerate(self._layouts)
+            for k, (stage, layout) in enumerate(zip(self.stages, self._layouts, strict=True))
         ]
         converged = bool(stats.get("success", False)) and status in CONVERGED_STATUSES
         return RawSolve(
@@ -560,4 +528,5 @@ class MultiStageProblem:
             primal=primal,
             lam_x=np.array(result["lam_x"]).ravel(),
             lam_g=np.array(result["lam_g"]).ravel(),
+            cost_terms=dict(zip(self._term_names, np.array(term_values, dtype=float).ravel().tolist(), strict=True)),
         )

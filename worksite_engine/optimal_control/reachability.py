@@ -33,7 +33,7 @@ Three necessary conditions, each a lower bound on what any trajectory needs:
    h sum_j b_j v_j (cos psi_j, sin psi_j), with positive weights b_j summing
    to one and every |v_j| bounded.
 2. **Heading.** The end heading is pinned to the equivalent within pi of the
-   start's (:func:`~worksite_engine.optimal_control.transport.nearest_equivalent_heading_rad`),
+   start's (:func:`~worksite_engine.optimal_control.scenario_bounds.nearest_equivalent_heading_rad`),
    so the heading must turn by theta = |remainder(psi_1 - psi_0, 2 pi)|, which
    takes a path of at least R_min theta; the same quadrature argument holds
    for the transcription.

@@ -90,7 +90,7 @@ class CycleSolution:
         states[:, ix], states[:, iy], states[:, ih] = self.frame.to_site(states[:, ix], states[:, iy], states[:, ih])
         return states
 
-    def trajectory(self, payload_kg: float) -> dict[str, np.ndarray]:
+    def trajectory(self) -> dict[str, np.ndarray]:
         """Signals on the time grid, one row per node.
 
         Stage boundary nodes appear once, carrying the next stage's controls;
@@ -109,7 +109,7 @@ class CycleSolution:
             times.append(grid[:n])
             states.append(values.states[:n])
             controls.append(np.vstack([values.controls, values.controls[-1:]])[:n])
-            parameters.append(np.tile(stage.parameter_vector(payload_kg, values.parameters), (n, 1)))
+            parameters.append(np.tile(stage.parameter_vector(values.given), (n, 1)))
             names.extend([stage.name] * n)
             t0 += values.duration_s
         x, u, p = np.vstack(states), np.vstack(controls), np.vstack(parameters)

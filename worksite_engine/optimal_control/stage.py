@@ -2,8 +2,10 @@
 
 A loading cycle is a list of stages joined by state continuity: each stage
 has its own model parameters (the gear's direction, say), its own bounds, its
-own free duration and the states it pins at its end. Stage factories for the
-transport phase live in :mod:`worksite_engine.optimal_control.transport`.
+own free duration, the states it pins at its end, and what it adds to the
+objective and holds beyond its bounds (:mod:`~worksite_engine.optimal_control.terms`).
+Stage factories live with their problems: :mod:`~worksite_engine.optimal_control.transport`,
+:mod:`~worksite_engine.optimal_control.cycle_stages`.
 """
 
 from __future__ import annotations
@@ -13,9 +15,9 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-import casadi as ca
 import numpy as np
 
+from worksite_engine.optimal_control.terms import Cost, EndConstraint, PathConstraint
 from worksite_engine.vehicle.control_models import ControlModel
 
 Interval = tuple[float, float]
@@ -24,20 +26,20 @@ UNBOUNDED: Interval = (-math.inf, math.inf)
 
 @dataclass(frozen=True)
 class Stage:
-    """One stage: a model, its fixed parameters, bounds and the states it pins at its end.
+    """One stage: a model, its fixed parameters, bounds, the states it pins at its end, its costs and constraints.
 
     ``state_bounds`` and ``control_bounds`` map a signal name to (low, high);
-    a signal not named is unbounded. ``model_parameters`` gives every model
-    parameter except those supplied at solve time: the payload (one for the
-    whole problem) and the stage's ``solve_parameters`` (given per stage and
-    per solve, so that a gear search re-solves one built problem).
-    ``end_pinned_states`` are given values (or intervals) at solve time;
-    ``end_constraint``, if any, maps (the stage's last state, its model
-    parameter vector) to residuals held at zero (the bucket tip ending on the
-    pile's surface, eq. 125, whose shape is a model parameter);
-    ``end_inequality``, if any, maps (last state, this stage's solve parameters
-    in ``solve_parameters`` order) to values held at or below zero (the loader
-    backing clear of the truck before it turns, decision #78).
+    a signal not named is unbounded. ``model_parameters`` gives the model
+    parameters this stage fixes; the rest come at solve time, from the problem's
+    parameters (one value for every stage: the problem's ``shared_parameters``)
+    or from the stage's ``solve_parameters`` (given per stage and per solve, so
+    that a gear search re-solves one built problem). A solve parameter need not
+    be a model parameter (an end constraint's, say).
+    ``end_pinned_states`` are given values (or intervals) at solve time.
+    ``costs`` are this stage's objective terms; ``end_constraints`` and
+    ``path_constraints`` what it holds besides its bounds and its model's own
+    path constraints (the bucket tip ending on the pile's surface, eq. 125; the
+    loader backing clear of the truck before it turns, decision #78).
     """
 
     name: str
@@ -48,9 +50,10 @@ class Stage:
     state_bounds: dict[str, Interval]
     control_bounds: dict[str, Interval]
     end_pinned_states: tuple[str, ...]
-    end_constraint: ca.Function | None = None
     solve_parameters: tuple[str, ...] = ()
-    end_inequality: ca.Function | None = None
+    costs: tuple[Cost, ...] = ()
+    end_constraints: tuple[EndConstraint, ...] = ()
+    path_constraints: tuple[PathConstraint, ...] = ()
 
     def __post_init__(self) -> None:
         both = set(self.solve_parameters) & set(self.model_parameters)
@@ -70,10 +73,10 @@ class Stage:
             raise ValueError(f"stage {self.name} needs solve parameters {missing}")
         return {name: float(given[name]) for name in self.solve_parameters}
 
-    def parameter_vector(self, payload_kg: float, solved: Mapping[str, float]) -> np.ndarray:
-        """The model's parameter vector p for this stage, given the payload and this solve's stage parameters
-        (those the model does not take, such as an end inequality's, may be left out)."""
-        values = {"payload_kg": payload_kg, **self.model_parameters, **{k: float(v) for k, v in solved.items()}}
+    def parameter_vector(self, given: Mapping[str, float]) -> np.ndarray:
+        """The model's parameter vector p for this stage: its fixed values, the rest from ``given`` (the solve's
+        problem and stage parameters, :attr:`~worksite_engine.optimal_control.problem.StageValues.given`)."""
+        values = {**{k: float(v) for k, v in given.items()}, **self.model_parameters}
         missing = [name for name in self.model.parameter_names if name not in values]
         if missing:
             raise ValueError(f"stage {self.name} needs solve parameters {missing}")

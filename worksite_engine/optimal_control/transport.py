@@ -15,94 +15,44 @@ bounds, re-solves the same built problem.
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Sequence
 from functools import cache
 
-import numpy as np
-
 from api_schemas.scenario import Bound, TransportBounds, TransportScenario
 from worksite_engine.errors import ScenarioError
 from worksite_engine.optimal_control.gears import CumulativeIterations, StageGears, solve_in_gears
-from worksite_engine.optimal_control.problem import (
-    IterationListener,
-    MultiStageProblem,
-    RawSolve,
-    SolverSettings,
-    StageValues,
-)
-from worksite_engine.optimal_control.reachability import (
-    PlanarPose,
-    check_reachable,
-    min_turning_radius_m,
-    stage_motion_limits,
+from worksite_engine.optimal_control.problem import IterationListener, MultiStageProblem, RawSolve, SolverSettings
+from worksite_engine.optimal_control.reachability import PlanarPose, check_reachable, stage_motion_limits
+from worksite_engine.optimal_control.scenario_bounds import (
+    interval_from_bound,
+    machine_limits,
+    nearest_equivalent_heading_rad,
+    position_bounds,
 )
 from worksite_engine.optimal_control.solution import CycleSolution
-from worksite_engine.optimal_control.stage import UNBOUNDED, Interval, Stage
-from worksite_engine.optimal_control.v_guess import arc_positions, two_arc_v
+from worksite_engine.optimal_control.stage import Interval, Stage
+from worksite_engine.optimal_control.time_fuel import PAYLOAD, PROBLEM_PARAMETERS, time_and_fuel, time_fuel_weights
+from worksite_engine.optimal_control.transport_guess import v_stage_guess
 from worksite_engine.optimal_control.verification import judged_solution
-from worksite_engine.vehicle.control_models import ControlModel, min_lift_accel_m_s2, transport_model
+from worksite_engine.vehicle.control_models import (
+    ControlModel,
+    Gear,
+    Lift,
+    TransportMode,
+    min_lift_accel_m_s2,
+    transport_model,
+)
 from worksite_engine.vehicle.params import MachineParams, load_machine
 
 REVERSE, FORWARD = "reverse", "forward"
-# Guessed mean speed of the initial guess; real transport runs at 1.5-3 m/s.
-GUESS_MEAN_SPEED_M_S = 2.0
-GUESS_ENGINE_SPEED_RAD_S = 160.0
-GUESS_FUEL_MG_PER_CYCLE = 40.0
 # A loader carrying more than this multiple of its rated payload is refused as a tipping risk.
 MAX_PAYLOAD_OVER_RATED = 1.5
-# A null position bound reaches this far, in m, beyond the scenario's poses on every side.
-POSITION_MARGIN_M = 15.0
-
-
-def interval_from_bound(bound: Bound) -> Interval:
-    """A scenario bound [low, high] with null ends as an interval (null: unbounded on that side)."""
-    low, high = bound
-    return (-math.inf if low is None else low, math.inf if high is None else high)
-
-
-def bounds_around(
-    points_m: Sequence[tuple[float, float]], margin_m: float = POSITION_MARGIN_M
-) -> tuple[Interval, Interval]:
-    """The x and y intervals, in m, that reach ``margin_m`` beyond every (x, y) point on each side.
-
-    With no points, both are unbounded.
-    """
-    if not points_m:
-        return UNBOUNDED, UNBOUNDED
-    xs, ys = [x for x, _ in points_m], [y for _, y in points_m]
-    return (min(xs) - margin_m, max(xs) + margin_m), (min(ys) - margin_m, max(ys) + margin_m)
-
-
-def position_bounds(
-    x_m: Bound | None,
-    y_m: Bound | None,
-    points_m: Sequence[tuple[float, float]],
-    margin_m: float = POSITION_MARGIN_M,
-) -> tuple[Interval, Interval]:
-    """A scenario's x and y bounds, in m: a given bound as it is (a null end unbounded), a null one
-    ``margin_m`` around ``points_m`` (:func:`bounds_around`), for transport and cycle scenarios alike."""
-    around_x, around_y = bounds_around(points_m, margin_m)
-    return (
-        around_x if x_m is None else interval_from_bound(x_m),
-        around_y if y_m is None else interval_from_bound(y_m),
-    )
 
 
 def pose_points_m(scenario: TransportScenario) -> tuple[tuple[float, float], ...]:
     """The start and end positions (x, y), in m, that a null position bound is drawn around."""
     return (scenario.start.x_m, scenario.start.y_m), (scenario.end.x_m, scenario.end.y_m)
-
-
-def machine_limits(machine: MachineParams) -> dict[str, Bound]:
-    """Bounds a scenario leaves to the machine (``null`` in the scenario file)."""
-    return {
-        "engine_speed_rad_s": (machine.engine.min_operating_speed_rad_s, machine.engine.high_idle_speed_rad_s),
-        "fuel_injection_mg_per_cycle": (0.0, machine.engine.max_fuel_injection_mg_per_cycle),
-        "brake_torque_n_m": (0.0, machine.driveline.service_brake_max_torque_n_m),
-        "steering_rad": (-machine.steering.max_articulation_angle_rad, machine.steering.max_articulation_angle_rad),
-    }
 
 
 def transport_stages(
@@ -116,7 +66,7 @@ def transport_stages(
     around ``points_m`` (the scenario's poses: :func:`scenario_stages`), or unbounded without them."""
     machine = model.machine
     defaults = {**machine_limits(machine), "lift_cylinder_speed_m_s": (0.0, 5.0) if lift == "raise" else (-5.0, 0.0)}
-    lift_pumping = 1.0 if lift == "raise" else 0.0
+    lift_mode = Lift.RAISING if lift == "raise" else Lift.UNPUMPED
 
     def bound(name: str) -> Interval:
         value = getattr(bounds, name)
@@ -139,24 +89,25 @@ def transport_stages(
     controls["lift_cylinder_accel_m_s2"] = (max(low, min_lift_accel_m_s2(machine)), high)
     duration = interval_from_bound(bounds.stage_duration_s)
 
-    def stage(name: str, gear_direction: float, final_drive: Bound, pinned: tuple[str, ...]) -> Stage:
+    def stage(name: str, gear: Gear, final_drive: Bound, pinned: tuple[str, ...]) -> Stage:
         return Stage(
             name=name,
             model=model,
-            model_parameters={"gear_direction": gear_direction, "lift_pumping": lift_pumping},
+            model_parameters=TransportMode(gear, lift_mode).model_parameters(),
             intervals=intervals,
             duration_bounds_s=duration,
             state_bounds={**shared_states, "final_drive_speed_rad_s": interval_from_bound(final_drive)},
             control_bounds=controls,
             end_pinned_states=pinned,
             solve_parameters=("gear_ratio",),
+            costs=time_and_fuel(model),
         )
 
     return [
-        stage(REVERSE, -1.0, bounds.reverse_final_drive_speed_rad_s, ("final_drive_speed_rad_s",)),
+        stage(REVERSE, Gear.REVERSE, bounds.reverse_final_drive_speed_rad_s, ("final_drive_speed_rad_s",)),
         stage(
             FORWARD,
-            1.0,
+            Gear.FORWARD,
             bounds.forward_final_drive_speed_rad_s,
             ("final_drive_speed_rad_s", "x_m", "y_m", "heading_rad", "lift_cylinder_m", "lift_cylinder_speed_m_s"),
         ),
@@ -194,7 +145,8 @@ def transport_problem(
     two threads at once; run concurrent solves in separate processes.
     """
     model = machine_transport_model(machine_id)
-    return MultiStageProblem(transport_stages(model, TransportBounds(), intervals, lift), collocation_degree, settings)
+    stages = transport_stages(model, TransportBounds(), intervals, lift)
+    return MultiStageProblem(stages, collocation_degree, settings, shared_parameters=PROBLEM_PARAMETERS)
 
 
 def solver_settings(scenario: TransportScenario) -> SolverSettings:
@@ -218,14 +170,6 @@ def build_transport_problem(scenario: TransportScenario) -> MultiStageProblem:
         solver_settings(scenario),
         scenario.lift,
     )
-
-
-def nearest_equivalent_heading_rad(heading_rad: float, reference_rad: float) -> float:
-    """The heading equal to ``heading_rad`` modulo 2 pi that lies within pi of ``reference_rad``.
-
-    A loader told to end facing pi/2 should not turn a full circle to face pi/2 + 2 pi.
-    """
-    return reference_rad + math.remainder(heading_rad - reference_rad, 2.0 * math.pi)
 
 
 def boundary_conditions(scenario: TransportScenario) -> tuple[dict[str, float], list[dict[str, float]]]:
@@ -330,81 +274,6 @@ def check_transport_scenario(scenario: TransportScenario) -> None:
     )
 
 
-def initial_guess(
-    stages: list[Stage], start: dict[str, float], end: dict[str, float], min_leg_m: float = 1.5
-) -> list[StageValues]:
-    """A V the machine can drive: reverse along one arc out of the start pose, forward along another into
-    the end pose (:func:`~worksite_engine.optimal_control.v_guess.two_arc_v`, each leg at least
-    ``min_leg_m``), with the articulation each arc needs. Speeds follow half-sine profiles over the arcs'
-    lengths at GUESS_MEAN_SPEED_M_S. Poses no two arcs join (on top of each other) get straight legs
-    through a point backed out of both."""
-    model = stages[0].model
-    machine = model.machine
-    wheelbase = machine.geometry.wheelbase_m
-    stop = machine.steering.max_articulation_angle_rad
-    pose0 = (start["x_m"], start["y_m"], start["heading_rad"])
-    pose1 = (end["x_m"], end["y_m"], end["heading_rad"])
-    plan = two_arc_v(pose0, pose1, min_turning_radius_m(wheelbase, stop), min_leg_m)
-    if plan is None:
-        legs = _straight_legs(pose0, pose1)
-    else:
-        x_mid, y_mid, h_mid = arc_positions(
-            *pose0, plan.reverse_turn_rad / plan.reverse_length_m, -1.0, np.array([plan.reverse_length_m])
-        )
-        legs = [
-            (pose0, plan.reverse_length_m, plan.reverse_turn_rad, -1.0),
-            ((float(x_mid[0]), float(y_mid[0]), float(h_mid[0])), plan.forward_length_m, plan.forward_turn_rad, 1.0),
-        ]
-    meters_per_rad = machine.wheel_radius_per_final_drive_m
-    durations = [max(length / GUESS_MEAN_SPEED_M_S, 1.5) for _, length, _, _ in legs]
-    total = sum(durations)
-    lift0, lift1 = start["lift_cylinder_m"], end["lift_cylinder_m"]
-    guess, t_offset = [], 0.0
-    for stage, (pose, length, turn, direction), duration in zip(stages, legs, durations, strict=True):
-        tau = np.linspace(0.0, 1.0, stage.intervals + 1)
-        travelled = length * 0.5 * (1.0 - np.cos(math.pi * tau))
-        x, y, heading = arc_positions(*pose, turn / length, direction, travelled)
-        final_drive = direction * 0.5 * math.pi * length / duration * np.sin(math.pi * tau) / meters_per_rad
-        # The articulation that turns the heading by turn / length per metre (eq. 43), eased in and out.
-        articulation = 2.0 * math.atan(direction * turn / length * wheelbase / 2.0)
-        articulation = float(np.clip(articulation, -0.95 * stop, 0.95 * stop))
-        steering = articulation * np.sqrt(np.sin(math.pi * tau))
-        low_f, high_f = stage.state_interval("final_drive_speed_rad_s")
-        columns = {
-            "engine_speed_rad_s": np.full(tau.size, GUESS_ENGINE_SPEED_RAD_S),
-            "final_drive_speed_rad_s": np.clip(final_drive, low_f, high_f),
-            "x_m": x,
-            "y_m": y,
-            "heading_rad": heading,
-            "steering_rad": steering,
-            "lift_cylinder_m": lift0 + (lift1 - lift0) * (t_offset + tau * duration) / total,
-            "lift_cylinder_speed_m_s": np.full(tau.size, (lift1 - lift0) / total),
-        }
-        states = np.zeros((tau.size, model.state_count))
-        for i, name in enumerate(model.state_names):
-            if name in columns:  # a model with more states (the loading cycle's) fills the rest itself
-                states[:, i] = columns[name]
-        controls = np.zeros((stage.intervals, model.control_count))
-        controls[:, model.control_names.index("fuel_injection_mg_per_cycle")] = GUESS_FUEL_MG_PER_CYCLE
-        controls[:, model.control_names.index("steering_rate_rad_s")] = np.diff(steering) / (duration / stage.intervals)
-        guess.append(StageValues(states=states, controls=controls, duration_s=duration))
-        t_offset += duration
-    return guess
-
-
-def _straight_legs(
-    pose0: tuple[float, float, float], pose1: tuple[float, float, float]
-) -> list[tuple[tuple[float, float, float], float, float, float]]:
-    """Two straight legs through a point backed out of both poses, for poses no two arcs join."""
-    (x0, y0, h0), (x1, y1, h1) = pose0, pose1
-    span = max(math.hypot(x1 - x0, y1 - y0), 2.0)
-    mid_x = 0.5 * ((x0 - 0.5 * span * math.cos(h0)) + (x1 - 0.5 * span * math.cos(h1)))
-    mid_y = 0.5 * ((y0 - 0.5 * span * math.sin(h0)) + (y1 - 0.5 * span * math.sin(h1)))
-    back = max(math.hypot(mid_x - x0, mid_y - y0), 0.5)
-    ahead = max(math.hypot(x1 - mid_x, y1 - mid_y), 0.5)
-    return [(pose0, back, 0.0, -1.0), ((mid_x, mid_y, h0), ahead, h1 - h0, 1.0)]
-
-
 def solve_transport(
     scenario: TransportScenario,
     warm_start: CycleSolution | None = None,
@@ -423,12 +292,8 @@ def solve_transport(
     problem = build_transport_problem(scenario)
     construction_time_s = problem.construction_time_s if transport_problem.cache_info().currsize > cached else 0.0
     start, end_values = boundary_conditions(scenario)
-    parameters = {
-        "payload_kg": scenario.payload_kg,
-        "weight_time": scenario.weights.time,
-        "weight_fuel": scenario.weights.fuel,
-    }
-    guess = initial_guess(stages, start, end_values[-1])
+    parameters = {PAYLOAD: scenario.payload_kg, **time_fuel_weights(scenario.weights.time, scenario.weights.fuel)}
+    guess = v_stage_guess(stages, start, end_values[-1])
     listener = CumulativeIterations(on_iteration) if on_iteration is not None else None
 
     def run(gears: StageGears, previous: RawSolve | None) -> CycleSolution:
@@ -442,7 +307,7 @@ def solve_transport(
             bounds_from=stages,
             stage_parameters=gears,
         )
-        return judged_solution(stages, raw, scenario.payload_kg, construction_time_s, started)
+        return judged_solution(stages, raw, construction_time_s, started)
 
     def solve_with(gears: StageGears, warm: CycleSolution | None) -> CycleSolution:
         """From ``warm`` if given, starting cold if that fails; else cold."""

@@ -24,31 +24,27 @@ POSITION_TOLERANCE_M = 0.2
 FUEL_TOLERANCE_FRACTION = 0.02
 
 
-def stage_segments(stages: Sequence[Stage], values: Sequence[StageValues], payload_kg: float) -> list[InputSegment]:
+def stage_segments(stages: Sequence[Stage], values: Sequence[StageValues]) -> list[InputSegment]:
     segments: list[InputSegment] = []
     for stage, stage_values in zip(stages, values, strict=True):
-        p = stage.parameter_vector(payload_kg, stage_values.parameters)
+        p = stage.parameter_vector(stage_values.given)
         h = stage_values.duration_s / stage.intervals
         segments.extend(InputSegment(h, u, p) for u in stage_values.controls)
     return segments
 
 
-def _replay_per_stage(
-    stages: Sequence[Stage], values: Sequence[StageValues], payload_kg: float
-) -> tuple[np.ndarray, float]:
+def _replay_per_stage(stages: Sequence[Stage], values: Sequence[StageValues]) -> tuple[np.ndarray, float]:
     """Each stage replayed from the optimizer's own state at that stage's start: (states at the nodes, fuel)."""
     rows = [values[0].states[:1]]
     fuel = 0.0
     for stage, stage_values in zip(stages, values, strict=True):
-        replay = simulate(stage.model, stage_values.states[0], stage_segments([stage], [stage_values], payload_kg))
+        replay = simulate(stage.model, stage_values.states[0], stage_segments([stage], [stage_values]))
         rows.append(replay.states[1:])
         fuel += float(replay.fuel_g[-1])
     return np.vstack(rows), fuel
 
 
-def verify(
-    stages: Sequence[Stage], values: Sequence[StageValues], payload_kg: float, restart_each_stage: bool = False
-) -> Verification:
+def verify(stages: Sequence[Stage], values: Sequence[StageValues], restart_each_stage: bool = False) -> Verification:
     """Replay the controls and compare. ``restart_each_stage`` starts each stage's replay from the
     optimizer's state at that stage's start, so a transcription error is found where it is made
     rather than compounded through the next stages (the loading cycle's standing engine is only
@@ -56,9 +52,9 @@ def verify(
     model = stages[0].model
     planned = np.vstack([values[0].states[:1]] + [v.states[1:] for v in values])
     if restart_each_stage:
-        replayed_states, replayed_fuel = _replay_per_stage(stages, values, payload_kg)
+        replayed_states, replayed_fuel = _replay_per_stage(stages, values)
     else:
-        whole = simulate(model, planned[0], stage_segments(stages, values, payload_kg))
+        whole = simulate(model, planned[0], stage_segments(stages, values))
         replayed_states, replayed_fuel = whole.states, float(whole.fuel_g[-1])
     ix, iy = model.index("x_m"), model.index("y_m")
     position_error = np.hypot(replayed_states[:, ix] - planned[:, ix], replayed_states[:, iy] - planned[:, iy])
@@ -84,7 +80,6 @@ def verify(
 def judged_solution(
     stages: Sequence[Stage],
     raw: RawSolve,
-    payload_kg: float,
     construction_time_s: float,
     started_s: float,
     restart_each_stage: bool = False,
@@ -103,7 +98,7 @@ def judged_solution(
     )
     if solution.ok:
         try:
-            solution.verification = verify(stages, raw.stages, payload_kg, restart_each_stage)
+            solution.verification = verify(stages, raw.stages, restart_each_stage)
         except SimulationError as exc:
             solution.status = "failed"
             solution.message = f"the optimizer converged, but its controls could not be replayed to verify them: {exc}"

@@ -64,6 +64,7 @@ Resolved gaps of the report (see docs/model-decisions.md for the full list):
 from __future__ import annotations
 
 from dataclasses import dataclass
+from enum import Enum
 
 import casadi as ca
 
@@ -105,6 +106,32 @@ TRANSPORT_OUTPUT_NAMES: tuple[str, ...] = (
     "speed_ratio",
     "steering_pump_torque_n_m",
 )
+
+
+class Gear(Enum):
+    """The engaged gear's direction, the model parameter ``gear_direction`` (its value)."""
+
+    REVERSE = -1.0
+    NEUTRAL = 0.0  # declutched: no gear engaged (a standing loader digging on the brake)
+    FORWARD = 1.0
+
+
+class Lift(Enum):
+    """What the main pump does for the lift, the model parameter ``lift_pumping`` (its value)."""
+
+    RAISING = 1.0  # the pump lifts: the lift power of eq. 36 (module docstring)
+    UNPUMPED = 0.0  # lowering under gravity through the lift valve, or held: no lifting work
+
+
+@dataclass(frozen=True)
+class TransportMode:
+    """A stage's mode of the transport model: its gear and its lift, as the model's parameters."""
+
+    gear: Gear
+    lift: Lift
+
+    def model_parameters(self) -> dict[str, float]:
+        return {"gear_direction": self.gear.value, "lift_pumping": self.lift.value}
 
 
 def steering_pump_power_w(machine: MachineParams, steering_rate_rad_s: ca.SX) -> ca.SX:

@@ -2,7 +2,8 @@
 
 One state vector serves all six stages of the cycle, so stages join by plain continuity:
 the transport states of :func:`~worksite_engine.vehicle.control_models.transport_model`
-plus the bucket tip's digging states. Parameters switch what each stage does:
+plus the bucket tip's digging states. Parameters switch what each stage does (:class:`CycleMode`
+names them, so a stage is built from a mode rather than from these floats):
 
 * ``digging`` (0/1): the bucket tip moves relative to the machine (eq. 112-116), fills
   (fill area A), and the pile resists (F^H, F^N from :mod:`worksite_engine.soil.resistance`);
@@ -62,6 +63,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from enum import Enum
 
 import casadi as ca
 
@@ -76,6 +78,9 @@ from worksite_engine.vehicle.control_models import (
     TRANSPORT_STATE_NAMES,
     TRANSPORT_STATE_SCALE,
     ControlModel,
+    Gear,
+    Lift,
+    TransportMode,
     drive_terms,
 )
 from worksite_engine.vehicle.params import MachineParams
@@ -111,6 +116,33 @@ CYCLE_OUTPUT_NAMES = TRANSPORT_OUTPUT_NAMES + (
     "pile_normal_force_n",
     "digging_pump_torque_n_m",
 )
+
+
+class Bucket(Enum):
+    """What the bucket tip does in a stage: the model parameters ``digging`` and ``linkage_coupled``."""
+
+    HELD = "held"  # its digging states frozen (transport)
+    REPORT_KINEMATICS = "report kinematics"  # digging, moving as eq. 112-116 say (the digging phase alone)
+    LINKAGE = "linkage"  # digging, its reach following the linkage (the cycle's digging stages, #76)
+
+
+@dataclass(frozen=True)
+class CycleMode:
+    """A stage's mode of the cycle model: gear, lift, bucket, and whether the driveline moves (with False
+    the brake holds it and it is not integrated)."""
+
+    gear: Gear
+    lift: Lift
+    bucket: Bucket
+    vehicle_moving: bool = True
+
+    def model_parameters(self) -> dict[str, float]:
+        return {
+            **TransportMode(self.gear, self.lift).model_parameters(),
+            "digging": 0.0 if self.bucket is Bucket.HELD else 1.0,
+            "vehicle_moving": 1.0 if self.vehicle_moving else 0.0,
+            "linkage_coupled": 1.0 if self.bucket is Bucket.LINKAGE else 0.0,
+        }
 
 
 @dataclass(frozen=True)
