@@ -23,6 +23,8 @@ from multiprocessing.connection import Connection
 from multiprocessing.process import BaseProcess
 from pathlib import Path
 
+from backend.jobs.group_lending import solve_lent_group
+from backend.jobs.group_messages import GroupTask, SolveGroup
 from backend.jobs.job_budget import PlanBudget
 from backend.jobs.job_store import Lease
 from backend.jobs.parent_watch import die_with_parent
@@ -66,12 +68,18 @@ def serve_jobs(
     connection.send(None)  # ready
     while True:
         try:
-            lease: Lease | None = connection.recv()
+            message = connection.recv()
         except EOFError:  # the pool is gone
             return
-        if lease is None:
+        if message is None:
             return
-        outcome = run_job(database_url, lease, lease_s, upload_dir, plan_budget=plan_budget)
+        if isinstance(message, SolveGroup):  # lent to another job's plan: one of its candidate groups
+            connection.send(solve_lent_group(connection, message.task, os.getpid()))
+            continue
+        if not isinstance(message, Lease):  # a late word about a group this process is done with
+            continue
+        lease = message
+        outcome = run_job(database_url, lease, lease_s, upload_dir, plan_budget=plan_budget, group_channel=connection)
         log.info("job %s attempt %s: %s", lease.job_id, lease.token, outcome)
         connection.send(lease.job_id)
 
@@ -101,17 +109,23 @@ class WarmWorker:
         self.ready = False
         self.job_id: int | None = None
         self.lease: Lease | None = None
+        self.task: GroupTask | None = None  # the candidate group it is lent out to solve
+        self.messages: list[object] = []  # what it said about candidate groups, for the pool to route
 
     def poll(self) -> int | None:
-        """Read what the worker said: the id of the job it finished, if any (its first message is 'ready')."""
+        """Read what the worker said: the id of the job it finished, if any (its first message is 'ready');
+        messages about candidate groups are kept in :attr:`messages`."""
         finished = None
         try:
             while self._connection.poll():
                 message = self._connection.recv()
                 if message is None:
                     self.ready = True
-                elif message == self.job_id:
-                    finished, self.job_id, self.lease = message, None, None
+                elif isinstance(message, int):
+                    if message == self.job_id:
+                        finished, self.job_id, self.lease = message, None, None
+                else:
+                    self.messages.append(message)
         except (EOFError, OSError):  # it died: the pool sees that in is_alive()
             pass
         return finished
@@ -120,13 +134,24 @@ class WarmWorker:
         self.job_id, self.lease = lease.job_id, lease
         self._connection.send(lease)
 
+    def lend(self, task: GroupTask) -> None:
+        self.task = task
+        self.send(SolveGroup(task))
+
+    def send(self, message: object) -> None:
+        """Tell the worker something about candidate groups; one that died is noticed by is_alive()."""
+        try:
+            self._connection.send(message)
+        except OSError:
+            pass
+
     def is_alive(self) -> bool:
         return self.process.is_alive()
 
     def stop(self, wait_s: float = 5.0) -> None:
         """Stop the worker: an idle one is asked to leave, a busy one is terminated (its job stays ``running``
         in the database, for the next start's recovery)."""
-        if self.is_alive() and self.job_id is None:
+        if self.is_alive() and self.job_id is None and self.task is None:
             try:
                 self._connection.send(None)
             except OSError:

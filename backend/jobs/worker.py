@@ -16,7 +16,9 @@ import socket
 import time
 from collections.abc import Callable
 from concurrent.futures import Executor
+from contextlib import ExitStack
 from dataclasses import dataclass
+from multiprocessing.connection import Connection
 from pathlib import Path
 
 from sqlalchemy import select
@@ -28,6 +30,7 @@ from backend.jobs import job_store
 from backend.jobs.job_budget import JobBudget, PlanBudget
 from backend.jobs.job_store import Lease, LeaseLostError
 from backend.jobs.lease_keeper import LeaseKeeper, lose_lease
+from backend.jobs.pool_executor import CandidateGroupError, PoolGroupExecutor
 from backend.orm import Job, JobAttempt, Plan, Result, Scenario, Site, SiteFile
 from worksite_engine import api
 from worksite_engine.errors import SolverTimeoutError, WorksiteInputError
@@ -69,10 +72,12 @@ class ProgressWriter:
     def __init__(self, session: Session, lease: Lease, budget: JobBudget | None = None) -> None:
         self._session, self._lease, self._budget = session, lease, budget
         self._last_write = 0.0
+        self._last: tuple[float, str] = (0.0, "")
         self.cancelled = False
         self.over_budget: str | None = None
 
     def __call__(self, fraction: float, message: str) -> bool:
+        self._last = (fraction, message)
         if self._budget is not None and self.over_budget is None:
             self.over_budget = self._budget.exceeded()
         if self.over_budget is not None:
@@ -85,6 +90,10 @@ class ProgressWriter:
             except LeaseLostError as exc:
                 lose_lease(self._session, self._lease, str(exc))
         return self.cancelled
+
+    def stop_requested(self) -> bool:
+        """Whether the job should stop, asked between reports: the last report, repeated (throttled alike)."""
+        return self(*self._last)
 
 
 @dataclass
@@ -99,6 +108,9 @@ class Attempt:
     executor: Executor | None = None
     # A plan job's budgets (the settings'); None: the defaults of Settings().
     plan_budget: PlanBudget | None = None
+    # A local warm worker's pipe to its pool, over which a plan lends its candidate groups to the pool's
+    # idle workers (backend.jobs.group_lending); None: not in a local pool.
+    group_channel: Connection | None = None
 
     def finish(
         self, status: str, message: str, result: Result | None = None, on_win: Callable[[], None] | None = None
@@ -142,6 +154,7 @@ def run_job(
     upload_dir: Path | None = None,
     executor: Executor | None = None,
     plan_budget: PlanBudget | None = None,
+    group_channel: Connection | None = None,
 ) -> str:
     """Run one attempt at a job in this process; returns how the attempt ended (for the runner's log).
 
@@ -155,7 +168,7 @@ def run_job(
             if not job_store.start_attempt(session, lease, lease_s, socket.gethostname(), os.getpid()):
                 return "not run: the lease is no longer held, or another process started this attempt"
         with sessions() as session, LeaseKeeper(sessions, lease, lease_s) as keeper:
-            attempt = Attempt(session, lease, keeper, upload_dir, executor, plan_budget)
+            attempt = Attempt(session, lease, keeper, upload_dir, executor, plan_budget, group_channel)
             try:
                 execute(attempt)
             except Exception as exc:  # the job fails with the reason; the process carries on
@@ -206,17 +219,26 @@ def execute_plan(attempt: Attempt, job: Job) -> None:
     job_budget = JobBudget(attempt.plan_budget or PlanBudget.from_settings(Settings()))
     progress = ProgressWriter(session, attempt.lease, job_budget)
     try:
-        with job_budget:
+        with job_budget, ExitStack() as stack:
+            executor = attempt.executor
+            if executor is None and attempt.group_channel is not None:
+                # Left unfinished (a stop, an error), its lent groups are abandoned before the job's row is final.
+                executor = stack.enter_context(
+                    PoolGroupExecutor(attempt.group_channel, attempt.lease.job_id, progress.stop_requested)
+                )
             document = api.plan(
                 PlanRequest.model_validate(plan.request),
                 inputs.terrain,
                 inputs.design,
                 inputs.materials,
                 store,
-                executor=attempt.executor,
+                executor=executor,
                 progress=progress,
                 solve_safety_s=job_budget.budget.solve_safety_s,
             )
+    except CandidateGroupError as exc:  # this run's failure (a process died under it), not the request's
+        attempt.finish("failed", f"the plan's candidate solves failed: {exc}")
+        return
     except PlanCancelledError:
         if progress.over_budget is not None:  # this run's failure, not the request's (nothing of it is kept)
             attempt.finish("failed", progress.over_budget)
