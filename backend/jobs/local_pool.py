@@ -186,7 +186,7 @@ class LocalProcessPool(DispatchLoop):
 
     # -- candidate groups lent out (called with the lock held) ----------------------------------
     def _route_group_messages(self) -> None:
-        for worker in [*self._running.values(), *self._lent]:
+        for worker in [*self._running.values(), *self._lent, *self._idle]:  # an idle one's are late words
             messages, worker.messages = worker.messages, []
             for message in messages:
                 self._on_group_message(worker, message)

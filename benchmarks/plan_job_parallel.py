@@ -1,0 +1,159 @@
+"""A plan job's candidate-solve phase on the service's local pool with 1 and with 2 warm workers (issue 25, item 4).
+
+Run: python -m benchmarks.plan_job_parallel [--runs 3] [--mounds 4]
+
+For each worker count, starts a real service (``python -m backend.cli serve``, not ``--demo``, whose
+queued demo plan would hold a worker for minutes; SQLite in a fresh
+temporary data folder, ``WORKSITE_WORKERS`` set) on a free loopback port, warms every worker with
+as many reference-cycle jobs at once (unmeasured), uploads a generated site of ``--mounds`` mounds
+in a row (each mound's face one candidate group of three solves), and submits the plan ``--runs``
+times, one at a time, the two services' runs interleaved (both services stay up; an idle one only
+waits). Each run moves the truck stands by a further centimetre, so its candidates
+miss the cost store and are solved afresh; run k is the same problem under both worker counts. The
+figure is the plan's own ``timings_s.candidate_costs_s`` (the candidate-solve phase, in the job's
+process), median over the runs; the ratio 2 workers / 1 worker is the same run's baseline. The
+load average is printed before and after, as the machine is shared.
+
+The script reports; it exits 0 whatever the ratio.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import httpx
+
+from benchmarks.service_job import ROOT, _free_port
+from tests.scheduling.plan_factories import mound_row_request_document, mound_row_site
+from worksite_engine.site.synthetic_site import SyntheticSite, esri_ascii_text
+
+FINAL = {"succeeded", "failed", "cancelled"}
+HEIGHTS_M = (3.0, 2.75, 2.5, 2.25, 2.0, 1.75)
+
+
+def _start(data_dir: Path, port: int, workers: int) -> tuple[Any, str]:
+    import subprocess
+
+    env = {
+        **os.environ,
+        "WORKSITE_DATA_DIR": str(data_dir),
+        "WORKSITE_DATABASE_URL": "",
+        "WORKSITE_WORKERS": str(workers),
+    }
+    log_path = data_dir / "service.log"
+    with log_path.open("wb") as log:
+        server = subprocess.Popen(
+            [sys.executable, "-m", "backend.cli", "serve", "--port", str(port)],
+            env=env,
+            cwd=ROOT,
+            stdout=log,
+            stderr=subprocess.STDOUT,
+        )
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and server.poll() is None:
+        text = log_path.read_text(errors="replace")
+        keys = [line.rsplit(" ", 1)[-1].strip() for line in text.splitlines() if "admin API key" in line]
+        if keys and "Application startup complete" in text:
+            return server, keys[-1]
+        time.sleep(0.1)
+    server.kill()
+    raise SystemExit(f"the service did not start; its log is {log_path}")
+
+
+def _wait(client: httpx.Client, url: str) -> dict[str, Any]:
+    while (job := client.get(url).json())["status"] not in FINAL:
+        time.sleep(0.1)
+    return dict(job)
+
+
+def _warm(client: httpx.Client, workers: int) -> None:
+    """Run ``workers`` reference-cycle jobs at once, so every worker is warm before the plans."""
+    site = client.post("/api/v1/sites", json={"name": "warm-up"}).json()
+    scenario = json.loads((ROOT / "scenarios" / "cycle_reference.json").read_text())
+    scenario_id = client.post(f"/api/v1/sites/{site['id']}/scenarios", json=scenario).json()["id"]
+    urls = [client.post("/api/v1/jobs", json={"scenario_id": scenario_id}).headers["location"] for _ in range(workers)]
+    for url in urls:
+        _wait(client, url)
+
+
+class Service:
+    """One service of ``workers`` warm workers, warmed, with the mound-row site uploaded."""
+
+    def __init__(self, workers: int, site_grid: SyntheticSite, data_dir: Path) -> None:
+        self.workers = workers
+        port = _free_port()
+        self.server, key = _start(data_dir, port, workers)
+        headers = {"Authorization": f"Bearer {key}"}
+        self.client = httpx.Client(base_url=f"http://127.0.0.1:{port}", headers=headers, timeout=120)
+        _warm(self.client, workers)
+        self.site_id = self.client.post("/api/v1/sites", json={"name": "mound row"}).json()["id"]
+        for kind, grid in (("terrain", site_grid.terrain()), ("design", site_grid.design())):
+            files = {"file": (f"{kind}.asc", esri_ascii_text(grid))}
+            assert self.client.post(f"/api/v1/sites/{self.site_id}/{kind}", files=files).status_code == 201
+
+    def plan(self, request: dict[str, Any]) -> tuple[float, float, str]:
+        """(candidate-solve phase s, job wall time s, outcome)."""
+        started = time.perf_counter()
+        plan = self.client.post(f"/api/v1/sites/{self.site_id}/plans", json=request).json()
+        job = _wait(self.client, f"/api/v1/jobs/{plan['job_id']}")
+        wall = time.perf_counter() - started
+        document = self.client.get(f"/api/v1/plans/{plan['id']}").json()
+        timings = (document.get("summary") or {}).get("timings_s") or {}
+        return float(timings.get("candidate_costs_s", float("nan"))), wall, f"{job['status']}: {job['message']}"
+
+    def close(self) -> None:
+        self.client.close()
+        self.server.send_signal(signal.SIGTERM)
+        self.server.wait(timeout=30)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=3)
+    parser.add_argument("--mounds", type=int, default=4, choices=range(2, len(HEIGHTS_M) + 1))
+    args = parser.parse_args()
+    heights = HEIGHTS_M[: args.mounds]
+    print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())} on {os.cpu_count()} cores")
+    runs: dict[int, list[tuple[float, float, str]]] = {1: [], 2: []}
+    with tempfile.TemporaryDirectory() as one, tempfile.TemporaryDirectory() as two:
+        services = [Service(1, mound_row_site(heights), Path(one)), Service(2, mound_row_site(heights), Path(two))]
+        try:
+            for k in range(args.runs):  # interleaved, so a change in the machine's load falls on both alike
+                request = mound_row_request_document(heights)
+                for dump in request["dumps"]:
+                    dump["y_m"] += 0.01 * (k + 1)  # new candidates each run: nothing from the cost store
+                for service in services:
+                    phase, wall, outcome = service.plan(request)
+                    runs[service.workers].append((phase, wall, outcome))
+                    load = os.getloadavg()[0]
+                    print(
+                        f"  run {k + 1}, {service.workers} worker(s): candidate solves {phase:.1f} s, "
+                        f"job {wall:.1f} s, load {load:.2f}, {outcome.split(':')[0]}",
+                        flush=True,
+                    )
+                    if not outcome.startswith("succeeded"):
+                        print(f"    {outcome}")
+        finally:
+            for service in services:
+                service.close()
+    medians = {w: (statistics.median(r[0] for r in rs), statistics.median(r[1] for r in rs)) for w, rs in runs.items()}
+    print(f"load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    for workers, (phase, wall) in medians.items():
+        print(f"{workers} worker(s): candidate-solve phase median {phase:.1f} s, job wall time median {wall:.1f} s")
+    print(
+        f"{args.mounds} candidate groups x 3 solves, {args.runs} runs: 2 workers / 1 worker = "
+        f"{medians[2][0] / medians[1][0]:.2f} (candidate solves), {medians[2][1] / medians[1][1]:.2f} (job)"
+    )
+
+
+if __name__ == "__main__":
+    main()
