@@ -1,12 +1,13 @@
 """A plan job's candidate-solve phase on the service's local pool with 1 and with 2 warm workers (issue 25, item 4).
 
-Run: python -m benchmarks.plan_job_parallel [--runs 3] [--mounds 4]
+Run: python -m benchmarks.plan_job_parallel [--runs 3]
 
 For each worker count, starts a real service (``python -m backend.cli serve``, not ``--demo``, whose
 queued demo plan would hold a worker for minutes; SQLite in a fresh
 temporary data folder, ``WORKSITE_WORKERS`` set) on a free loopback port, warms every worker with
-as many reference-cycle jobs at once (unmeasured), uploads a generated site of ``--mounds`` mounds
-in a row (each mound's face one candidate group of three solves), and submits the plan ``--runs``
+as many reference-cycle jobs at once (unmeasured), uploads the one-mound site of the plan tests with a
+loader of each of two machine models (the machine fixes the NLP's structure, so two candidate groups
+of 3 and 2 solves), and submits the plan ``--runs``
 times, one at a time, the two services' runs interleaved (both services stay up; an idle one only
 waits). Each run moves the truck stands by a further centimetre, so its candidates
 miss the cost store and are solved afresh; run k is the same problem under both worker counts. The
@@ -33,11 +34,10 @@ from typing import Any
 import httpx
 
 from benchmarks.service_job import ROOT, _free_port
-from tests.scheduling.plan_factories import mound_row_request_document, mound_row_site
+from tests.scheduling.plan_factories import MOUND_SITE, two_model_request_document
 from worksite_engine.site.synthetic_site import SyntheticSite, esri_ascii_text
 
 FINAL = {"succeeded", "failed", "cancelled"}
-HEIGHTS_M = (3.0, 2.75, 2.5, 2.25, 2.0, 1.75)
 
 
 def _start(data_dir: Path, port: int, workers: int) -> tuple[Any, str]:
@@ -119,16 +119,14 @@ class Service:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=3)
-    parser.add_argument("--mounds", type=int, default=4, choices=range(2, len(HEIGHTS_M) + 1))
     args = parser.parse_args()
-    heights = HEIGHTS_M[: args.mounds]
     print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())} on {os.cpu_count()} cores")
     runs: dict[int, list[tuple[float, float, str]]] = {1: [], 2: []}
     with tempfile.TemporaryDirectory() as one, tempfile.TemporaryDirectory() as two:
-        services = [Service(1, mound_row_site(heights), Path(one)), Service(2, mound_row_site(heights), Path(two))]
+        services = [Service(1, MOUND_SITE, Path(one)), Service(2, MOUND_SITE, Path(two))]
         try:
             for k in range(args.runs):  # interleaved, so a change in the machine's load falls on both alike
-                request = mound_row_request_document(heights)
+                request = two_model_request_document()
                 for dump in request["dumps"]:
                     dump["y_m"] += 0.01 * (k + 1)  # new candidates each run: nothing from the cost store
                 for service in services:
@@ -150,7 +148,7 @@ def main() -> None:
     for workers, (phase, wall) in medians.items():
         print(f"{workers} worker(s): candidate-solve phase median {phase:.1f} s, job wall time median {wall:.1f} s")
     print(
-        f"{args.mounds} candidate groups x 3 solves, {args.runs} runs: 2 workers / 1 worker = "
+        f"2 candidate groups (3 and 2 solves), {args.runs} runs: 2 workers / 1 worker = "
         f"{medians[2][0] / medians[1][0]:.2f} (candidate solves), {medians[2][1] / medians[1][1]:.2f} (job)"
     )
 

@@ -36,29 +36,9 @@ def plan_request_document(
     }
 
 
-# Mounds in a row, 60 m apart, each lower than the last (so cut regions C1, C2, ... follow the row: the
-# largest volume is named first): each mound's face has its own pile profile, so its candidates are a
-# candidate group of their own (one NLP structure), and a plan on n mounds has n independent groups.
-MOUND_ROW_SPACING_M = 60.0
-
-
-def mound_row_site(heights_m: tuple[float, ...]) -> SyntheticSite:
-    assert list(heights_m) == sorted(heights_m, reverse=True), "heights fall along the row"
-    mounds = tuple(Mound(40.0 + MOUND_ROW_SPACING_M * i, 30.0, 6.0, height) for i, height in enumerate(heights_m))
-    return SyntheticSite(20.0 + MOUND_ROW_SPACING_M * len(heights_m), 60.0, mounds)
-
-
-def mound_row_request_document(heights_m: tuple[float, ...], tonnes_each: float = 60.0) -> dict[str, Any]:
-    """A goal per mound, each with the reference scene's face and truck stand; two loaders of one model."""
-    document = plan_request_document()
-    dump, face = document["dumps"][0], document["faces"][0]
-    document.update(goals=[], dumps=[], faces=[])
-    document["fleet"][0]["count"] = 2
-    for i, mound in enumerate(mound_row_site(heights_m).mounds):
-        toe_x_m = mound.centre_x_m - mound.base_half_width_m
-        document["faces"].append(dict(face, face_id=f"W{i + 1}", x_m=toe_x_m))
-        document["dumps"].append(dict(dump, dump_id=f"T{i + 1}", x_m=toe_x_m - 14.0))
-        document["goals"].append(
-            {"goal_id": f"G{i + 1}", "region_id": f"C{i + 1}", "dump_ids": [f"T{i + 1}"], "tonnes": tonnes_each}
-        )
+def two_model_request_document(tonnes: float = 120.0) -> dict[str, Any]:
+    """The one-mound request with a loader of each machine model: the machine fixes the NLP's structure, so
+    its candidates form two independent candidate groups, one per model (the held-out check is the first's)."""
+    document = plan_request_document(tonnes)
+    document["fleet"].append({"machine_model": "large-30t", "count": 1, "machine_rate_per_h": 120})
     return document

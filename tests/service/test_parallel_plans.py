@@ -1,5 +1,6 @@
 """A plan job's candidate groups on the local pool's idle workers (issue 25, item 4): a real pool of two
-spawned warm workers on an SQLite file, a plan of two independent candidate groups (two mounds).
+spawned warm workers on an SQLite file, a plan of two independent candidate groups (one face, a loader of
+each of two machine models).
 
 The observable that groups ran in more than one process is the pool's own log line, written when the
 plan's process closes its groups, naming the process that solved each one; its pids are checked to
@@ -29,15 +30,14 @@ from backend.jobs.group_messages import GroupTask
 from backend.jobs.local_pool import LocalProcessPool
 from backend.orm import Plan, Site, SiteFile
 from backend.site_surfaces import load_inputs
-from tests.scheduling.plan_factories import mound_row_request_document, mound_row_site
+from tests.scheduling.plan_factories import MOUND_SITE, two_model_request_document
 from tests.service.conftest import Service, make_settings
 from worksite_engine import api
 from worksite_engine.scheduling.cycle_costs import MemoryCycleCostStore
 from worksite_engine.site.synthetic_site import esri_ascii_text
 
-HEIGHTS_M = (3.0, 2.5)  # two mounds: two candidate groups of three solves each
-SITE = mound_row_site(HEIGHTS_M)
-REQUEST = mound_row_request_document(HEIGHTS_M)
+SITE = MOUND_SITE
+REQUEST = two_model_request_document()  # two machine models: two candidate groups (3 and 2 solves)
 SOLVED_BY = re.compile(r"job (\d+): candidate groups solved: (\d+) groups in (\d+) processes: (.*)")
 
 
@@ -101,7 +101,7 @@ def _worker_pids(pool: LocalProcessPool) -> set[int]:
 
 
 def _submit_plan(service: Service) -> str:
-    site = service.post("/api/v1/sites", json={"name": "two mounds"}).json()
+    site = service.post("/api/v1/sites", json={"name": "one mound, two machine models"}).json()
     for kind, grid in (("terrain", SITE.terrain()), ("design", SITE.design())):
         uploaded = service.post(
             f"/api/v1/sites/{site['id']}/{kind}", files={"file": (f"{kind}.asc", esri_ascii_text(grid))}
@@ -152,7 +152,10 @@ def test_a_plans_groups_run_in_both_workers_with_progress_and_give_the_serial_pl
     assert job["status"] == "succeeded", job["message"]
     solvers = _solvers_logged(caplog, url)
     assert len(solvers) == 2 and set(solvers) == pids, (solvers, pids)  # one group in each warm worker
-    assert "candidate cycles solved: 3 of 6" in seen, seen  # progress after the first group, before the second
+    counts = [
+        tuple(map(int, m.groups())) for t in seen if (m := re.match(r"candidate cycles solved: (\d+) of (\d+)", t))
+    ]
+    assert any(0 < done < total for done, total in counts), seen  # progress after one group, before the other
     assert _plan_document(two_workers, job) == _serial_document(two_workers, job, serial_documents)
 
 
