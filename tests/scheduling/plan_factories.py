@@ -34,3 +34,11 @@ def plan_request_document(
         "shift": {"shift_length_h": shift_h, "block_length_h": min(1.0, shift_h)},
         "options": {"advance_points": 2},
     }
+
+
+def two_model_request_document(tonnes: float = 120.0) -> dict[str, Any]:
+    """The one-mound request with a loader of each machine model: the machine fixes the NLP's structure, so
+    its candidates form two independent candidate groups, one per model (the held-out check is the first's)."""
+    document = plan_request_document(tonnes)
+    document["fleet"].append({"machine_model": "large-30t", "count": 1, "machine_rate_per_h": 120})
+    return document
