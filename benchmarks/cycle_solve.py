@@ -41,6 +41,7 @@ from api_schemas.scenario import load_scenario_file
 from benchmarks.site_geometries import random_cycle
 from worksite_engine.optimal_control import loading_cycle
 from worksite_engine.optimal_control.cycle_ladder import solve_cycle
+from worksite_engine.optimal_control.cycle_scene import pile_setting
 from worksite_engine.vehicle.loading_cycle_model import pile_parameter_values
 
 SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "cycle_reference.json"
@@ -73,7 +74,7 @@ def baseline_s(scenario: CycleScenario) -> float:
     values = {"payload_kg": 0.0, "gear_direction": 1.0, "lift_pumping": 0.0, "digging": 1.0, "vehicle_moving": 1.0}
     values["linkage_coupled"] = 1.0  # as the cycle's digging stages (decision #76)
     values["gear_ratio"] = machine.driveline.turbine_to_final_drive_ratio
-    values.update(pile_parameter_values(loading_cycle.pile_setting(scenario, machine)))
+    values.update(pile_parameter_values(pile_setting(scenario, machine)))
     u, p = np.zeros(model.control_count), np.array([values[name] for name in model.parameter_names])
     u[0] = 50.0
     started = time.perf_counter()

@@ -25,7 +25,6 @@ import json
 import os
 import signal
 import statistics
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -33,40 +32,11 @@ from typing import Any
 
 import httpx
 
-from benchmarks.service_job import ROOT, _free_port
+from benchmarks.service_job import ROOT, _free_port, start_service
 from tests.scheduling.plan_factories import MOUND_SITE, two_model_request_document
 from worksite_engine.site.synthetic_site import SyntheticSite, esri_ascii_text
 
 FINAL = {"succeeded", "failed", "cancelled"}
-
-
-def _start(data_dir: Path, port: int, workers: int) -> tuple[Any, str]:
-    import subprocess
-
-    env = {
-        **os.environ,
-        "WORKSITE_DATA_DIR": str(data_dir),
-        "WORKSITE_DATABASE_URL": "",
-        "WORKSITE_WORKERS": str(workers),
-    }
-    log_path = data_dir / "service.log"
-    with log_path.open("wb") as log:
-        server = subprocess.Popen(
-            [sys.executable, "-m", "backend.cli", "serve", "--port", str(port)],
-            env=env,
-            cwd=ROOT,
-            stdout=log,
-            stderr=subprocess.STDOUT,
-        )
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and server.poll() is None:
-        text = log_path.read_text(errors="replace")
-        keys = [line.rsplit(" ", 1)[-1].strip() for line in text.splitlines() if "admin API key" in line]
-        if keys and "Application startup complete" in text:
-            return server, keys[-1]
-        time.sleep(0.1)
-    server.kill()
-    raise SystemExit(f"the service did not start; its log is {log_path}")
 
 
 def _wait(client: httpx.Client, url: str) -> dict[str, Any]:
@@ -91,7 +61,7 @@ class Service:
     def __init__(self, workers: int, site_grid: SyntheticSite, data_dir: Path) -> None:
         self.workers = workers
         port = _free_port()
-        self.server, key = _start(data_dir, port, workers)
+        self.server, key = start_service(data_dir, port, demo=False, settings={"WORKSITE_WORKERS": str(workers)})
         headers = {"Authorization": f"Bearer {key}"}
         self.client = httpx.Client(base_url=f"http://127.0.0.1:{port}", headers=headers, timeout=120)
         _warm(self.client, workers)

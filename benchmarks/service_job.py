@@ -39,13 +39,16 @@ def _free_port() -> int:
         return int(probe.getsockname()[1])
 
 
-def _start(data_dir: Path, port: int) -> tuple[subprocess.Popen[bytes], str]:
-    """The service, its output going to a log file (a pipe left unread would fill and stall it)."""
-    env = {**os.environ, "WORKSITE_DATA_DIR": str(data_dir), "WORKSITE_DATABASE_URL": ""}
+def start_service(
+    data_dir: Path, port: int, demo: bool = True, settings: dict[str, str] | None = None
+) -> tuple[subprocess.Popen[bytes], str]:
+    """The service on SQLite in ``data_dir`` (with ``settings`` as WORKSITE_* variables) and its admin key,
+    its output going to a log file (a pipe left unread would fill and stall it)."""
+    env = {**os.environ, "WORKSITE_DATA_DIR": str(data_dir), "WORKSITE_DATABASE_URL": "", **(settings or {})}
     log_path = data_dir / "service.log"
     with log_path.open("wb") as log:
         server = subprocess.Popen(
-            [sys.executable, "-m", "backend.cli", "serve", "--demo", "--port", str(port)],
+            [sys.executable, "-m", "backend.cli", "serve", *(["--demo"] if demo else []), "--port", str(port)],
             env=env,
             cwd=ROOT,
             stdout=log,
@@ -78,7 +81,7 @@ def main() -> None:
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as data:
         port = _free_port()
-        server, key = _start(Path(data), port)
+        server, key = start_service(Path(data), port)
         try:
             headers = {"Authorization": f"Bearer {key}"}
             with httpx.Client(base_url=f"http://127.0.0.1:{port}", headers=headers, timeout=60) as client:

@@ -16,7 +16,7 @@ import random
 from api_schemas.cycle_scenario import CycleScenario
 from api_schemas.scenario import parse_scenario
 from worksite_engine.errors import ScenarioError
-from worksite_engine.optimal_control.loading_cycle import check_cycle_scenario
+from worksite_engine.optimal_control.cycle_checks import check_cycle_scenario
 from worksite_engine.soil.materials import material_ids
 from worksite_engine.vehicle.params import load_machine
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from worksite_engine import api
-from worksite_engine.optimal_control.loading_cycle import pile_setting
+from worksite_engine.optimal_control.cycle_scene import pile_setting
 from worksite_engine.units import STANDARD_GRAVITY_M_S2
 from worksite_engine.vehicle.bucket_pose import cylinders_for_tip, level_tilt_cylinder_m, tip_ahead_m
 from worksite_engine.vehicle.loading_cycle_model import loading_cycle_model, pile_parameter_values

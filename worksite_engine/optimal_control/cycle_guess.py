@@ -172,7 +172,9 @@ def _crowd_path(
     start_reach = float(reach(0.0, 0.0))
     x = np.linspace(0.0, machine.geometry.bucket_reach_m, 801)
     cut = cut_area_m2(profile, x, np.zeros_like(x))
-    end = max(int(np.searchsorted(cut, 1.1 * required_area_m2)), 10)
+    # Within the reach, or the whole reach when the pile holds less than 10 % over the payload there (a low
+    # dome's face: check_cycle_scenario lets any pile through that holds the payload itself).
+    end = min(max(int(np.searchsorted(cut, 1.1 * required_area_m2)), 10), x.size - 1)
     flat = np.zeros(end + 1)
     driving = {"x_m": x[: end + 1], "z_m": flat, "angle_rad": flat, "fill_m2": cut[: end + 1], "moved_m": x[: end + 1]}
     moved = np.full(50, x[end])

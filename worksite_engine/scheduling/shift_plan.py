@@ -138,6 +138,7 @@ def plan_shift(
         [scenarios[i] for i in along_advance], store, solve_group, executor, on_solved, should_stop
     )
     timings["candidate_costs_s"] = time.perf_counter() - started
+    report(*last[0])  # asked to stop while solving: stop here, before reading the costs it did not solve
     check_no_safety_stop(points, [costs[k] for k in keys])
     by_index = {i: costs[keys[i]] for i in range(len(specs))}
     tables, left_out = advance_tables(specs, by_index)
