@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from worksite_engine.api import solve_cost_group
@@ -13,6 +14,7 @@ from worksite_engine.scheduling.dig_faces import place_face, propose_face
 from worksite_engine.scheduling.instance import DumpPoint, PlanInputError, Pose
 from worksite_engine.site.cut_fill import compute_cut_fill, connected_regions, volumes
 from worksite_engine.site.synthetic_site import Mound, SyntheticSite
+from worksite_engine.site.terrain_surface import TerrainSurface
 
 
 @pytest.fixture(scope="module")
@@ -96,3 +98,33 @@ def test_saturated_ground_rolls_heavier_and_the_cycle_burns_more(cut_fill) -> No
     on_firm, on_soft = costs[cycle_key(firm)], costs[cycle_key(soft)]
     assert on_firm.ok and on_soft.ok, (on_firm.message, on_soft.message)
     assert on_soft.fuel_g > 1.05 * on_firm.fuel_g
+
+
+def test_a_face_along_a_regions_arm_cannot_advance_off_the_region() -> None:
+    # Issue 25's held-out gully: a face whose heading runs along one arm of a region was given the region's
+    # whole length along that heading as its advance, and its advanced toes were priced off the cut.
+    # An L-shaped cut 1 m deep in a hillside rising north at 15 %: a 30 x 6 m arm east-west, a 6 x 30 m
+    # arm north-south. A face at the east end of the east-west arm, facing north (uphill), leaves the
+    # region after 6 m, where the region reaches 30 m north.
+    x, y = np.meshgrid(np.arange(40) + 0.5, 39.5 - np.arange(40))
+    terrain = 100.0 + 0.15 * y
+    in_l = ((x < 30) & (y < 6)) | ((x < 6) & (y < 30))
+    surfaces = [TerrainSurface("synthetic", "meter", elevation_m=e, cell_size_m=1.0) for e in (terrain, terrain - in_l)]
+    cut_fill = compute_cut_fill(*surfaces)
+    (region,) = connected_regions(cut_fill)
+    face = place_face(cut_fill, region, "arm", 28.5, 0.5, math.pi / 2)
+    assert face.max_advance_m <= 6.0
+    grid = cut_fill.grid
+    for removed in (0.0, 0.5 * region.volume_m3, 1e9):
+        toe = face.toe_after(removed)
+        col = int((toe.x_m - grid.x0_m) // grid.cell_size_m)
+        row = grid.row_count - 1 - int((toe.y_m - grid.y0_m) // grid.cell_size_m)
+        assert region.cells[row, col], f"the toe at {removed:g} m3 left the region"
+
+
+def test_a_proposed_face_digs_into_its_region(cut_fill) -> None:
+    (region,) = connected_regions(cut_fill)
+    dump = DumpPoint("T1", Pose(10.0, 30.0, 0.0), "truck", truck_count=2, haul_rate_t_per_h=200.0)
+    face = propose_face(cut_fill, region, "F1", [dump])
+    across_m = region.extent_m[2] - region.extent_m[0]
+    assert face.max_advance_m >= 0.5 * (across_m - 1.0)  # at least half the region ahead of its toe

@@ -40,6 +40,10 @@ MIN_FACE_HEIGHT_M = 0.8
 # Edge cells a proposal tries, nearest the dump points first: each try is a few interpolations; a region's
 # edge on 1 m cells is a few hundred cells, so this bounds the work on a large region only.
 MAX_FACE_TRIALS = 400
+# A proposed face must be able to retreat at least this share of the region's length along its heading on the
+# region's own ground: a face on the region's side facing along it digs a strip and leaves the region (the
+# held-out gully of issue 25). Judgement: half keeps a face on the near end of a long region acceptable.
+MIN_ADVANCE_SHARE = 0.5
 
 
 @dataclass(frozen=True)
@@ -113,7 +117,10 @@ def place_face(
         section_heights_m=tuple(round(float(h), 3) for h in heights),
         width_m=max(width_m, 1.0),
         height_m=max(mean_cut_m, 0.1),
-        max_advance_m=max(length_m - SECTION_STEP_M, 0.0),
+        max_advance_m=max(
+            _advance_on_region_m(cut_fill, region, x_m, y_m, heading_rad, length_m + SECTION_LENGTH_M) - SECTION_STEP_M,
+            0.0,
+        ),
     )
 
 
@@ -147,15 +154,25 @@ def propose_face(cut_fill: CutFillGrid, region: EarthworkRegion, face_id: str, d
     order = np.argsort((xs - target[0]) ** 2 + (ys - target[1]) ** 2, kind="stable")
     # The nearest edge cell whose uphill section rises on the region's own ground: where the region's edge
     # is the survey's (a watershed's rim), uphill leads off the survey, and that cell cannot be a face.
+    # Of those, the nearest that digs into the region for at least MIN_ADVANCE_SHARE of its length along the
+    # face's heading; failing that, the one that digs into it furthest.
     first_refusal: PlanInputError | None = None
+    best: FaceGeometry | None = None
     for index in order[:MAX_FACE_TRIALS]:
         try:
             face = place_face(cut_fill, region, face_id, float(xs[index]), float(ys[index]), None)
         except PlanInputError as exc:
             first_refusal = first_refusal or exc
             continue
-        if _digs_into(cut_fill, region, face):
+        if not _digs_into(cut_fill, region, face):
+            continue
+        length_m = _region_span_m(cut_fill, region, face.toe.heading_rad)[1]
+        if face.max_advance_m >= MIN_ADVANCE_SHARE * (length_m - SECTION_STEP_M):
             return face
+        if best is None or face.max_advance_m > best.max_advance_m:
+            best = face
+    if best is not None:
+        return best
     if first_refusal is not None:
         # The toe was the planner's choice, not the request's: say so, and point at the faces list, where a
         # site manager places the face by hand (no field of the request holds the proposed toe).
@@ -169,15 +186,39 @@ def propose_face(cut_fill: CutFillGrid, region: EarthworkRegion, face_id: str, d
     return place_face(cut_fill, region, face_id, float(xs[order[0]]), float(ys[order[0]]), None)
 
 
-def _digs_into(cut_fill: CutFillGrid, region: EarthworkRegion, face: FaceGeometry) -> bool:
-    """Whether the ground one section step ahead of the toe is the region's, on surveyed ground."""
-    x_m = face.toe.x_m + SECTION_STEP_M * math.cos(face.toe.heading_rad)
-    y_m = face.toe.y_m + SECTION_STEP_M * math.sin(face.toe.heading_rad)
+def _on_region(cut_fill: CutFillGrid, region: EarthworkRegion, x_m: float, y_m: float) -> bool:
+    """Whether (x_m, y_m) lies in one of the region's cells, on surveyed ground."""
     grid = cut_fill.grid
     col = int((x_m - grid.x0_m) // grid.cell_size_m)
     row = grid.row_count - 1 - int((y_m - grid.y0_m) // grid.cell_size_m)
     on_grid = 0 <= row < grid.row_count and 0 <= col < grid.column_count
     return on_grid and bool(region.cells[row, col]) and cut_fill.surveyed(x_m, y_m)
+
+
+def _digs_into(cut_fill: CutFillGrid, region: EarthworkRegion, face: FaceGeometry) -> bool:
+    """Whether the ground one section step ahead of the toe is the region's, on surveyed ground."""
+    x_m = face.toe.x_m + SECTION_STEP_M * math.cos(face.toe.heading_rad)
+    y_m = face.toe.y_m + SECTION_STEP_M * math.sin(face.toe.heading_rad)
+    return _on_region(cut_fill, region, x_m, y_m)
+
+
+def _advance_on_region_m(
+    cut_fill: CutFillGrid, region: EarthworkRegion, x_m: float, y_m: float, heading_rad: float, span_m: float
+) -> float:
+    """How far the toe can retreat along ``heading_rad`` and stay on the region's surveyed ground, m: the
+    line from the toe is walked in section steps, from where it first meets the region to where it leaves
+    it. A face along the region's side leaves it soon, where the region's length along the heading (the old
+    rule) would have walked the toe off the survey (issue 25's held-out gully: 12 of 32 candidates)."""
+    entered, last = False, 0.0
+    for distance in np.arange(0.0, span_m + SECTION_STEP_M, SECTION_STEP_M):
+        inside = _on_region(
+            cut_fill, region, x_m + distance * math.cos(heading_rad), y_m + distance * math.sin(heading_rad)
+        )
+        if inside:
+            entered, last = True, float(distance)
+        elif entered:
+            break
+    return last
 
 
 def uphill_heading_rad(cut_fill: CutFillGrid, region: EarthworkRegion, x_m: float, y_m: float) -> float:
