@@ -39,7 +39,7 @@ from worksite_engine.optimal_control.cycle_scene import pile_heights_m
 from worksite_engine.optimal_control.gears import CumulativeIterations
 from worksite_engine.optimal_control.loading_cycle import problem_structure_key, solve_cycle_in_frame
 from worksite_engine.optimal_control.pile_frame import PileFrame
-from worksite_engine.optimal_control.problem import WARM_MAX_ITERATIONS, IterationListener
+from worksite_engine.optimal_control.problem import NEIGHBOUR_OPTIONS, WARM_MAX_ITERATIONS, IterationListener
 from worksite_engine.optimal_control.solution import CycleSolution, SolveRung
 
 # The report's scene (sec. 4.2.2) in the pile's frame: the truck 14 m back and 4 m to the side of the
@@ -58,6 +58,7 @@ LADDER_BUDGETS = {
     "warm_max_iterations": WARM_MAX_ITERATIONS,
     "continuation_steps": CONTINUATION_STEPS,
     "max_continuation_solves": MAX_CONTINUATION_SOLVES,
+    "neighbour_options": NEIGHBOUR_OPTIONS,
 }
 
 

@@ -64,6 +64,15 @@ WARM_MAX_ITERATIONS = 150
 WARM_PUSH, WARM_MU_INIT = 1e-8, 1e-8
 # The return status of :meth:`MultiStageProblem.primal_start`'s point, which is not a solution.
 PRIMAL_START = "primal start"
+# The return status of :meth:`MultiStageProblem.primal_from`'s point: another scene's solution.
+NEIGHBOUR_START = "neighbour start"
+# IPOPT options for a start from another scene's solution (decision #851). Its dig may sit above this pile's
+# surface, where the cut's gradient vanishes and the constraint Jacobian loses rank: IPOPT then raised the
+# Hessian's regularization up to 3e19 on 210 of 244 iterations, refactorizing 20-odd times in each (0.1-0.36 s
+# an iteration, 72 terrain faces' slowest solves). A constant regularization of the constraint block
+# (``perturb_always_cd``, IPOPT's own remedy for degenerate constraints) kept them at 0.02-0.05 s. It is not
+# used from the geometric guess, where it cost the report's cycle its first convergence (a restart, 15 s).
+NEIGHBOUR_OPTIONS = {"ipopt.perturb_always_cd": "yes"}
 # nlpsol options that take a derivative function, and the name each solver gives it ("nlp_" + name).
 DERIVATIVES = (("grad_f", "grad_f"), ("jac_g", "jac_g"), ("hess_lag", "hess_l"))
 
@@ -316,7 +325,8 @@ class MultiStageProblem:
     def _solver(self, start: str, listened: bool) -> ca.Function:
         """The NLP solver, built on first use. ``start``: "cold"; "warm", IPOPT trusts the given primal
         and dual point of a previous solution and has WARM_MAX_ITERATIONS; "primal", the same trust in
-        a primal point alone (:meth:`primal_start`), with the full iteration budget; "rescue", a warm start
+        a primal point alone (:meth:`primal_start`), with the full iteration budget; "neighbour", a primal
+        start from another scene's solution (:meth:`primal_from`), with NEIGHBOUR_OPTIONS; "rescue", a warm start
         from an unconverged iterate with the monotone barrier update (:meth:`solve`'s ``rescue``). ``listened``
         attaches the per-iteration callback (progress reports, cancellation)."""
         key = (start, listened)
@@ -338,6 +348,8 @@ class MultiStageProblem:
                         "ipopt.mu_init": barrier,
                     }
                 )
+            if start == "neighbour":
+                options.update(NEIGHBOUR_OPTIONS)
             if start in ("warm", "rescue"):
                 options["ipopt.max_iter"] = min(self.settings.max_iterations, WARM_MAX_ITERATIONS)
             if start == "rescue":
@@ -437,7 +449,7 @@ class MultiStageProblem:
         return dataclasses.replace(
             raw,
             converged=False,
-            return_status=PRIMAL_START,
+            return_status=NEIGHBOUR_START,
             message="a solved neighbour's point",
             lam_x=np.zeros_like(raw.primal),
             lam_g=np.zeros(self._constraint_count),
@@ -480,7 +492,8 @@ class MultiStageProblem:
         below = zeros.copy()
         below[self._equality_count :] = -np.inf
         arguments = {"lbx": lower, "ubx": upper, "lbg": below, "ubg": zeros, "p": p}
-        start = "cold" if warm_start is None else "primal" if warm_start.return_status == PRIMAL_START else "warm"
+        starts = {PRIMAL_START: "primal", NEIGHBOUR_START: "neighbour"}
+        start = "cold" if warm_start is None else starts.get(warm_start.return_status, "warm")
         if rescue and warm_start is not None:
             start = "rescue"
         solver = self._solver(start, listened=on_iteration is not None)
