@@ -22,6 +22,16 @@ class VehicleStateFile(StrictModel):
     accepted_plan_ids: list[int] = []
     current_plan_id: int | None = None
     current_mac: int | None = None
+    # Issue 26: what must survive a kill at any point (docs/can-bridge.md, "Safe states and restarts").
+    # Freshness values up to this one count as used after a restart (reserved in blocks, secure.py).
+    freshness_reserved: int = Field(default=0, ge=0, le=2**33)
+    run_state: str = Field(default="idle", max_length=32)
+    stop_latched: bool = False
+    stop_reason: str = Field(default="", max_length=500)
+    plan_status: Literal["", "accepted", "started", "not_run"] = ""
+    # The held plan: its manifest's fields and body, so a plan killed while preparing runs after a restart.
+    plan_manifest: dict[str, int] | None = None
+    plan_body_hex: str = ""
 
 
 class VehicleCreate(StrictModel):

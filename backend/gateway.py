@@ -2,8 +2,10 @@
 
 It takes deliveries from the database (oldest first; one found ``sending`` is a transfer a previous
 gateway left, and is resumed: same plan id, sequence and payload, so the vehicle answers with its own
-progress), sends them over the bus named by the settings, writes progress and the outcome to the
-delivery row, and writes each vehicle's latest telemetry to its row at most every 0.5 s.
+progress), sends them over the bus named by the settings, waits for the vehicle to say the plan
+started (a plan it took but did not start is ``failed`` with the vehicle's reason, never
+``delivered``), writes progress and the outcome to the delivery row, and writes each vehicle's
+latest telemetry to its row at most every 0.5 s.
 
 A CAN address names a node on one bus, and each site has its own bus, so two sites may use the same
 address (decision #669). A gateway is told which site's bus it serves (``WORKSITE_CAN_SITE_ID``):
@@ -38,8 +40,10 @@ from backend.site_origin import site_plan_origin
 from backend.vehicle_orm import Delivery, Vehicle
 from worksite_engine.bridge import codec
 from worksite_engine.bridge.bus.delivery import deliver
+from worksite_engine.bridge.bus.exchange import run_exchange
 from worksite_engine.bridge.bus.link import CanLink
 from worksite_engine.bridge.bus.settings import BusSettings, parse_bus
+from worksite_engine.bridge.command_sender import StartWatcher
 from worksite_engine.bridge.errors import FrameError
 from worksite_engine.bridge.frames import CanFrame
 from worksite_engine.bridge.manifest import build_manifest
@@ -158,12 +162,18 @@ class Gateway:
             on_progress=lambda s: self._progress(delivery_id, s),
             on_frame=self.on_frame,
         )
+        status, reason = sender.state, sender.reason
+        if status == "delivered":
+            # The vehicle holds the plan; the service says delivered only once it says the plan started.
+            watcher = StartWatcher(manifest.plan_id, self.address, address)
+            run_exchange(self.link, watcher, on_frame=self.on_frame)
+            status, reason = ("delivered", "") if watcher.state == "done" else ("failed", watcher.reason)
         with self.sessions() as session:
             row = session.get(Delivery, delivery_id)
             if row is not None:
                 self._progress_row(row, sender)
-                self._finish(session, row, sender.state, sender.reason)
-        log.info("delivery %s: %s %s", delivery_id, sender.state, sender.reason)
+                self._finish(session, row, status, reason)
+        log.info("delivery %s: %s %s", delivery_id, status, reason)
         return True
 
     @staticmethod

@@ -34,10 +34,13 @@ PLAN_CHUNK = "PlanChunk"
 # PlanTransfer's multiplexer values (the DBC's Function value table).
 MANIFEST_1, MANIFEST_2, MANIFEST_3, MANIFEST_4 = 0x10, 0x11, 0x12, 0x13
 MANIFEST_5, MANIFEST_6 = 0x14, 0x15  # the plan's site origin (x, y)
-MANIFESTS = (MANIFEST_1, MANIFEST_2, MANIFEST_3, MANIFEST_4, MANIFEST_5, MANIFEST_6)
+MANIFEST_7 = 0x16  # the manifest's own MAC (secure.py), checked before it may start or replace a transfer
+MANIFESTS = (MANIFEST_1, MANIFEST_2, MANIFEST_3, MANIFEST_4, MANIFEST_5, MANIFEST_6, MANIFEST_7)
 SETPOINT_POSE, SETPOINT_ATTITUDE, SETPOINT_DRIVE = 0x20, 0x21, 0x22
 COMMAND = 0x30
 ACK, NACK, RESULT = 0x40, 0x41, 0x42
+# Authentication (secure.py): these carry a MAC in place of a CRC-8.
+SETPOINT_AUTH, COMMAND_AUTH, FRESHNESS_SYNC = 0x23, 0x31, 0x43
 _CRC_FUNCTIONS = {
     MANIFEST_1: "M1Crc8",
     MANIFEST_2: "M2Crc8",

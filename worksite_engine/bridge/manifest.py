@@ -16,10 +16,11 @@ import hashlib
 import hmac
 import struct
 import zlib
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from worksite_engine.bridge import codec
 from worksite_engine.bridge.frames import CanFrame
+from worksite_engine.bridge.secure import macs_equal, manifest_header_mac
 
 CHUNK_SIZE_B = 5  # the PlanChunk frame's 40-bit data field
 MAC_BYTES = 8
@@ -36,10 +37,27 @@ class Manifest:
     mac: int  # the first 8 bytes of the HMAC, big-endian
     origin_x_m: int = 0  # the site origin the plan's poses are relative to, whole metres
     origin_y_m: int = 0
+    header_mac: int = 0  # Manifest7: the manifest's own MAC (secure.py), checked at the manifest
 
     @property
     def session_tag(self) -> int:
         return session_tag(self.plan_id, self.sequence)
+
+    def header_mac_under(self, key: bytes) -> int:
+        return manifest_header_mac(
+            key,
+            self.plan_id,
+            self.sequence,
+            self.chunk_count,
+            self.chunk_size_b,
+            self.payload_crc32,
+            self.mac,
+            (self.origin_x_m, self.origin_y_m),
+        )
+
+    def authentic(self, key: bytes) -> bool:
+        """Whether the manifest itself was made with ``key`` (its sequence is its freshness)."""
+        return macs_equal(self.header_mac, self.header_mac_under(key))
 
 
 def session_tag(plan_id: int, sequence: int) -> int:
@@ -74,7 +92,8 @@ def build_manifest(
     count = len(body) // CHUNK_SIZE_B
     crc = zlib.crc32(body)
     mac = plan_mac(key, plan_id, sequence, count, CHUNK_SIZE_B, crc, body, origin_m)
-    return Manifest(plan_id, sequence, count, CHUNK_SIZE_B, crc, mac, *origin_m), body
+    unsigned = Manifest(plan_id, sequence, count, CHUNK_SIZE_B, crc, mac, *origin_m)
+    return replace(unsigned, header_mac=unsigned.header_mac_under(key)), body
 
 
 def verify(manifest: Manifest, body: bytes, key: bytes) -> str | None:
@@ -107,12 +126,13 @@ def manifest_frames(manifest: Manifest, source: int, destination: int) -> list[C
         {"Function": codec.MANIFEST_4, "M4MacLow": manifest.mac & ((1 << 48) - 1)},
         {"Function": codec.MANIFEST_5, "M5OriginX": manifest.origin_x_m, "M5SessionTag": manifest.session_tag},
         {"Function": codec.MANIFEST_6, "M6OriginY": manifest.origin_y_m, "M6SessionTag": manifest.session_tag},
+        {"Function": codec.MANIFEST_7, "M7HeaderMac": manifest.header_mac, "M7SessionTag": manifest.session_tag},
     ]
     return [codec.encode(codec.PLAN_TRANSFER, values, source, destination) for values in parts]
 
 
 class ManifestAssembler:
-    """Collects the six manifest frames (in any order, duplicates harmless) into a manifest."""
+    """Collects the seven manifest frames (in any order, duplicates harmless) into a manifest."""
 
     def __init__(self) -> None:
         self._parts: dict[int, dict[str, float]] = {}
@@ -121,7 +141,7 @@ class ManifestAssembler:
         self._parts[function] = signals
         if len(self._parts) < len(codec.MANIFESTS):
             return None
-        m1, m2, m3, m4, m5, m6 = (self._parts[f] for f in codec.MANIFESTS)
+        m1, m2, m3, m4, m5, m6, m7 = (self._parts[f] for f in codec.MANIFESTS)
         manifest = Manifest(
             int(m1["M1PlanId"]),
             int(m2["M2Sequence"]),
@@ -131,8 +151,9 @@ class ManifestAssembler:
             (int(m3["M3MacHigh"]) << 48) | int(m4["M4MacLow"]),
             int(m5["M5OriginX"]),
             int(m6["M6OriginY"]),
+            int(m7["M7HeaderMac"]),
         )
-        tags = {int(m2["M2SessionTag"]), int(m5["M5SessionTag"]), int(m6["M6SessionTag"])}
+        tags = {int(m2["M2SessionTag"]), int(m5["M5SessionTag"]), int(m6["M6SessionTag"]), int(m7["M7SessionTag"])}
         if tags != {manifest.session_tag}:
             # Parts of two manifests (a late frame of an earlier one): keep collecting.
             return None

@@ -52,6 +52,10 @@ class _Session:
 
 
 AcceptedPlan = Callable[[Manifest, bytes], None]
+# Raises FrameError if a verified body is no plan this vehicle can run (its setpoints fail their checksums).
+PayloadCheck = Callable[[bytes], object]
+# The answer for the plan the vehicle holds: Accepted (preparing), Started, NotRun or Held.
+PlanStatus = Callable[[int], ResultCode]
 
 
 class PlanReceiver:
@@ -65,6 +69,9 @@ class PlanReceiver:
         # Quiet time before asking again: ~75 frame times at 250 kbit/s (decision #309).
         idle_ack_s: float = 0.05,
         max_idle_acks: int = 20,
+        gateway: int | None = None,
+        check_payload: PayloadCheck | None = None,
+        plan_status: PlanStatus | None = None,
     ):
         self.address = address
         self.key = key
@@ -73,10 +80,15 @@ class PlanReceiver:
         self.window = window
         self.idle_ack_s = idle_ack_s
         self.max_idle_acks = max_idle_acks
+        # Only this source may start, resume or replace a transfer; None (tests of the transport alone): any.
+        self.gateway = gateway
+        self.check_payload = check_payload
+        self.plan_status = plan_status
+        self.ignored_frames = 0  # frames for us from an unexpected source
         self.rejections: list[tuple[int, ResultCode]] = []  # (plan id, code), for logs and tests
         self._assemblers: dict[int, ManifestAssembler] = {}
         self._session: _Session | None = None
-        self._peer = 0
+        self._peer = gateway or 0
         self._results: dict[tuple[int, int], ResultCode] = {}  # (session tag, mac) -> final answer
 
     def _frame(self, signals: dict[str, float], peer: int) -> CanFrame:
@@ -95,8 +107,9 @@ class PlanReceiver:
             self._peer,
         )
 
-    def _result(self, manifest: Manifest, code: ResultCode, peer: int) -> CanFrame:
-        if code != ResultCode.BAD_CRC:  # a damaged transfer may be sent again; every other answer is final
+    def _result(self, manifest: Manifest, code: ResultCode, peer: int, final: bool = True) -> CanFrame:
+        # A damaged transfer may be sent again, and the held plan's answer follows its run; other refusals are final.
+        if final and code not in (ResultCode.BAD_CRC, ResultCode.ACCEPTED):
             self._results[(manifest.session_tag, manifest.mac)] = code
         if code != ResultCode.ACCEPTED:
             self.rejections.append((manifest.plan_id, code))
@@ -115,7 +128,11 @@ class PlanReceiver:
         if pgn_format != 0xEF or (frame.arbitration_id >> 8) & 0xFF != self.address:
             return []
         session = self._session
+        foreign = self.gateway is not None and frame.arbitration_id & 0xFF != self.gateway
         if (frame.arbitration_id >> 24) & 0x1:  # data page 1: a chunk
+            if foreign:
+                self.ignored_frames += 1
+                return []
             return [] if session is None else self._on_chunk(session, frame, now_s)
         try:
             decoded = codec.decode(frame)
@@ -126,14 +143,29 @@ class PlanReceiver:
             return []
         assembler = self._assemblers.setdefault(decoded.source, ManifestAssembler())
         manifest = assembler.add(int(function), decoded.signals)
-        return [] if manifest is None else self._on_manifest(manifest, decoded.source, now_s)
+        if manifest is None:
+            return []
+        if foreign:
+            # Never a session of ours: answer so a misconfigured gateway hears why, and change nothing.
+            self.ignored_frames += 1
+            self._assemblers.pop(decoded.source, None)
+            return [self._result(manifest, ResultCode.WRONG_SOURCE, decoded.source, final=False)]
+        return self._on_manifest(manifest, decoded.source, now_s)
 
     def _on_manifest(self, manifest: Manifest, peer: int, now_s: float) -> list[CanFrame]:
+        if not manifest.authentic(self.key):
+            # Forged or made under another key: it may not start, resume or replace a transfer (secure.py).
+            # One copying the running transfer's tag gets no answer, which the real sender would take as its own.
+            if self._session is not None and self._session.manifest.session_tag == manifest.session_tag:
+                return []
+            return [self._result(manifest, ResultCode.BAD_AUTH, peer, final=False)]
+        if manifest.plan_id == self.memory.current_plan_id and manifest.mac == self.memory.current_mac:
+            # The plan we hold, again (a lost answer, a restarted gateway): how it stands.
+            status = self.plan_status(manifest.plan_id) if self.plan_status is not None else ResultCode.ACCEPTED
+            return [self._result(manifest, status, peer, final=False)]
         known = self._results.get((manifest.session_tag, manifest.mac))
         if known is not None:
             return [self._result(manifest, known, peer)]  # the answer was lost: say it again
-        if manifest.plan_id == self.memory.current_plan_id and manifest.mac == self.memory.current_mac:
-            return [self._result(manifest, ResultCode.ACCEPTED, peer)]  # delivered before a restart
         if manifest.plan_id in self.memory.accepted_plan_ids:
             return [self._result(manifest, ResultCode.REPLAYED_PLAN, peer)]
         if manifest.sequence <= self.memory.last_sequence:
@@ -188,6 +220,11 @@ class PlanReceiver:
         failed = verify(manifest, body, self.key)
         if failed is not None:
             return self._result(manifest, ResultCode.BAD_CRC if failed == "crc" else ResultCode.BAD_MAC, self._peer)
+        if self.check_payload is not None:
+            try:
+                self.check_payload(body)
+            except FrameError:  # e.g. made for another gateway address: refused, and the vehicle keeps serving
+                return self._result(manifest, ResultCode.BAD_PAYLOAD, self._peer)
         self.memory.remember(manifest)
         self.on_accepted(manifest, body)
         return self._result(manifest, ResultCode.ACCEPTED, self._peer)

@@ -23,7 +23,7 @@ from worksite_engine.bridge import codec
 from worksite_engine.bridge.errors import FrameError
 from worksite_engine.bridge.frames import CanFrame
 from worksite_engine.bridge.manifest import Manifest, manifest_frames
-from worksite_engine.bridge.transfer_codes import ResultCode, reason_for
+from worksite_engine.bridge.transfer_codes import TRANSFERRED_CODES, ResultCode, reason_for
 
 SenderState = Literal["sending", "delivered", "failed"]
 
@@ -63,6 +63,7 @@ class PlanSender:
         self._timeouts_in_row = 0
         self._handshake = False  # a manifest went out and no ack came back yet
         self.crc_failures = 0
+        self.result_code: int | None = None  # the vehicle's last Result for this plan
 
     @property
     def done(self) -> bool:
@@ -139,7 +140,8 @@ class PlanSender:
             and int(signals["ResPlanId"]) == self.manifest.plan_id
         ):
             code = int(signals["ResCode"])
-            if code == ResultCode.ACCEPTED:
+            self.result_code = code
+            if code in TRANSFERRED_CODES:
                 self.state = "delivered"
                 self.acked_chunks = self.manifest.chunk_count
             elif code == ResultCode.BAD_CRC and self.crc_failures + 1 < self.config.max_crc_failures:

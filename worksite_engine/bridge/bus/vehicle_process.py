@@ -1,10 +1,11 @@
 """``worksite vehicle``: a stand-in for a machine on the bus.
 
-It receives and acks plans (refusing what fails the manifest's checks), follows a live setpoint
-stream under its watchdog, and drives an accepted plan on the reduced-order model
+The protocol is :class:`~worksite_engine.bridge.vehicle_protocol.VehicleProtocol` (pure); this node
+does its I/O. It drives an accepted plan on the reduced-order model
 (:mod:`~worksite_engine.bridge.plan_drive`): it simulates the whole plan first (state ``preparing``, a
 few seconds, in a thread so the bus keeps being served), then plays the simulated machine back in
-time as its telemetry, at 10 Hz. Its replay memory lives in a state file beside its key.
+time as its telemetry, at 10 Hz. Its state (replay memory, freshness, run state and the held plan)
+lives in a state file beside its key, written before any answer that depends on it goes out.
 
 A plan's poses are metres from the site origin its manifest states; the vehicle drives in that
 relative frame (the reduced-order model's numbers stay small on any CRS), reports its position
@@ -15,28 +16,27 @@ plan back in site coordinates. Live setpoints are relative to the latest accepte
 from __future__ import annotations
 
 import os
+import queue
 import threading
 import time
-from dataclasses import asdict, replace
+from dataclasses import replace
 from pathlib import Path
 
 from api_schemas.can_bridge import VehicleStateFile
-from worksite_engine.bridge import codec
 from worksite_engine.bridge.bus.link import CanLink
-from worksite_engine.bridge.errors import FrameError, KeyFileError
+from worksite_engine.bridge.errors import KeyFileError
 from worksite_engine.bridge.frames import CanFrame
 from worksite_engine.bridge.j1939 import GATEWAY_ADDRESS
 from worksite_engine.bridge.manifest import Manifest
 from worksite_engine.bridge.plan_drive import drive_plan, trace_sample
-from worksite_engine.bridge.setpoints import Setpoint, decode_payload
+from worksite_engine.bridge.run_state import STOP_STATES
+from worksite_engine.bridge.setpoints import Setpoint
 from worksite_engine.bridge.site_origin import SiteOrigin
 from worksite_engine.bridge.streaming import DEFAULT_STREAM_TIMEOUT_S, StreamWatchdog
 from worksite_engine.bridge.telemetry import TELEMETRY_RATE_HZ, Telemetry, telemetry_frames
-from worksite_engine.bridge.transfer_receiver import PlanReceiver, ReceiverMemory
-from worksite_engine.errors import WorksiteInputError
+from worksite_engine.bridge.vehicle_protocol import HeldPlan, VehicleProtocol
 from worksite_engine.vehicle.machine_simulation import MachineTrace
 from worksite_engine.vehicle.params import load_machine
-from worksite_engine.vehicle.simulation import SimulationError
 
 MIN_KEY_BYTES = 16  # HMAC keys shorter than 128 bits are refused (NIST SP 800-107 r1, section 5.2)
 
@@ -56,18 +56,19 @@ def read_key(path: Path) -> bytes:
     return key
 
 
-def load_memory(path: Path) -> ReceiverMemory:
+def load_state(path: Path) -> VehicleStateFile | None:
     if not path.exists():
-        return ReceiverMemory()
-    state = VehicleStateFile.model_validate_json(path.read_text())
-    return ReceiverMemory(state.last_sequence, list(state.accepted_plan_ids), state.current_plan_id, state.current_mac)
+        return None
+    return VehicleStateFile.model_validate_json(path.read_text())
 
 
-def save_memory(path: Path, memory: ReceiverMemory) -> None:
-    """Written to a temporary file and renamed, so a kill mid-write leaves the old state, never half a file."""
-    state = VehicleStateFile(**asdict(memory))
+def save_state(path: Path, state: VehicleStateFile) -> None:
+    """Written to a temporary file, synced and renamed, so a kill mid-write leaves the old state, never half a file."""
     temporary = path.with_suffix(path.suffix + ".tmp")
-    temporary.write_text(state.model_dump_json())
+    with temporary.open("w") as handle:
+        handle.write(state.model_dump_json())
+        handle.flush()
+        os.fsync(handle.fileno())
     os.replace(temporary, path)
 
 
@@ -86,88 +87,106 @@ class VehicleNode:
         self.address = address
         self.gateway_address = gateway_address
         self.state_path = state_path
-        self.memory = load_memory(state_path)
-        self.receiver = PlanReceiver(address, key, self.memory, self._accepted)
         # Stopped, the engine falls to the machine's low idle (its parameter file).
         self.machine = load_machine(machine)
         self.low_idle_rad_s = self.machine.engine.low_idle_speed_rad_s
-        self.watchdog = StreamWatchdog(stream_timeout_s, self.low_idle_rad_s)
-        self.plan: tuple[Manifest, int, list[Setpoint]] | None = None  # setpoints relative to the origin
-        self.origin = SiteOrigin()  # the latest accepted plan's site origin
-        self.trace: MachineTrace | None = None
+        self.protocol = VehicleProtocol(
+            address, gateway_address, key, load_state(state_path), stream_timeout_s, self.low_idle_rad_s
+        )
+        self.traces: dict[int, MachineTrace] = {}
         self.drive_error = ""
-        self._plan_started_s = 0.0
+        self._prepared: queue.Queue[tuple[int, MachineTrace | None, str]] = queue.Queue()
         self._next_telemetry_s = 0.0
         self._counter = 0
-        self.state = "idle"
+        self._last_point: Setpoint | None = None
         self.running = False
+        self._flush([])
 
-    def _accepted(self, manifest: Manifest, body: bytes) -> None:
-        save_memory(self.state_path, self.memory)
-        rate_hz, setpoints = decode_payload(body, self.gateway_address, self.address)
-        self.origin = SiteOrigin(manifest.origin_x_m, manifest.origin_y_m)
-        self.plan = (manifest, rate_hz, setpoints)
-        self.trace = None
-        self.state = "preparing"
-        threading.Thread(target=self._simulate, args=(manifest.plan_id, rate_hz, setpoints), daemon=True).start()
+    @property
+    def state(self) -> str:
+        return self.protocol.run.state
+
+    @property
+    def watchdog(self) -> StreamWatchdog:
+        return self.protocol.watchdog
+
+    @property
+    def plan(self) -> tuple[Manifest, int, list[Setpoint]] | None:
+        held = self.protocol.plan
+        return None if held is None else (held.manifest, held.rate_hz, held.setpoints)
+
+    @property
+    def origin(self) -> SiteOrigin:
+        """The held plan's site origin; live setpoints are relative to it ((0, 0) before any plan)."""
+        held = self.protocol.plan
+        return SiteOrigin() if held is None else SiteOrigin(held.manifest.origin_x_m, held.manifest.origin_y_m)
 
     def site_setpoints(self) -> list[Setpoint]:
-        """The accepted plan's setpoints in site coordinates (its origin added back); empty without a plan."""
-        if self.plan is None:
-            return []
-        return [self.origin.site(sp) for sp in self.plan[2]]
+        """The held plan's setpoints in site coordinates (its origin added back); empty without a plan."""
+        held = self.protocol.plan
+        return [] if held is None else [self.origin.site(sp) for sp in held.setpoints]
 
-    def _simulate(self, plan_id: int, rate_hz: int, setpoints: list[Setpoint]) -> None:
-        try:
-            trace = drive_plan(self.machine, setpoints, rate_hz)
-        except (SimulationError, WorksiteInputError) as exc:
-            self.drive_error = f"plan {plan_id} could not be driven on the reduced-order model: {exc}"
-            self.state = "stopped"
-            return
-        if self.plan is not None and self.plan[0].plan_id == plan_id:
-            self.trace = trace
-            self._plan_started_s = time.monotonic()
-            self.state = "driving"
+    def _flush(self, frames: list[CanFrame]) -> None:
+        """Save the state the frames depend on, start simulations asked for, then send the frames."""
+        protocol = self.protocol
+        if protocol.dirty:
+            save_state(self.state_path, protocol.saved())
+            protocol.dirty = False
+        while protocol.to_prepare:
+            held = protocol.to_prepare.pop(0)
+            self.traces.pop(held.manifest.plan_id, None)
+            threading.Thread(target=self._simulate, args=(held,), daemon=True).start()
+        self.link.send_all(frames)
 
-    def _on_frame(self, frame: CanFrame, now_s: float) -> None:
-        self.link.send_all(self.receiver.on_frame(frame, now_s))
-        if (frame.arbitration_id >> 16) & 0x1FF != 0xEF or (frame.arbitration_id >> 8) & 0xFF != self.address:
-            return
+    def _simulate(self, held: HeldPlan) -> None:
+        """In a thread: the plan on the reduced-order model; the bus loop hears the outcome through a queue."""
         try:
-            decoded = codec.decode(frame)
-        except FrameError:
+            trace = drive_plan(self.machine, held.setpoints, held.rate_hz)
+        except Exception as exc:  # noqa: BLE001 - any failure to prepare is the plan's, reported, never a dead vehicle
+            self._prepared.put((held.manifest.plan_id, None, f"{type(exc).__name__}: {exc}"))
             return
-        if decoded.function == codec.COMMAND and int(decoded.signals["CmdCode"]) == 2:
-            self.state = "stopped"
-            self.plan = None
-        elif self.watchdog.on_setpoint_frame(decoded, now_s) is not None:
-            self.state = "streaming"
+        self._prepared.put((held.manifest.plan_id, trace, ""))
+
+    def _collect_prepared(self, now_s: float) -> list[CanFrame]:
+        out: list[CanFrame] = []
+        while not self._prepared.empty():
+            plan_id, trace, problem = self._prepared.get()
+            if trace is None:
+                self.drive_error = f"plan {plan_id} could not be driven on the reduced-order model: {problem}"
+                out += self.protocol.plan_failed(plan_id, problem)
+            else:
+                self.traces[plan_id] = trace
+                out += self.protocol.plan_prepared(plan_id, float(trace.t_s[-1]), now_s)
+        return out
 
     def _telemetry(self, now_s: float) -> Telemetry:
-        plan_id, percent, index, fuel_rate_l_h = self.memory.current_plan_id or 0, 0.0, 0, 0.0
+        run = self.protocol.run
+        held = self.protocol.plan
+        plan_id, percent, index, fuel_rate_l_h = self.protocol.memory.current_plan_id or 0, 0.0, 0, 0.0
         point: Setpoint | None = None
-        if self.state == "streaming":
-            if self.watchdog.check(now_s):
-                self.state = "stopped_stream_timeout"
+        trace = self.traces.get(held.manifest.plan_id) if held is not None else None
+        if run.state == "streaming":
             point = self.watchdog.latest
-        if self.state == "stopped_stream_timeout":
-            point = self.watchdog.safe_setpoint()
-        elif self.plan is not None and self.state in ("preparing", "driving", "done"):
-            manifest, rate_hz, setpoints = self.plan
-            plan_id = manifest.plan_id
-            if self.state == "preparing" or self.trace is None:
-                point = replace(setpoints[0], speed_m_s=0.0, engine_speed_rad_s=self.low_idle_rad_s)
-            else:
-                elapsed_s = now_s - self._plan_started_s
-                index = min(int(elapsed_s * rate_hz), len(setpoints) - 1)
-                percent = 100.0 * index / max(len(setpoints) - 1, 1)
-                simulated = trace_sample(self.trace, self.machine, elapsed_s)
+        elif run.state in STOP_STATES and self._last_point is not None:
+            # Stopped where it was: standing, the bucket held, the engine at low idle.
+            point = replace(self._last_point, speed_m_s=0.0, engine_speed_rad_s=self.low_idle_rad_s)
+        if held is not None and point is None and run.state != "idle":
+            plan_id = held.manifest.plan_id
+            if run.state == "driving" and trace is not None:
+                elapsed_s = now_s - run.plan_started_s
+                index = min(int(elapsed_s * held.rate_hz), len(held.setpoints) - 1)
+                percent = 100.0 * index / max(len(held.setpoints) - 1, 1)
+                simulated = trace_sample(trace, self.machine, elapsed_s)
                 fuel_rate_l_h = simulated.pop("fuel_rate_l_h")
                 point = Setpoint(index, **simulated)
-                if elapsed_s >= float(self.trace.t_s[-1]):
-                    self.state = "done"
+            else:  # preparing, held in a stop, done: standing, engine at low idle
+                where = held.setpoints[-1] if run.state == "done" else held.setpoints[0]
+                point = replace(where, speed_m_s=0.0, engine_speed_rad_s=self.low_idle_rad_s)
+                if run.state == "done":
+                    index, percent = where.sample_index, 100.0
         if point is None:
             point = Setpoint(0, 0.0, 0.0, 0.0, 0.0, 0.0, self.low_idle_rad_s, 0.0)
+        self._last_point = point
         return Telemetry(
             x_m=point.x_m,
             y_m=point.y_m,
@@ -179,16 +198,17 @@ class VehicleNode:
             fuel_rate_l_h=max(fuel_rate_l_h, 0.0),
             plan_id=plan_id,
             progress_percent=round(percent, 1),
-            state=self.state,
+            state=run.state,
             sample_index=index,
         )
 
     def step(self, poll_s: float = 0.002) -> None:
         frame = self.link.recv(poll_s)
         now_s = time.monotonic()
-        if frame is not None:
-            self._on_frame(frame, now_s)
-        self.link.send_all(self.receiver.on_tick(now_s))
+        out = self.protocol.on_frame(frame, now_s) if frame is not None else []
+        out += self._collect_prepared(now_s)
+        out += self.protocol.on_tick(now_s)
+        self._flush(out)
         if now_s >= self._next_telemetry_s:
             self._next_telemetry_s = now_s + 1.0 / TELEMETRY_RATE_HZ
             self.link.send_all(telemetry_frames(self._telemetry(now_s), self.address, self._counter))
