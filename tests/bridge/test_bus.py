@@ -18,14 +18,17 @@ from tests.bridge.bus_helpers import (
     virtual_settings,
     write_key,
 )
-from tests.bridge.transfer_harness import GATEWAY, VEHICLE, new_sender, reference_trajectory
+from tests.bridge.transfer_harness import GATEWAY, KEY, VEHICLE, new_sender, reference_trajectory
 from worksite_engine.bridge import codec
 from worksite_engine.bridge.bus.delivery import deliver
+from worksite_engine.bridge.bus.exchange import run_exchange
 from worksite_engine.bridge.bus.link import CanLink, frame_bits_worst_case
 from worksite_engine.bridge.bus.settings import parse_bus
+from worksite_engine.bridge.command_sender import START_STREAM, CommandSender, FreshnessCounter
 from worksite_engine.bridge.errors import BusSettingsError
 from worksite_engine.bridge.faults import FaultSettings
-from worksite_engine.bridge.setpoints import resample, setpoint_frames
+from worksite_engine.bridge.setpoints import resample
+from worksite_engine.bridge.streaming import stream_frames
 
 
 def test_frame_lengths_match_the_issue() -> None:
@@ -97,8 +100,12 @@ def test_a_stopped_stream_stops_the_machine(tmp_path: Path) -> None:
     setpoints = resample(reference_trajectory(), 10)[100:110]  # mid-cycle: the machine is moving
     with vehicle_thread(settings, tmp_path / "state.json", stream_timeout_s=0.3) as vehicle:
         with CanLink(settings) as gateway:
+            counter = FreshnessCounter(KEY, GATEWAY, VEHICLE)
+            start = CommandSender(counter, START_STREAM)
+            run_exchange(gateway, start)
+            assert start.state == "done", start.reason
             for setpoint in setpoints:
-                gateway.send_all(setpoint_frames(setpoint, GATEWAY, VEHICLE))
+                gateway.send_all(stream_frames(setpoint, KEY, counter.next(), GATEWAY, VEHICLE))
                 time.sleep(0.1)
             assert vehicle.state == "streaming" and vehicle.watchdog.status.setpoints == len(setpoints)
             stopped_at = time.monotonic()

@@ -105,7 +105,7 @@ def test_commands_need_the_key_and_fresh_freshness() -> None:
     out = feed(vehicle, forged, 2.1)
     assert results(out) == [(ResultCode.BAD_AUTH, 7)] and vehicle.run.state == "driving"
     from_forger = command(STOP, 7, 5, source=FORGER)
-    assert results(feed(vehicle, from_forger, 2.2)) == [(ResultCode.WRONG_SOURCE, 0)]
+    assert results(feed(vehicle, from_forger, 2.2)) == [(ResultCode.WRONG_SOURCE, 7)]
     assert vehicle.run.state == "driving"
     stop = command(STOP, 7, 5)
     assert results(feed(vehicle, stop, 2.3)) == [(ResultCode.ACCEPTED, 7)]

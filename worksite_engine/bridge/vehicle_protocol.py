@@ -105,6 +105,7 @@ class VehicleProtocol:
         self.counts = ProtocolCounts()
         self.dirty = False  # the state file must be written before the frames returned go out
         self._command: tuple[bytes, dict[str, float]] | None = None
+        self._foreign_plan_ids: dict[int, int] = {}  # the last Command's plan id from each other source
         self._last_tick_s: float | None = None
         if saved.plan_manifest is not None and saved.plan_body_hex:
             try:
@@ -215,8 +216,11 @@ class VehicleProtocol:
             return out
         if source != self.gateway:
             self.counts.ignored_foreign += 1
+            if function == codec.COMMAND:  # at most one per source address (256): never acted on
+                self._foreign_plan_ids[source] = int(decoded.signals["CmdPlanId"])
             if function == codec.COMMAND_AUTH:  # one answer per command, so a misconfigured gateway hears why
-                return out + self._refuse(ResultCode.WRONG_SOURCE, source)
+                tag, plan_id = int(decoded.signals["CaFreshness"]), self._foreign_plan_ids.pop(source, 0)
+                return out + self._refuse(ResultCode.WRONG_SOURCE, source, tag, plan_id)
             return out
         return out + self._from_gateway(decoded, frame.data, now_s)
 
