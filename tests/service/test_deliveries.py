@@ -166,3 +166,55 @@ def test_delivery_refusals_store_nothing(service: Service) -> None:
     assert no_bucket.status_code == 409 and "bucket_angle_rad" in no_bucket.json()["detail"]
     assert service.get(f"{vehicle['url']}/telemetry").status_code == 404
     assert service.get(url).json()["count"] == 0
+
+
+def test_the_service_shows_delivered_only_for_a_plan_that_started(
+    service: Service, cycle_job: dict[str, Any], bus: dict[str, str], tmp_path: Path
+) -> None:
+    """Issue 26: a vehicle killed while preparing runs the plan after its restart, and only then is it
+    ``delivered``; a plan a vehicle holds in a safe stop is ``failed`` with the vehicle's reason."""
+    from worksite_engine.bridge.bus.exchange import run_exchange
+    from worksite_engine.bridge.bus.link import CanLink
+    from worksite_engine.bridge.bus.settings import BusSettings
+    from worksite_engine.bridge.command_sender import STOP, CommandSender, FreshnessCounter
+
+    vehicle = service.post(
+        "/api/v1/vehicles", json={"site_id": cycle_job["site_id"], "name": "loader 5", "can_address": VEHICLE_ADDRESS}
+    ).json()
+    key_file = tmp_path / "loader5.key"
+    key_file.write_text(vehicle["key_hex"])
+    channel = f"{bus['WORKSITE_CAN_INTERFACE']}:{bus['WORKSITE_CAN_CHANNEL']}"
+    args = ["vehicle", "--bus", channel, "--vehicle-id", "5", "--key-file", str(key_file)]
+    machine = _process(args, {})
+    gateway = _process(["gateway"], bus)
+    url = f"{cycle_job['url']}/result/deliveries"
+    try:
+        first = service.post(url, json={"vehicle_id": vehicle["id"]}).json()
+        transferred = _wait(
+            service, first["url"], lambda d: d["chunks_total"] and d["chunks_acked"] == d["chunks_total"]
+        )
+        machine.kill()  # preparing takes seconds: the vehicle dies before the plan starts
+        machine.wait()
+        assert service.get(first["url"]).json()["status"] == "sending", transferred
+        machine = _process(args, {})
+        done = _wait(service, first["url"], lambda d: d["status"] in ("delivered", "failed"), timeout_s=90)
+        assert done["status"] == "delivered", done["reason"]
+        # The stored telemetry follows within a write period (0.5 s) and a burst: the plan runs.
+        _wait(
+            service,
+            f"{vehicle['url']}/telemetry",
+            lambda t: t.get("plan_id") == first["id"] and t.get("state") in ("driving", "done"),
+            timeout_s=10,
+        )
+        # An authenticated Stop (as a site's safety system would send it), then another plan: it is held.
+        settings = BusSettings(bus["WORKSITE_CAN_INTERFACE"], bus["WORKSITE_CAN_CHANNEL"])
+        with CanLink(settings) as link:
+            stop = CommandSender(FreshnessCounter(bytes.fromhex(vehicle["key_hex"]), 0x80, VEHICLE_ADDRESS), STOP)
+            run_exchange(link, stop)
+        assert stop.state == "done", stop.reason
+        second = service.post(url, json={"vehicle_id": vehicle["id"]}).json()
+        held = _wait(service, second["url"], lambda d: d["status"] in ("delivered", "failed"), timeout_s=90)
+        assert held["status"] == "failed" and "holds a safe stop" in held["reason"], held
+    finally:
+        _stop(gateway)
+        _stop(machine)
