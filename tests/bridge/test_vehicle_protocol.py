@@ -129,6 +129,15 @@ def test_a_restarted_gateway_catches_up_with_the_vehicles_freshness() -> None:
         answers = [a for f in wire for a in vehicle.on_frame(f, 1.0)]
         wire = [w for a in answers for w in restarted.on_frame(a, 1.0)]
     assert restarted.state == "done" and restarted.attempts == 2 and vehicle.run.state == "streaming"
+    # A gateway far ahead (it sent for hours to a vehicle that was off) is brought back too.
+    ahead = Gateway()
+    ahead.counter.last = 500_000
+    far = CommandSender(ahead.counter, STOP)
+    wire = far.start(2.0)
+    for _ in range(4):
+        answers = [a for f in wire for a in vehicle.on_frame(f, 2.0)]
+        wire = [w for a in answers for w in far.on_frame(a, 2.0)]
+    assert far.state == "done" and vehicle.run.state == "stopped"
 
 
 # --- safe states ------------------------------------------------------------------------------------------------

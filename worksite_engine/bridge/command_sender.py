@@ -34,9 +34,13 @@ class FreshnessCounter:
         return self.last
 
     def on_sync(self, decoded: codec.Decoded) -> bool:
-        """A verified FreshnessSync from the vehicle moves the counter above the vehicle's; True if it did."""
+        """A verified FreshnessSync puts the counter where the vehicle stands; True if it moved.
+
+        Also backwards: a gateway more than the 16-bit window ahead (it sent long to a vehicle that was off)
+        would otherwise never be heard again. A replayed old sync costs one more refusal and sync, no more.
+        """
         value, mac = int(decoded.signals["FsFreshness"]), int(decoded.signals["FsMac"])
-        if not macs_equal(mac, sync_mac(self.key, value, self.destination, self.source)) or value < self.last:
+        if not macs_equal(mac, sync_mac(self.key, value, self.destination, self.source)) or value == self.last:
             return False
         self.last = value
         return True
