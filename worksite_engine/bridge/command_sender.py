@@ -100,8 +100,10 @@ class CommandSender:
         if decoded.function != codec.RESULT or int(s["ResPlanId"]) != self.plan_id:
             return []
         code = int(s["ResCode"])
-        if code == ResultCode.BAD_AUTH:
-            return []  # its FreshnessSync follows; a forged refusal only costs a retry at the timeout
+        if code in (ResultCode.BAD_AUTH, ResultCode.BAD_FRAME):
+            # BadAuth: its FreshnessSync follows. BadFrame is about some other frame. A forged refusal only costs
+            # a retry at the timeout.
+            return []
         if int(s["ResSessionTag"]) != self._freshness & 0xFF:
             return []
         self.result = ResultCode(code) if code in {c.value for c in ResultCode} else None

@@ -93,7 +93,10 @@ class RunState:
             return ResultCode.STARTED
         if self.plan_status == "not_run":
             return ResultCode.NOT_RUN
-        return ResultCode.HELD if self.latched else ResultCode.ACCEPTED
+        if self.latched:
+            return ResultCode.HELD
+        # Waiting for its simulation, or passed over (a stream started meanwhile): only RunPlan starts it now.
+        return ResultCode.ACCEPTED if self.state == "preparing" else ResultCode.NOT_RUN
 
     def after_restart(self) -> bool:
         """The state a restarted vehicle takes from its saved one; True if the held plan should be prepared again.
