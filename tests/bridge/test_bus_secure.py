@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 import threading
 import time
 from pathlib import Path
 
 from tests.bridge.bus_helpers import (
+    REPO,
     listen_telemetry,
     multicast_settings,
     start_vehicle_process,
@@ -171,3 +175,28 @@ def test_over_a_bus_no_forged_setpoint_or_command_is_acted_on_and_a_stop_holds(t
             assert 31 in vehicle.traces and vehicle.state == "stopped_stream_timeout"  # prepared, and still held
             run = command(gateway, counter, RUN_PLAN, 31)
             assert run.state == "done" and run.result == ResultCode.STARTED and vehicle.state == "driving"
+
+
+def test_the_vehicle_command_sends_authenticated_commands_to_a_vehicle_process(tmp_path: Path) -> None:
+    settings = multicast_settings()
+    key_file = write_key(tmp_path)
+    vehicle = start_vehicle_process(settings, key_file)
+    wrong = tmp_path / "wrong.key"
+    wrong.write_text(WRONG_KEY.hex())
+    try:
+        time.sleep(1.5)
+        base = [sys.executable, "-m", "backend.cli", "vehicle-command", "--bus", settings.label, "--vehicle-id", "5"]
+        env = {**os.environ, "PYTHONPATH": str(REPO)}
+        stop = subprocess.run([*base, "--key-file", str(key_file), "stop"], env=env, capture_output=True, text=True)
+        assert stop.returncode == 0 and "stop: ACCEPTED" in stop.stdout, stop.stderr
+        forged = subprocess.run(
+            [*base, "--key-file", str(wrong), "start-stream"], env=env, capture_output=True, text=True
+        )
+        assert forged.returncode == 1 and "not made with this vehicle's key" in forged.stderr
+        with CanLink(settings) as gateway:
+            heard = listen_telemetry(gateway, 0.5)
+        telemetry = heard.latest(VEHICLE)
+        assert telemetry is not None and telemetry.state == "stopped"
+    finally:
+        vehicle.terminate()
+        vehicle.wait(10)

@@ -74,6 +74,7 @@ class CommandSender:
         self.attempts = 0
         self._freshness = 0
         self._deadline_s = 0.0
+        self._refused = False  # the vehicle refused a try's MAC or freshness (and no sync put it right)
 
     @property
     def done(self) -> bool:
@@ -82,7 +83,11 @@ class CommandSender:
     def start(self, now_s: float) -> list[CanFrame]:
         if self.attempts >= self.max_attempts:
             self.state = "failed"
-            self.reason = f"no answer to command {self.code} after {self.attempts} tries"
+            self.reason = (
+                reason_for(ResultCode.BAD_AUTH)
+                if self._refused
+                else f"no answer to command {self.code} after {self.attempts} tries"
+            )
             return []
         self.attempts += 1
         self._freshness = self.counter.next()
@@ -100,6 +105,7 @@ class CommandSender:
         if decoded.function != codec.RESULT or int(s["ResPlanId"]) != self.plan_id:
             return []
         code = int(s["ResCode"])
+        self._refused = self._refused or code == ResultCode.BAD_AUTH
         if code in (ResultCode.BAD_AUTH, ResultCode.BAD_FRAME):
             # BadAuth: its FreshnessSync follows. BadFrame is about some other frame. A forged refusal only costs
             # a retry at the timeout.
