@@ -64,6 +64,7 @@ class CommandSender:
         code: int,
         plan_id: int = 0,
         timeout_s: float = 0.25,  # as the plan transfer's first timeout (transfer_sender.py)
+        # Tries before giving up: one may be spent on a freshness sync after a restart, the rest ride out loss.
         max_attempts: int = 6,
     ):
         self.counter, self.code, self.plan_id = counter, code, plan_id

@@ -24,7 +24,7 @@ from pathlib import Path
 
 from api_schemas.can_bridge import VehicleStateFile
 from worksite_engine.bridge.bus.link import CanLink
-from worksite_engine.bridge.errors import KeyFileError
+from worksite_engine.bridge.errors import KeyFileError, SignalRangeError
 from worksite_engine.bridge.frames import CanFrame
 from worksite_engine.bridge.j1939 import GATEWAY_ADDRESS
 from worksite_engine.bridge.manifest import Manifest
@@ -99,6 +99,7 @@ class VehicleNode:
         self._next_telemetry_s = 0.0
         self._counter = 0
         self._last_point: Setpoint | None = None
+        self._point: Setpoint | None = None
         self.running = False
         self._flush([])
 
@@ -130,7 +131,14 @@ class VehicleNode:
         """Save the state the frames depend on, start simulations asked for, then send the frames."""
         protocol = self.protocol
         if protocol.dirty:
-            save_state(self.state_path, protocol.saved())
+            try:
+                save_state(self.state_path, protocol.saved())
+            except OSError as exc:
+                # Nothing that depends on unsaved state goes out, and a machine that cannot keep its memory stops.
+                if protocol.run.state not in STOP_STATES:
+                    print(f"vehicle 0x{self.address:02X}: cannot write {self.state_path}: {exc}", flush=True)
+                protocol.run.stop(f"cannot write the state file: {exc.strerror}")
+                return
             protocol.dirty = False
         while protocol.to_prepare:
             held = protocol.to_prepare.pop(0)
@@ -186,7 +194,7 @@ class VehicleNode:
                     index, percent = where.sample_index, 100.0
         if point is None:
             point = Setpoint(0, 0.0, 0.0, 0.0, 0.0, 0.0, self.low_idle_rad_s, 0.0)
-        self._last_point = point
+        self._point = point
         return Telemetry(
             x_m=point.x_m,
             y_m=point.y_m,
@@ -211,7 +219,14 @@ class VehicleNode:
         self._flush(out)
         if now_s >= self._next_telemetry_s:
             self._next_telemetry_s = now_s + 1.0 / TELEMETRY_RATE_HZ
-            self.link.send_all(telemetry_frames(self._telemetry(now_s), self.address, self._counter))
+            try:
+                frames = telemetry_frames(self._telemetry(now_s), self.address, self._counter)
+            except SignalRangeError as exc:  # the simulated machine left what the DBC carries: a fault, and a stop
+                self.protocol.run.stop(f"telemetry out of range: {exc}")
+                self.protocol.dirty = True
+                return
+            self._last_point = self._point  # where a stop holds: the last position the machine reported
+            self.link.send_all(frames)
             self._counter = (self._counter + 1) & 0x0F
 
     def run(self, duration_s: float | None = None) -> None:
