@@ -260,3 +260,44 @@ def test_a_plan_taken_during_a_stop_is_held_and_never_reported_started() -> None
     query = PlanSender(*build_manifest(7, 1, reference_payload(), KEY), GATEWAY, VEHICLE)
     run(query, vehicle, start_s=6.0)  # type: ignore[arg-type]  # the manifest again: how the plan stands
     assert query.result_code == ResultCode.HELD
+
+
+def test_the_vehicles_state_survives_a_kill_at_any_point() -> None:
+    """A delivery, preparation, driving, a stream and a stop, with a kill after every 25th frame the vehicle
+    handles: each restart (from what the node would have on disk) is never moving, keeps a plan it said
+    Accepted, and runs a plan that was preparing."""
+    vehicle, gateway = new_protocol(), Gateway()
+    on_disk = vehicle.saved()
+    said_accepted: int | None = None
+    sender = new_sender(plan_id=7, sequence=1)
+    wire = [("v", f) for f in sender.start(0.0)]
+    now_s, handled, kills = 0.0, 0, 0
+    script = [gateway.command(START_STREAM), gateway.setpoint(SETPOINTS[50]), gateway.command(STOP)]
+    while wire or script:
+        if not wire:
+            wire = [("v", f) for f in script.pop(0)]
+        direction, frame = wire.pop(0)
+        now_s += 0.001
+        if direction == "g":
+            wire += [("v", f) for f in sender.on_frame(frame, now_s)]
+            continue
+        answers = vehicle.on_frame(frame, now_s) + vehicle.on_tick(now_s)
+        if vehicle.dirty:  # the node writes the state file before it sends the answers
+            on_disk, vehicle.dirty = vehicle.saved(), False
+        if (ResultCode.ACCEPTED, 7) in results(answers):
+            said_accepted = 7
+            answers += prepared(vehicle, now_s)  # its simulation, done at once
+            on_disk = vehicle.saved()
+        wire += [("g", f) for f in answers]
+        handled += 1
+        if handled % 25 == 0:
+            kills += 1
+            restarted = VehicleProtocol(VEHICLE, GATEWAY, KEY, on_disk)
+            assert restarted.run.state not in ("driving", "streaming")
+            if said_accepted is not None:
+                assert restarted.plan is not None and restarted.plan.manifest.plan_id == said_accepted
+                assert restarted.run.status_of(7) in (ResultCode.STARTED, ResultCode.ACCEPTED, ResultCode.HELD)
+            if restarted.run.state == "preparing":
+                assert [p.manifest.plan_id for p in restarted.to_prepare] == [7]
+    assert kills > 40 and said_accepted == 7 and sender.state == "delivered"
+    assert vehicle.run.state == "stopped"
