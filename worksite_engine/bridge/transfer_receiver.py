@@ -8,6 +8,7 @@ restart of the vehicle for those last two checks to hold; the vehicle process st
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -22,6 +23,7 @@ from worksite_engine.bridge.transfer_codes import ResultCode
 DEFAULT_WINDOW = 32
 MAX_CHUNKS = 16_384  # 80 kB: a cycle plan at 10 Hz is ~6 kB; more is a manifest error, not a plan
 REMEMBERED_PLAN_IDS = 4096
+REMEMBERED_REJECTIONS = 1024
 
 
 @dataclass
@@ -85,7 +87,8 @@ class PlanReceiver:
         self.check_payload = check_payload
         self.plan_status = plan_status
         self.ignored_frames = 0  # frames for us from an unexpected source
-        self.rejections: list[tuple[int, ResultCode]] = []  # (plan id, code), for logs and tests
+        # (plan id, code), for logs and tests: the latest only, so a flood of forged manifests cannot grow it.
+        self.rejections: deque[tuple[int, ResultCode]] = deque(maxlen=REMEMBERED_REJECTIONS)
         self._assemblers: dict[int, ManifestAssembler] = {}
         self._session: _Session | None = None
         self._peer = gateway or 0
@@ -111,7 +114,7 @@ class PlanReceiver:
         # A damaged transfer may be sent again, and the held plan's answer follows its run; other refusals are final.
         if final and code not in (ResultCode.BAD_CRC, ResultCode.ACCEPTED):
             self._results[(manifest.session_tag, manifest.mac)] = code
-        if code != ResultCode.ACCEPTED:
+        if code not in (ResultCode.ACCEPTED, ResultCode.STARTED):
             self.rejections.append((manifest.plan_id, code))
         return self._frame(
             {
