@@ -163,7 +163,9 @@ class VehicleNode:
                 self.drive_error = f"plan {plan_id} could not be driven on the reduced-order model: {problem}"
                 out += self.protocol.plan_failed(plan_id, problem)
             else:
-                self.traces = {plan_id: trace}  # only the latest plan's: a trace is megabytes
+                held = self.protocol.plan
+                if held is not None and held.manifest.plan_id == plan_id:
+                    self.traces = {plan_id: trace}  # only the held plan's: a trace is megabytes
                 out += self.protocol.plan_prepared(plan_id, float(trace.t_s[-1]), now_s)
         return out
 
