@@ -68,8 +68,9 @@ def run_with_forger(
 ) -> float:
     """Like ``transfer_harness.run`` on a clean wire, with ``forged`` frames sent every ``every_s`` (they take
     their wire time too); the time the sender is done."""
-    wire: deque[tuple[str, CanFrame]] = deque(("v", f) for f in sender.start(0.0))
-    now, next_forgery_s = 0.0, 0.0
+    wire: deque[tuple[str, CanFrame]] = deque(("v", f) for f in forged)  # the forger speaks first
+    wire.extend(("v", f) for f in sender.start(0.0))
+    now, next_forgery_s = 0.0, every_s
     while not sender.done and now < limit_s:
         if now >= next_forgery_s:
             next_forgery_s += every_s

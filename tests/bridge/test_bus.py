@@ -123,6 +123,7 @@ def test_a_vehicle_process_killed_mid_transfer_gets_the_plan_after_restart(tmp_p
     settings = multicast_settings()
     key_file = write_key(tmp_path)
     first = start_vehicle_process(settings, key_file)
+    second = None
     try:
         time.sleep(1.5)  # python start-up
         with CanLink(settings) as gateway:
@@ -142,10 +143,11 @@ def test_a_vehicle_process_killed_mid_transfer_gets_the_plan_after_restart(tmp_p
                     second = start_vehicle_process(settings, key_file)
             assert killed and sender.state == "delivered", sender.reason
             heard = listen_telemetry(gateway, 0.5)
-        second.terminate()
-        second.wait(5)
     finally:
         first.kill()
+        if second is not None:  # also when the test fails: a vehicle left running would answer later tests
+            second.terminate()
+            second.wait(5)
     telemetry = heard.latest(VEHICLE)
     assert telemetry is not None and telemetry.plan_id == 21
     # The state file survived: the same plan id again is a replay.

@@ -58,16 +58,18 @@ def forged_manifest(source: int, key: bytes, plan_id: int = 7, sequence: int = 1
 
 @pytest.mark.parametrize(
     "forgery",
-    [(FORGER, KEY, 900), (FORGER, WRONG_KEY, 900), (GATEWAY, WRONG_KEY, 900), (GATEWAY, WRONG_KEY, 7)],
-    ids=["0x99 under the key", "0x99", "0x80 spoofed", "0x80 spoofed, the real plan's id"],
+    [(FORGER, KEY, 900, 99), (FORGER, WRONG_KEY, 900, 99), (GATEWAY, WRONG_KEY, 900, 99), (GATEWAY, WRONG_KEY, 7, 1)],
+    ids=["0x99 under the key", "0x99", "0x80 spoofed", "0x80 spoofed, the real plan's id and sequence"],
 )
-def test_a_forger_cannot_take_over_or_stall_a_delivery(forgery: tuple[int, bytes, int]) -> None:
-    source, key, plan_id = forgery
+def test_a_forger_cannot_take_over_or_stall_a_delivery(forgery: tuple[int, bytes, int, int]) -> None:
+    source, key, plan_id, sequence = forgery
     clean_s = run_with_forger(new_sender(), new_protocol(), [], every_s=1e9)
     vehicle = new_protocol()
     sender = new_sender()
-    # A newer sequence than the real one: were the manifest believed, it would replace the transfer.
-    forged_s = run_with_forger(sender, vehicle, forged_manifest(source, key, plan_id, sequence=99), every_s=0.5)
+    # A newer sequence than the real one: were the manifest believed, it would replace the transfer. Sent
+    # before the real manifest too, when the vehicle's refusal carries the real transfer's tag.
+    forged = forged_manifest(source, key, plan_id, sequence)
+    forged_s = run_with_forger(sender, vehicle, forged, every_s=0.5)
     assert sender.state == "delivered", sender.reason
     assert forged_s <= 2.0 * clean_s and sender.chunks_retransmitted == 0
     assert vehicle.plan is not None and vehicle.plan.body == sender.body

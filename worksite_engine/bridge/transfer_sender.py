@@ -37,6 +37,9 @@ class SenderConfig:
     max_timeout_s: float = 4.0
     max_attempts: int = 8  # timeouts in a row without progress before the delivery fails
     max_crc_failures: int = 3  # whole transfers the vehicle found damaged before the delivery fails
+    # Refusals of the manifest's MAC (or source) with no ack between them before the delivery fails: a forger
+    # cannot stop a delivery with them, since the vehicle acks our real manifest in between (issue 26).
+    max_auth_refusals: int = 3
 
 
 class PlanSender:
@@ -64,6 +67,7 @@ class PlanSender:
         self._handshake = False  # a manifest went out and no ack came back yet
         self.crc_failures = 0
         self.result_code: int | None = None  # the vehicle's last Result for this plan
+        self._auth_refusals = 0
 
     @property
     def done(self) -> bool:
@@ -141,6 +145,12 @@ class PlanSender:
         ):
             code = int(signals["ResCode"])
             self.result_code = code
+            if code in (ResultCode.BAD_AUTH, ResultCode.WRONG_SOURCE):
+                # Answers anyone can draw from the vehicle with a forged manifest (or a vehicle on a cross-talking
+                # bus): final only when our own manifest draws nothing else, several times in a row.
+                self._auth_refusals += 1
+                if self._auth_refusals < self.config.max_auth_refusals:
+                    return []
             if code in TRANSFERRED_CODES:
                 self.state = "delivered"
                 self.acked_chunks = self.manifest.chunk_count
@@ -164,6 +174,7 @@ class PlanSender:
             # The answer to our manifest is below what was acked: the vehicle restarted and lost the chunks.
             self.acked_chunks = self._next_to_send = self._window_end = next_chunk
         self._handshake = False
+        self._auth_refusals = 0
         if next_chunk > self.acked_chunks or next_chunk + window > self._window_end:
             self._progress(now_s)
         # Lost chunks are named by the vehicle's nacks; an ack only moves the base and the credit.
