@@ -146,7 +146,8 @@ def encode(
     if problem is not None:
         raise SignalRangeError(problem)
     try:
-        data = bytearray(message.encode(values, strict=True, scaling=True))
+        # Unused bits are 1s: J1939-71's "not available", so a reader never sees a field we did not fill as zero.
+        data = bytearray(message.encode(values, strict=True, scaling=True, padding=True))
     except (EncodeError, KeyError, ValueError) as exc:
         raise SignalRangeError(f"cannot encode {name}: {exc}") from exc
     arbitration_id = with_addresses(message.frame_id, source, destination)

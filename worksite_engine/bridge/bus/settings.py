@@ -7,6 +7,7 @@ from typing import Any
 
 import can
 
+from worksite_engine.bridge.bus.multicast import GroupMulticastBus
 from worksite_engine.bridge.errors import BusSettingsError
 from worksite_engine.bridge.j1939 import DEFAULT_BITRATE_BIT_S
 
@@ -50,6 +51,8 @@ def open_bus(settings: BusSettings) -> can.BusABC:
     if settings.interface == "udp_multicast":
         options["hop_limit"] = 1  # stay on the host (or the network namespace)
     try:
+        if settings.interface == "udp_multicast":  # one bus per group, without echoes (bus/multicast.py)
+            return GroupMulticastBus(settings.channel, **options)
         return can.Bus(interface=settings.interface, channel=settings.channel, **options)
     except (can.CanError, OSError, ValueError, ImportError) as exc:
         raise BusSettingsError(f"cannot open CAN bus {settings.label}: {exc}") from exc
