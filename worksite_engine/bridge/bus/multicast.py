@@ -75,7 +75,8 @@ class GroupMulticastBus(UdpMulticastBus):
     def __init__(self, channel: str, port: int = 43113, hop_limit: int = 1, **kwargs: Any) -> None:
         super().__init__(channel, port, hop_limit, **kwargs)
         self._multicast.shutdown()  # python-can's socket pair, replaced by the group's own
-        self._multicast = _GroupSockets(channel, port, hop_limit)
+        self._sockets = _GroupSockets(channel, port, hop_limit)
+        self._multicast = self._sockets
         self.echoes_dropped = 0
 
     def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
@@ -83,7 +84,7 @@ class GroupMulticastBus(UdpMulticastBus):
         if not result:
             return None, False
         data, sender, timestamp = result
-        if sender[1] == self._multicast.sender_port:
+        if sender[1] == self._sockets.sender_port:
             self.echoes_dropped += 1
             return None, False
         try:
