@@ -27,8 +27,9 @@ class VehicleStateFile(StrictModel):
 class VehicleCreate(StrictModel):
     site_id: WireInt = Field(ge=1, le=2**31 - 1)
     name: str = Field(min_length=1, max_length=200, pattern=NO_NUL_PATTERN)
-    # The vehicle's J1939 source address on the gateway's bus (1-127, see docs/can-bridge.md).
-    can_address: WireInt = Field(ge=1, le=127)
+    # The vehicle's J1939 source address on the gateway's bus: J1939's self-configurable 0x81-0xF7 (129-247),
+    # clear of the preassigned 0-127 (docs/can-bridge.md, decision #882).
+    can_address: WireInt = Field(ge=0x81, le=0xF7)
     machine: str = Field(default="reference-midsize", max_length=100, pattern=NO_NUL_PATTERN)
 
 

@@ -47,6 +47,7 @@ from backend.routes import (
 )
 from backend.settings import Settings
 from backend.upload_limit import UploadLimitMiddleware
+from backend.vehicle_keys import service_key_source
 
 log = logging.getLogger("worksite.service")
 API_PREFIX = "/api/v1"
@@ -76,7 +77,7 @@ def create_app(
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         # As many request threads as pooled connections: an admitted request waits for neither.
         anyio.to_thread.current_default_thread_limiter().total_tokens = capacity
-        migrate(engine)
+        migrate(engine, service_key_source(settings))
         with sessions() as session:
             if settings.run_jobs:  # the process that runs jobs recovers the ones its last run left behind
                 recover_jobs(session, settings)

@@ -15,6 +15,7 @@ from pydantic import ValidationError
 from backend.auth import ROLES, create_key, ensure_admin_key
 from backend.database import make_engine, migrate, session_factory
 from backend.settings import Settings
+from backend.vehicle_keys import service_key_source
 from worksite_engine import cli as engine_cli
 
 
@@ -37,7 +38,7 @@ def _serve(args: argparse.Namespace) -> int:
     settings = _settings(args)
     settings.data_dir.mkdir(parents=True, exist_ok=True)
     engine = make_engine(settings.sqlalchemy_url)
-    migrate(engine)
+    migrate(engine, service_key_source(settings))
     sessions = session_factory(engine)
     key_line = None
     with sessions() as session:
@@ -77,7 +78,7 @@ def _worker(args: argparse.Namespace) -> int:
 
     settings = _settings(args)
     engine = make_engine(settings.sqlalchemy_url)
-    migrate(engine)
+    migrate(engine, service_key_source(settings))
     sessions = session_factory(engine)
     with sessions() as session:
         recover_jobs(session, settings)
@@ -104,7 +105,7 @@ def _create_key(args: argparse.Namespace) -> int:
     settings = _settings(args)
     settings.data_dir.mkdir(parents=True, exist_ok=True)
     engine = make_engine(settings.sqlalchemy_url)
-    migrate(engine)
+    migrate(engine, service_key_source(settings))
     with session_factory(engine)() as session:
         try:
             key, secret = create_key(session, args.role, label=args.label, site_ids=tuple(args.site))

@@ -7,7 +7,7 @@ The schema is brought up to date by Alembic at every start.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -57,12 +57,17 @@ def worker_engine(url: str) -> Engine:
     return create_engine(url, poolclass=NullPool, connect_args=connect_args)
 
 
-def migrate(engine: Engine) -> None:
-    """Apply every Alembic migration not yet applied (a no-op on an up-to-date database)."""
+def migrate(engine: Engine, service_key: Callable[[], object] | None = None) -> None:
+    """Apply every Alembic migration not yet applied (a no-op on an up-to-date database).
+
+    ``service_key`` gives the Fernet key migration 0010 seals the vehicles' clear keys under (only called if
+    there are any; backend/vehicle_keys.py).
+    """
     config = Config()
     config.set_main_option("script_location", str(MIGRATIONS_DIR))
     with engine.begin() as connection:
         config.attributes["connection"] = connection
+        config.attributes["service_key"] = service_key
         command.upgrade(config, "head")
 
 

@@ -28,21 +28,28 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
+from cryptography.fernet import MultiFernet
 from sqlalchemy import Select, select
 from sqlalchemy.orm import Session, sessionmaker
 
 from backend.database import make_engine, migrate, session_factory
+from backend.gateway_addresses import VehicleAddresses
 from backend.orm import Site, utc_now
 from backend.settings import Settings
 from backend.site_origin import site_plan_origin
+from backend.vehicle_keys import ServiceKeyError, service_key, service_key_source, unseal
 from backend.vehicle_orm import Delivery, Vehicle
 from worksite_engine.bridge import codec
+from worksite_engine.bridge.address_claim import CLAIM_SETTLE_S, PGN_ADDRESS_CLAIMED, gateway_name, vehicle_name
 from worksite_engine.bridge.bus.delivery import deliver
 from worksite_engine.bridge.bus.link import CanLink
 from worksite_engine.bridge.bus.settings import BusSettings, parse_bus
+from worksite_engine.bridge.diagnostics import Dm1Listener
 from worksite_engine.bridge.errors import FrameError
 from worksite_engine.bridge.frames import CanFrame
+from worksite_engine.bridge.j1939 import pgn_of
 from worksite_engine.bridge.manifest import build_manifest
+from worksite_engine.bridge.network_manners import NetworkManners
 from worksite_engine.bridge.telemetry import TELEMETRY_MESSAGES, TelemetryAssembler
 from worksite_engine.bridge.transfer_sender import PlanSender
 from worksite_engine.cli import EXIT_BAD_INPUT
@@ -63,19 +70,40 @@ def shared_address_reason(address: int) -> str:
 
 class Gateway:
     def __init__(
-        self, sessions: sessionmaker[Session], link: CanLink, gateway_address: int, site_id: int | None = None
+        self,
+        sessions: sessionmaker[Session],
+        link: CanLink,
+        gateway_address: int,
+        site_id: int | None = None,
+        service_keys: MultiFernet | None = None,
+        name_identity: int = 1,
     ):
         self.sessions = sessions
         self.link = link
         self.address = gateway_address
         self.site_id = site_id  # None: every site's vehicles, as one bus
+        self.service_keys = service_keys  # opens the vehicles' sealed keys (backend/vehicle_keys.py)
         self.telemetry = TelemetryAssembler()
         self._written_s: dict[int, float] = {}
         self.stop_event = threading.Event()
+        # J1939 manners (issue 26): the gateway claims its address (not arbitrary-address-capable: the vehicles
+        # know it by its address), answers Requests, hears the vehicles' claims and DM1s.
+        self.manners = NetworkManners(gateway_name(name_identity), gateway_address, diagnostics=False)
+        self.addresses = VehicleAddresses()
+        self.diagnostics = Dm1Listener()
+        self.bus_state = link.health.report()
+
+    def claim_address(self) -> None:
+        """Claim the gateway's address and listen out the 250 ms J1939-81 gives others to contest it."""
+        self.link.send_all(self.manners.start(time.monotonic()))
+        self.listen(CLAIM_SETTLE_S + 0.05)
+        if not self.manners.ready:
+            log.error("address 0x%02X is held by a node with a lower NAME: the gateway sent Cannot Claim", self.address)
 
     def run(self) -> None:
+        self.claim_address()
         while not self.stop_event.is_set():
-            if not self.send_next():
+            if not self.manners.ready or not self.send_next():
                 self.listen(IDLE_POLL_S)
 
     def listen(self, seconds: float) -> None:
@@ -84,8 +112,47 @@ class Gateway:
             frame = self.link.recv(0.02)
             if frame is not None:
                 self.on_frame(frame)
+            self.link.send_all(self.manners.on_tick(time.monotonic()))
+            self._report_bus()
+
+    def _report_bus(self) -> None:
+        report = self.link.health.report()
+        if report != self.bus_state:
+            self.bus_state = report
+            (log.info if self.link.health.state == "active" else log.warning)("%s", report)
+
+    def _on_network_frame(self, frame: CanFrame) -> None:
+        """Address claims (where each vehicle is now), Requests, and the vehicles' DM1s."""
+        self.link.send_all(self.manners.on_frame(frame, time.monotonic()))
+        if pgn_of(frame.arbitration_id) == PGN_ADDRESS_CLAIMED:
+            with self.sessions() as session:
+                vehicles = list(session.scalars(self._vehicles()))
+                self.addresses.learn(self.manners.claimer.claimed_by, self._names(vehicles))
+        source = self.diagnostics.on_frame(frame)
+        if source is not None:
+            dtcs, amber = self.diagnostics.latest[source]
+            codes = ", ".join(f"SPN {d.spn} FMI {d.fmi} OC {d.occurrences}" for d in dtcs) or "none"
+            log.info("vehicle at 0x%02X: DM1 active DTCs %s%s", source, codes, " (amber lamp)" if amber else "")
+
+    def _names(self, vehicles: list[Vehicle]) -> dict[int, int]:
+        """NAME value -> stored address, for the vehicles whose keys the service key opens."""
+        names: dict[int, int] = {}
+        for vehicle in vehicles:
+            key = self._key(vehicle)
+            if key is not None:
+                names[vehicle_name(key).value] = vehicle.can_address
+        return names
+
+    def _key(self, vehicle: Vehicle) -> bytes | None:
+        if self.service_keys is None:
+            return None
+        try:
+            return unseal(self.service_keys, vehicle.key_sealed, f"vehicle {vehicle.id} ({vehicle.name})")
+        except ServiceKeyError:
+            return None
 
     def on_frame(self, frame: CanFrame) -> None:
+        self._on_network_frame(frame)
         try:
             decoded = codec.decode(frame)
         except FrameError:
@@ -99,7 +166,7 @@ class Gateway:
             latest = self.telemetry.latest(decoded.source)
             if latest is not None:
                 self._written_s[decoded.source] = now_s
-                self._write_telemetry(decoded.source, latest.model_dump(), utc_now())
+                self._write_telemetry(self.addresses.stored(decoded.source), latest.model_dump(), utc_now())
 
     def _vehicles(self) -> Select[Vehicle]:
         """The vehicles on this gateway's bus."""
@@ -138,12 +205,20 @@ class Gateway:
                 return False
             vehicle = session.get(Vehicle, delivery.vehicle_id)
             assert vehicle is not None  # the foreign key cascades
-            delivery_id, address, key = delivery.id, vehicle.can_address, bytes.fromhex(vehicle.key_hex)
+            delivery_id, address = delivery.id, vehicle.can_address
             if delivery.attempts >= MAX_DELIVERY_ATTEMPTS:
                 self._finish(session, delivery, "failed", f"the gateway stopped under it {delivery.attempts} times")
                 return True
             if self.site_id is None and self._shares_address(session, vehicle):
                 self._finish(session, delivery, "failed", shared_address_reason(address))
+                return True
+            if self.service_keys is None:
+                self._finish(session, delivery, "failed", "the gateway has no service key to open the vehicle's key")
+                return True
+            try:
+                key = unseal(self.service_keys, vehicle.key_sealed, f"vehicle {vehicle.id} ({vehicle.name})")
+            except ServiceKeyError as exc:
+                self._finish(session, delivery, "failed", str(exc))
                 return True
             origin = (delivery.origin_x_m, delivery.origin_y_m)
             manifest, body = build_manifest(delivery.id, delivery.sequence, delivery.payload, key, origin)
@@ -154,7 +229,7 @@ class Gateway:
         log.info("delivery %s: plan to vehicle 0x%02X, %s chunks", delivery_id, address, manifest.chunk_count)
         sender = deliver(
             self.link,
-            PlanSender(manifest, body, self.address, address),
+            PlanSender(manifest, body, self.address, self.addresses.current(address)),
             on_progress=lambda s: self._progress(delivery_id, s),
             on_frame=self.on_frame,
         )
@@ -162,7 +237,10 @@ class Gateway:
             row = session.get(Delivery, delivery_id)
             if row is not None:
                 self._progress_row(row, sender)
-                self._finish(session, row, sender.state, sender.reason)
+                reason = sender.reason
+                if sender.state == "failed" and self.link.health.state != "active":
+                    reason = f"{reason}; {self.link.health.report()}"  # why the vehicle may not have heard
+                self._finish(session, row, sender.state, reason)
         log.info("delivery %s: %s %s", delivery_id, sender.state, sender.reason)
         return True
 
@@ -219,7 +297,7 @@ def bus_settings(settings: Settings) -> BusSettings:
 
 def run_gateway(settings: Settings) -> int:
     engine = make_engine(settings.sqlalchemy_url)
-    migrate(engine)
+    migrate(engine, service_key_source(settings))
     sessions = session_factory(engine)
     site_id = settings.can_site_id
     problem = check_site(sessions, site_id)
@@ -230,7 +308,14 @@ def run_gateway(settings: Settings) -> int:
     if settings.can_log_path is not None:
         write_site_dbc(sessions, settings.can_log_path.with_suffix(".dbc"), settings.can_gateway_address, site_id)
     with CanLink(bus_settings(settings), log_path=settings.can_log_path) as link:
-        gateway = Gateway(sessions, link, settings.can_gateway_address, site_id)
+        try:
+            keys = service_key(settings)
+        except ServiceKeyError as exc:
+            keys = None
+            log.warning("deliveries will fail: %s", exc)
+        gateway = Gateway(
+            sessions, link, settings.can_gateway_address, site_id, keys, settings.can_gateway_name_identity
+        )
         signal.signal(signal.SIGTERM, lambda *_: gateway.stop_event.set())
         signal.signal(signal.SIGINT, lambda *_: gateway.stop_event.set())
         serves = f"site {site_id}'s bus" if site_id is not None else "every site's vehicles as one bus"

@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Literal
 
-from pydantic import Field, field_validator, model_validator
+from pydantic import Field, SecretStr, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 SUPPORTED_DATABASE_SCHEMES = ("sqlite", "postgresql", "postgresql+psycopg")
@@ -96,6 +96,11 @@ class Settings(BaseSettings):
     # (decision #670). Empty: every site's vehicles, as one bus, which holds only while no two sites share
     # an address; a shared address's telemetry and deliveries are then refused with the reason.
     can_site_id: int | None = Field(default=None, ge=1, le=2**31 - 1)
+    # The service key that seals the vehicles' keys at rest (backend/vehicle_keys.py, issue 26): Fernet keys,
+    # comma-separated, the first sealing. Empty: the data folder's vehicle-key-secret, made on first use.
+    vehicle_key_secret: SecretStr = SecretStr("")
+    # The gateway's J1939 NAME identity number (21 bits, J1939-81): unique among the gateways of one maker.
+    can_gateway_name_identity: int = Field(default=1, ge=0, le=2**21 - 1)
     # How long an Idempotency-Key is remembered (decision #663): a day covers any client's retries,
     # as Stripe's 24 h does, and bounds the table.
     idempotency_retention_s: float = Field(default=86_400.0, ge=1.0, le=30 * 86_400.0)

@@ -23,11 +23,13 @@ class Vehicle(Base):
     id: Mapped[int] = mapped_column(primary_key=True)
     site_id: Mapped[int] = mapped_column(ForeignKey("sites.id", ondelete="CASCADE"), index=True)
     name: Mapped[str] = mapped_column(String(200))
-    # J1939 source address on the site's bus (1-127): unique per site, not across sites (decision #669).
+    # J1939 source address on the site's bus, in the self-configurable 0x81-0xF7 (migration 0009, decision #882):
+    # unique per site, not across sites (decision #669). The vehicle claims it under its NAME at start.
     can_address: Mapped[int] = mapped_column(Integer)
     machine: Mapped[str] = mapped_column(String(100))
-    # The per-vehicle HMAC key (hex). Stored as is: the gateway must sign with it (decision #322).
-    key_hex: Mapped[str] = mapped_column(String(128))
+    # The per-vehicle HMAC key, sealed under the service key (Fernet token; backend/vehicle_keys.py, migration
+    # 0010): the gateway opens it to sign, a database dump alone does not (decision #886).
+    key_sealed: Mapped[str] = mapped_column(Text)
     # The next delivery's sequence number; only ever grows.
     next_sequence: Mapped[int] = mapped_column(Integer, default=1)
     telemetry: Mapped[dict[str, Any] | None] = mapped_column(JSON, default=None)

@@ -17,11 +17,12 @@ from sqlalchemy.orm import Session
 
 from api_schemas.can_bridge import VehicleCreate, VehicleCreated, VehiclePublic, VehiclesPublic, VehicleTelemetry
 from backend.access import visible_rows, visible_site, visible_vehicle
-from backend.dependencies import CallerDep, RowId, RowIdQuery, SessionDep, require_write
+from backend.dependencies import CallerDep, RowId, RowIdQuery, SessionDep, SettingsDep, require_write
 from backend.errors import COMMON_ERRORS, STREAM_ERRORS, WRITE_ERRORS, ServiceError
 from backend.event_streams import STREAM_MAX_S, StreamHub, event_schema, sse
 from backend.optional_fields import optional_query
 from backend.paging import LIST_RESPONSES, PageDep, paged
+from backend.vehicle_keys import ServiceKeyError, seal, service_key
 from backend.vehicle_orm import Vehicle
 from worksite_engine.api import machines
 
@@ -66,7 +67,7 @@ def _refuse_taken_address(session: Session, site_id: int, address: int) -> None:
         raise ServiceError(
             409,
             f"CAN address {address} is already vehicle {taken.id}'s ({taken.name}) on this site's bus; "
-            "give this one another (1-127)",
+            "give this one another (0x81-0xF7, 129-247)",
             "can_address",
         )
 
@@ -78,7 +79,9 @@ def _refuse_taken_address(session: Session, site_id: int, address: int) -> None:
     operation_id="create_vehicle",
     responses={**WRITE_ERRORS, 409: {"description": "the CAN address is taken on the site's bus"}},
 )
-def create_vehicle(body: VehicleCreate, response: Response, session: SessionDep, caller: CallerDep) -> VehicleCreated:
+def create_vehicle(
+    body: VehicleCreate, response: Response, session: SessionDep, caller: CallerDep, settings: SettingsDep
+) -> VehicleCreated:
     site = visible_site(session, caller, body.site_id)
     require_write(caller)
     if body.machine not in {machine.model_id for machine in machines()}:
@@ -86,9 +89,13 @@ def create_vehicle(body: VehicleCreate, response: Response, session: SessionDep,
             422, f"machine model {body.machine!r} is not known; GET /api/v1/machines lists them", "machine"
         )
     _refuse_taken_address(session, site.id, body.can_address)
-    key_hex = secrets.token_hex(KEY_BYTES)
+    key = secrets.token_bytes(KEY_BYTES)
+    try:  # stored only sealed under the service key (backend/vehicle_keys.py); shown in clear only in this answer
+        sealed = seal(service_key(settings, may_create=session.scalar(select(Vehicle.id).limit(1)) is None), key)
+    except ServiceKeyError as exc:
+        raise ServiceError(503, f"the vehicle cannot be registered now: {exc}") from exc
     vehicle = Vehicle(
-        site_id=site.id, name=body.name, can_address=body.can_address, machine=body.machine, key_hex=key_hex
+        site_id=site.id, name=body.name, can_address=body.can_address, machine=body.machine, key_sealed=sealed
     )
     session.add(vehicle)
     try:
@@ -98,7 +105,7 @@ def create_vehicle(body: VehicleCreate, response: Response, session: SessionDep,
         _refuse_taken_address(session, site.id, body.can_address)
         raise
     response.headers["Location"] = f"/api/v1/vehicles/{vehicle.id}"
-    return VehicleCreated(**vehicle_public(vehicle).model_dump(), key_hex=key_hex)
+    return VehicleCreated(**vehicle_public(vehicle).model_dump(), key_hex=key.hex())
 
 
 @router.get("", response_model=VehiclesPublic, operation_id="list_vehicles", responses=LIST_RESPONSES)

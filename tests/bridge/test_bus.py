@@ -78,14 +78,14 @@ def test_a_captured_log_decodes_with_cantools(tmp_path: Path) -> None:
         check=True,
     ).stdout
     for expected in (
-        "PlanTransfer_80_05(",
+        "PlanTransfer_80_85(",
         "Function: Manifest1",
-        "PlanTransfer_05_80(",
+        "PlanTransfer_85_80(",
         "Function: Ack",
-        "PlanChunk_80_05(",
-        "EEC1_05_FF(",
+        "PlanChunk_80_85(",
+        "EEC1_85_FF(",
         "EngineSpeed:",
-        "SitePosition_05_FF(",
+        "SitePosition_85_FF(",
         "PosX:",
     ):
         assert expected in decoded

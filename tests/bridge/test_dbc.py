@@ -26,8 +26,18 @@ def test_the_dbc_loads_strictly_with_j1939_ids() -> None:
         "SitePosition",
         "SiteAttitude",
         "PlanProgress",
+        "AddressClaimed",
+        "DM1",
+        "Request",
+        "Acknowledgement",
     }
     pgns = {m.name: pgn_of(m.frame_id) for m in db.messages}
+    assert (pgns["AddressClaimed"], pgns["DM1"], pgns["Request"], pgns["Acknowledgement"]) == (
+        60928,
+        65226,
+        59904,
+        59392,
+    )
     assert pgns["PlanTransfer"] == 0xEF00 and pgns["PlanChunk"] == 0x1EF00
     assert (pgns["EEC1"], pgns["CCVS1"], pgns["LFE1"]) == (61444, 65265, 65266)
     assert all(0xFF00 <= pgns[n] <= 0xFFFF for n in ("SitePosition", "SiteAttitude", "PlanProgress"))
@@ -107,4 +117,4 @@ def test_altered_frames_fail_their_crc_or_checksum() -> None:
 
 def test_frames_that_are_not_ours_are_refused() -> None:
     with pytest.raises(FrameError, match="not in the bridge's DBC"):
-        codec.decode(CanFrame(0x18FECA05, bytes(8)))  # DM1
+        codec.decode(CanFrame(0x18FEEE05, bytes(8)))  # ET1 (engine temperature): not ours (DM1 is, since issue 26)

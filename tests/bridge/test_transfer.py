@@ -72,7 +72,7 @@ def test_a_vehicle_that_never_answers_fails_the_delivery_with_a_reason() -> None
     sender = new_sender()
     run(sender, Vehicle().receiver(), down=FaultSettings(loss=1.0))
     assert sender.state == "failed"
-    assert "no answer from the vehicle at address 0x05" in sender.reason
+    assert "no answer from the vehicle at address 0x85" in sender.reason
     assert sender.attempts == sender.config.max_attempts
 
 

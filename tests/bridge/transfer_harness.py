@@ -19,7 +19,7 @@ from worksite_engine.bridge.setpoints import encode_payload, resample
 from worksite_engine.bridge.transfer_receiver import PlanReceiver, ReceiverMemory
 from worksite_engine.bridge.transfer_sender import PlanSender
 
-GATEWAY, VEHICLE = 0x80, 0x05
+GATEWAY, VEHICLE = 0x80, 0x85  # vehicles in the self-configurable 0x81-0xF7 (decision #882)
 KEY = bytes(range(32))
 FRAME_TIME_S = 160 / 250_000
 REFERENCE = Path(__file__).with_name("cycle_reference_trajectory.json")

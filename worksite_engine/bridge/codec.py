@@ -202,9 +202,15 @@ def site_dbc(vehicle_addresses: list[int], gateway_address: int) -> str:
     site = cantools.database.can.Database(
         messages=[], nodes=template.nodes, buses=template.buses, version=template.version, dbc_specifics=template.dbc
     )
+    for message in template.messages:  # network management the gateway sends too (J1939-81, -21; issue 26)
+        if "Gateway" in message.senders and "Vehicle" in message.senders and pgn_of(message.frame_id) != 0xEA00:
+            copy = deepcopy(message)
+            copy.frame_id = with_addresses(message.frame_id, gateway_address)
+            copy.name = f"{message.name}_{gateway_address:02X}_{GLOBAL_ADDRESS:02X}"
+            site.messages.append(copy)
     for vehicle in vehicle_addresses:
         for message in template.messages:
-            routes = [(gateway_address, vehicle)] if message.senders == ["Gateway"] else [(vehicle, GLOBAL_ADDRESS)]
+            routes = [(gateway_address, vehicle)] if message.senders[0] == "Gateway" else [(vehicle, GLOBAL_ADDRESS)]
             if message.name == PLAN_TRANSFER:
                 routes.append((vehicle, gateway_address))  # acks, nacks and results come back on the same PGN
             for source, destination in routes:

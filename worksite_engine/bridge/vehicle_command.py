@@ -6,13 +6,14 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from worksite_engine.bridge.address_claim import VEHICLE_ADDRESSES
 from worksite_engine.bridge.j1939 import DEFAULT_BITRATE_BIT_S, GATEWAY_ADDRESS
 
 
 def _address(text: str) -> int:
     value = int(text, 0)
-    if not 1 <= value <= 127:
-        raise argparse.ArgumentTypeError(f"{text} is not a vehicle address from 1 to 127")
+    if value not in VEHICLE_ADDRESSES:  # J1939's self-configurable range, clear of the preassigned 0-127
+        raise argparse.ArgumentTypeError(f"{text} is not a vehicle address from 0x81 to 0xF7 (129-247)")
     return value
 
 
@@ -20,7 +21,7 @@ def add_vehicle_parser(commands: Any) -> None:
     vehicle = commands.add_parser("vehicle", help="a stand-in vehicle on a CAN bus: takes plans, sends telemetry")
     vehicle.add_argument("--bus", required=True, help="interface:channel, e.g. udp_multicast:239.74.163.2")
     vehicle.add_argument("--bitrate", type=int, default=DEFAULT_BITRATE_BIT_S, help="bit/s (default 250000)")
-    vehicle.add_argument("--vehicle-id", type=_address, required=True, help="the vehicle's J1939 address, 1-127")
+    vehicle.add_argument("--vehicle-id", type=_address, required=True, help="the vehicle's J1939 address, 0x81-0xF7")
     vehicle.add_argument("--key-file", type=Path, required=True, help="the vehicle's key, hexadecimal")
     vehicle.add_argument("--state-file", type=Path, default=None, help="replay memory (default KEY_FILE.state.json)")
     vehicle.add_argument("--gateway-address", type=lambda t: int(t, 0), default=GATEWAY_ADDRESS)

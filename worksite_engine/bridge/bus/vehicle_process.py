@@ -22,16 +22,19 @@ from pathlib import Path
 
 from api_schemas.can_bridge import VehicleStateFile
 from worksite_engine.bridge import codec
+from worksite_engine.bridge.address_claim import NULL_ADDRESS, VEHICLE_ADDRESSES, vehicle_name
 from worksite_engine.bridge.bus.link import CanLink
+from worksite_engine.bridge.diagnostics import SPN_PLAN_REFUSED_BASE, STREAM_TIMEOUT, plan_refused
 from worksite_engine.bridge.errors import FrameError, KeyFileError
 from worksite_engine.bridge.frames import CanFrame
-from worksite_engine.bridge.j1939 import GATEWAY_ADDRESS
+from worksite_engine.bridge.j1939 import GATEWAY_ADDRESS, pgn_of
 from worksite_engine.bridge.manifest import Manifest
+from worksite_engine.bridge.network_manners import NetworkManners
 from worksite_engine.bridge.plan_drive import drive_plan, trace_sample
 from worksite_engine.bridge.setpoints import Setpoint, decode_payload
 from worksite_engine.bridge.site_origin import SiteOrigin
 from worksite_engine.bridge.streaming import DEFAULT_STREAM_TIMEOUT_S, StreamWatchdog
-from worksite_engine.bridge.telemetry import TELEMETRY_RATE_HZ, Telemetry, telemetry_frames
+from worksite_engine.bridge.telemetry import TELEMETRY_MESSAGES, TELEMETRY_RATE_HZ, Telemetry, telemetry_frames
 from worksite_engine.bridge.transfer_receiver import PlanReceiver, ReceiverMemory
 from worksite_engine.errors import WorksiteInputError
 from worksite_engine.vehicle.machine_simulation import MachineTrace
@@ -88,6 +91,16 @@ class VehicleNode:
         self.state_path = state_path
         self.memory = load_memory(state_path)
         self.receiver = PlanReceiver(address, key, self.memory, self._accepted)
+        # J1939 manners (issue 26): claim the address under the vehicle's NAME, move within the vehicles' range if
+        # a lower NAME holds it, answer Requests, send DM1. Plans keep the address they were made for (the
+        # payload's checksums cover it), so a moved vehicle still reads them.
+        self.payload_address = address
+        self.manners = NetworkManners(vehicle_name(key), address, VEHICLE_ADDRESSES)
+        self.manners.answer_with_latest(
+            pgn_of(codec.database().get_message_by_name(m).frame_id) for m in TELEMETRY_MESSAGES
+        )
+        self._claim_started = False
+        self._refusals_seen = 0
         # Stopped, the engine falls to the machine's low idle (its parameter file).
         self.machine = load_machine(machine)
         self.low_idle_rad_s = self.machine.engine.low_idle_speed_rad_s
@@ -104,7 +117,9 @@ class VehicleNode:
 
     def _accepted(self, manifest: Manifest, body: bytes) -> None:
         save_memory(self.state_path, self.memory)
-        rate_hz, setpoints = decode_payload(body, self.gateway_address, self.address)
+        rate_hz, setpoints = decode_payload(body, self.gateway_address, self.payload_address)
+        if self.manners.dm1 is not None:
+            self.manners.dm1.clear_where(SPN_PLAN_REFUSED_BASE, SPN_PLAN_REFUSED_BASE + 256, time.monotonic())
         self.origin = SiteOrigin(manifest.origin_x_m, manifest.origin_y_m)
         self.plan = (manifest, rate_hz, setpoints)
         self.trace = None
@@ -129,8 +144,30 @@ class VehicleNode:
             self._plan_started_s = time.monotonic()
             self.state = "driving"
 
+    def _send(self, frames: list[CanFrame]) -> None:
+        self.link.send_all(frames)
+        self.manners.sent(frames)
+
+    def _follow_address(self) -> None:
+        if self.manners.address not in (NULL_ADDRESS, self.address):
+            self.address = self.receiver.address = self.manners.address
+
+    def _diagnose(self, now_s: float) -> None:
+        """DM1's DTCs: a stream timeout while the machine stands for it, a refused plan until one is accepted."""
+        dm1 = self.manners.dm1
+        if dm1 is None:
+            return
+        if self.state == "stopped_stream_timeout":
+            dm1.set_active(STREAM_TIMEOUT, now_s)
+        else:
+            dm1.clear(STREAM_TIMEOUT, now_s)
+        for _plan_id, code in self.receiver.rejections[self._refusals_seen :]:
+            dm1.clear_where(SPN_PLAN_REFUSED_BASE, SPN_PLAN_REFUSED_BASE + 256, now_s)
+            dm1.set_active(plan_refused(int(code)), now_s)
+        self._refusals_seen = len(self.receiver.rejections)
+
     def _on_frame(self, frame: CanFrame, now_s: float) -> None:
-        self.link.send_all(self.receiver.on_frame(frame, now_s))
+        self._send(self.receiver.on_frame(frame, now_s))
         if (frame.arbitration_id >> 16) & 0x1FF != 0xEF or (frame.arbitration_id >> 8) & 0xFF != self.address:
             return
         try:
@@ -186,13 +223,23 @@ class VehicleNode:
     def step(self, poll_s: float = 0.002) -> None:
         frame = self.link.recv(poll_s)
         now_s = time.monotonic()
+        if not self._claim_started:
+            self._claim_started = True
+            self._send(self.manners.start(now_s))
         if frame is not None:
-            self._on_frame(frame, now_s)
-        self.link.send_all(self.receiver.on_tick(now_s))
+            self._send(self.manners.on_frame(frame, now_s))
+            self._follow_address()
+            if self.manners.ready:
+                self._on_frame(frame, now_s)
+        self._send(self.manners.on_tick(now_s))
+        if not self.manners.ready:  # claiming, or silenced by a lost address (J1939-81)
+            return
+        self._send(self.receiver.on_tick(now_s))
         if now_s >= self._next_telemetry_s:
             self._next_telemetry_s = now_s + 1.0 / TELEMETRY_RATE_HZ
-            self.link.send_all(telemetry_frames(self._telemetry(now_s), self.address, self._counter))
+            self._send(telemetry_frames(self._telemetry(now_s), self.address, self._counter))
             self._counter = (self._counter + 1) & 0x0F
+            self._diagnose(now_s)
 
     def run(self, duration_s: float | None = None) -> None:
         end_s = None if duration_s is None else time.monotonic() + duration_s
