@@ -15,6 +15,7 @@ A wrong or missing service key is a :class:`ServiceKeyError` with a sentence nam
 from __future__ import annotations
 
 import os
+import tempfile
 from collections.abc import Callable
 from functools import partial
 from pathlib import Path
@@ -42,12 +43,22 @@ def _parse(text: str, where: str) -> MultiFernet:
         ) from exc
 
 
-def _write_private(path: Path, text: str) -> None:
-    staged = path.with_name(path.name + ".partial")
-    descriptor = os.open(staged, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
-    with os.fdopen(descriptor, "w", encoding="utf-8") as handle:
-        handle.write(text + "\n")
-    os.replace(staged, path)
+def _create_private(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` readable by its owner only, unless the file exists: the first writer wins.
+
+    Written to a temporary file and hard-linked into place, which fails if ``path`` exists, so two racing first
+    registrations never end with two keys (one of them having sealed a vehicle's key under the loser's).
+    """
+    descriptor, staged = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".")
+    try:
+        with os.fdopen(descriptor, "w", encoding="utf-8") as handle:  # mkstemp makes it 0600
+            handle.write(text + "\n")
+        try:
+            os.link(staged, path)
+        except FileExistsError:
+            pass
+    finally:
+        os.unlink(staged)
 
 
 def service_key(settings: Settings, may_create: bool = False) -> MultiFernet:
@@ -65,7 +76,7 @@ def service_key(settings: Settings, may_create: bool = False) -> MultiFernet:
                 "(the file the service made when the first vehicle key was stored)"
             ) from None
     settings.data_dir.mkdir(parents=True, exist_ok=True)
-    _write_private(path, Fernet.generate_key().decode())
+    _create_private(path, Fernet.generate_key().decode())
     return _parse(path.read_text(encoding="utf-8"), str(path))
 
 

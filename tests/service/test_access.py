@@ -55,7 +55,7 @@ RESOURCE_FIELDS = {
     "message",
 }
 KEYS = ("admin", "manager_a", "manager_b", "fleet_a")
-CAN_ADDRESSES = itertools.count(20)  # each vehicle the test makes needs an address of its own
+CAN_ADDRESSES = itertools.count(0x90)  # each vehicle the test makes needs an address of its own
 TELEMETRY = {
     "x_m": 1.0,
     "y_m": 2.0,

@@ -22,7 +22,7 @@ from tests.bridge.bus_helpers import multicast_settings
 from tests.service.conftest import REPO, Service, reference_scenario
 from tests.shifted_scene import GULLY_CORNER_M, SHIFT_M, cycle_document, gully_asc
 
-VEHICLE_ADDRESS = 0x05
+VEHICLE_ADDRESS = 0x85
 
 
 def _process(args: list[str], env: dict[str, str]) -> subprocess.Popen[str]:
@@ -92,7 +92,9 @@ def test_a_plan_reaches_the_vehicle_process_and_survives_a_gateway_restart(
     key_file.write_text(vehicle["key_hex"])
     assert "key_hex" not in service.get(vehicle["url"]).json()  # shown once
     channel = f"{bus['WORKSITE_CAN_INTERFACE']}:{bus['WORKSITE_CAN_CHANNEL']}"
-    machine = _process(["vehicle", "--bus", channel, "--vehicle-id", "5", "--key-file", str(key_file)], {})
+    machine = _process(
+        ["vehicle", "--bus", channel, "--vehicle-id", str(VEHICLE_ADDRESS), "--key-file", str(key_file)], {}
+    )
     gateway = _process(["gateway"], bus)
     try:
         response = service.post(f"{cycle_job['url']}/result/deliveries", json={"vehicle_id": vehicle["id"]})
@@ -136,7 +138,7 @@ def test_a_plan_reaches_the_vehicle_process_and_survives_a_gateway_restart(
         text=True,
         check=True,
     ).stdout
-    assert "PlanTransfer_80_05(" in decoded and "SitePosition_05_FF(" in decoded and "Unknown frame" not in decoded
+    assert "PlanTransfer_80_85(" in decoded and "SitePosition_85_FF(" in decoded and "Unknown frame" not in decoded
 
 
 def test_delivery_refusals_store_nothing(service: Service) -> None:
@@ -145,8 +147,8 @@ def test_delivery_refusals_store_nothing(service: Service) -> None:
     scenario = service.post(f"/api/v1/sites/{site_id}/scenarios", json=reference_scenario()).json()
     job_url = service.post("/api/v1/jobs", json={"scenario_id": scenario["id"]}).headers["location"]
     cycle_job = service.wait_for_job(job_url)
-    vehicle = service.post("/api/v1/vehicles", json={"site_id": site_id, "name": "a", "can_address": 9}).json()
-    taken = service.post("/api/v1/vehicles", json={"site_id": site_id, "name": "b", "can_address": 9})
+    vehicle = service.post("/api/v1/vehicles", json={"site_id": site_id, "name": "a", "can_address": 0x89}).json()
+    taken = service.post("/api/v1/vehicles", json={"site_id": site_id, "name": "b", "can_address": 0x89})
     assert taken.status_code == 409 and "already vehicle" in taken.json()["detail"]
     other_site = service.post("/api/v1/sites", json={"name": "elsewhere"}).json()
     outsider = service.make_key("site_manager", (other_site["id"],))
@@ -158,7 +160,7 @@ def test_delivery_refusals_store_nothing(service: Service) -> None:
     assert service.get(vehicle["url"], key=fleet).status_code == 200
     assert service.get("/api/v1/vehicles", key=outsider).json()["count"] == 0
     stranger = service.post(
-        "/api/v1/vehicles", json={"site_id": other_site["id"], "name": "c", "can_address": 10}
+        "/api/v1/vehicles", json={"site_id": other_site["id"], "name": "c", "can_address": 0x8A}
     ).json()
     wrong_site = service.post(url, json={"vehicle_id": stranger["id"]})
     assert wrong_site.status_code == 409 and "works on site" in wrong_site.json()["detail"]

@@ -118,7 +118,7 @@ def test_the_same_cycle_at_the_origin_and_on_a_utm_site_downloads_shifted_to_the
     # Deliveries: each from its site's origin (the terrain's south-west corner), to the same site poses shifted.
     deliveries = []
     for site, job in zip((local, utm), jobs, strict=True):
-        vehicle = service.post("/api/v1/vehicles", json={"site_id": site, "name": "loader", "can_address": 5}).json()
+        vehicle = service.post("/api/v1/vehicles", json={"site_id": site, "name": "loader", "can_address": 0x85}).json()
         made = service.post(f"{job['url']}/result/deliveries", json={"vehicle_id": vehicle["id"]})
         assert made.status_code == 202, made.text
         deliveries.append((vehicle, made.json()))
@@ -172,21 +172,21 @@ def test_every_float_column_is_double_precision_and_a_utm_position_round_trips(s
 
 
 def _hear(gateway: Gateway, vehicle_link: CanLink, x_m: float, y_m: float, plan_id: int) -> None:
-    """A vehicle at address 5 reports a relative position twice (10 Hz); the gateway listens past its write interval."""
+    """A vehicle at 0x85 reports a relative position twice (10 Hz); the gateway listens past its write interval."""
     telemetry = Telemetry(
         x_m=x_m, y_m=y_m, heading_rad=1.0, lift_cylinder_m=1.2, bucket_angle_rad=0.1, engine_speed_rad_s=100.0,
         speed_m_s=1.5, fuel_rate_l_h=20.0, plan_id=plan_id, progress_percent=40.0, state="driving", sample_index=7,
     )  # fmt: skip
     time.sleep(0.6)
     for counter in range(2):
-        vehicle_link.send_all(telemetry_frames(telemetry, 5, counter))
+        vehicle_link.send_all(telemetry_frames(telemetry, 0x85, counter))
         gateway.listen(0.1)
     gateway.listen(0.3)
 
 
 def test_the_gateway_turns_relative_telemetry_back_into_site_coordinates(service: Service) -> None:
     site = _site(service, "gully, UTM 13N", {"epsg": 32613}, gully_asc())
-    vehicle = service.post("/api/v1/vehicles", json={"site_id": site, "name": "loader", "can_address": 5}).json()
+    vehicle = service.post("/api/v1/vehicles", json={"site_id": site, "name": "loader", "can_address": 0x85}).json()
     sessions = service.client.app.state.sessions  # type: ignore[attr-defined]
     with sessions() as session:  # a plan sent from an origin of its own (the site's terrain was elsewhere then)
         job = Job(site_id=site, scenario_id=None)

@@ -16,20 +16,22 @@ from typing import Any
 import pytest
 from alembic import command
 from alembic.config import Config
+from cryptography.fernet import Fernet, MultiFernet
 from sqlalchemy import Engine, select
 from sqlalchemy.exc import IntegrityError
-from sqlalchemy.orm import Session, sessionmaker
+from sqlalchemy.orm import sessionmaker
 
 from backend.database import MIGRATIONS_DIR, make_engine
 from backend.gateway import Gateway
 from backend.orm import Job
+from backend.vehicle_keys import service_key
 from backend.vehicle_orm import Delivery, Vehicle
 from tests.bridge.bus_helpers import virtual_settings
 from tests.service.conftest import Service
 from worksite_engine.bridge.bus.link import CanLink
 from worksite_engine.bridge.telemetry import Telemetry, telemetry_frames
 
-ADDRESS = 5
+ADDRESS = 0x85
 GATEWAY_ADDRESS = 0x80
 
 
@@ -77,18 +79,26 @@ def test_racing_registrations_of_one_address_give_one_vehicle_and_409s(service: 
     assert all("is already vehicle" in answer.json()["detail"] for answer in answers if answer.status_code == 409)
 
 
+SERVICE_KEY = Fernet.generate_key()
+
+
 def _alembic(engine: Engine, revision: str, down: bool = False) -> None:
     config = Config()
     config.set_main_option("script_location", str(MIGRATIONS_DIR))
     with engine.begin() as connection:
         config.attributes["connection"] = connection
+        config.attributes["service_key"] = lambda: MultiFernet([Fernet(SERVICE_KEY)])  # migration 0010 seals keys
         (command.downgrade if down else command.upgrade)(config, revision)
 
 
-def _add_vehicle(sessions: sessionmaker[Session], site_id: int, address: int) -> None:
-    with sessions() as session:
-        session.add(Vehicle(site_id=site_id, name=f"v{address}", can_address=address, machine="m", key_hex="00"))
-        session.commit()
+def _add_vehicle(engine: Engine, site_id: int, address: int, key_column: str = "key_sealed") -> None:
+    """A vehicle row as the schema of the moment has it (the ORM knows only the head's)."""
+    key = Fernet(SERVICE_KEY).encrypt(b"0" * 32).decode() if key_column == "key_sealed" else "00"
+    with engine.begin() as connection:
+        connection.exec_driver_sql(
+            f"INSERT INTO vehicles (site_id, name, can_address, machine, {key_column}, next_sequence, created_at) "
+            f"VALUES ({site_id}, 'v{address}', {address}, 'm', '{key}', 1, '2025-01-01')"
+        )
 
 
 def test_migration_0007_lifts_the_service_wide_uniqueness_on_a_database_with_vehicles(database_url: str) -> None:
@@ -109,16 +119,18 @@ def test_migration_0007_lifts_the_service_wide_uniqueness_on_a_database_with_veh
         _alembic(engine, "head")
         with sessions() as session:
             kept = session.scalar(select(Vehicle))
-            assert kept is not None and (kept.name, kept.can_address, kept.next_sequence) == ("kept", 5, 3)
-        _add_vehicle(sessions, 2, 5)  # another site: allowed now
+            # Migration 0009 moved address 5 to 0x85 (out of J1939's preassigned range); 0010 sealed its key.
+            assert kept is not None and (kept.name, kept.can_address, kept.next_sequence) == ("kept", 0x85, 3)
+            assert Fernet(SERVICE_KEY).decrypt(kept.key_sealed.encode()) == b"\x00"
+        _add_vehicle(engine, 2, 0x85)  # another site: allowed now
         with pytest.raises(IntegrityError):
-            _add_vehicle(sessions, 1, 5)  # the same site: still refused, by the database itself
+            _add_vehicle(engine, 1, 0x85)  # the same site: still refused, by the database itself
         with sessions() as session:  # the downgrade needs addresses unique across sites again
             session.query(Vehicle).filter(Vehicle.site_id == 2).delete()
             session.commit()
         _alembic(engine, "0006", down=True)
         with pytest.raises(IntegrityError):
-            _add_vehicle(sessions, 2, 5)
+            _add_vehicle(engine, 2, 5, key_column="key_hex")
     finally:
         engine.dispose()
 
@@ -144,14 +156,15 @@ def test_the_gateway_serves_its_sites_bus_and_never_guesses_between_sites(servic
     north_vehicle = _vehicle(service, north, "north loader").json()
     south_vehicle = _vehicle(service, south, "south loader").json()
     sessions = service.client.app.state.sessions  # type: ignore[attr-defined]
+    keys = service_key(service.settings)
     bus = virtual_settings()
     with CanLink(bus) as gateway_link, CanLink(bus) as vehicle_link:
-        south_gateway = Gateway(sessions, gateway_link, GATEWAY_ADDRESS, site_id=south)
+        south_gateway = Gateway(sessions, gateway_link, GATEWAY_ADDRESS, site_id=south, service_keys=keys)
         _hear(south_gateway, vehicle_link, _telemetry(plan_id=41))
         assert service.get(f"{south_vehicle['url']}/telemetry").json()["plan_id"] == 41
         assert service.get(f"{north_vehicle['url']}/telemetry").status_code == 404  # not on this bus
-        # Without a site, address 5 is two sites' vehicles: the gateway writes to neither.
-        every_site_gateway = Gateway(sessions, gateway_link, GATEWAY_ADDRESS)
+        # Without a site, address 0x85 is two sites' vehicles: the gateway writes to neither.
+        every_site_gateway = Gateway(sessions, gateway_link, GATEWAY_ADDRESS, service_keys=keys)
         time.sleep(0.6)  # past the per-address write interval
         _hear(every_site_gateway, vehicle_link, _telemetry(plan_id=42))
         assert service.get(f"{south_vehicle['url']}/telemetry").json()["plan_id"] == 41

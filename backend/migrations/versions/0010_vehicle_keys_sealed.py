@@ -31,10 +31,15 @@ def _service_key() -> Any:
     return source()
 
 
+def _sqlite() -> bool:
+    return bool(op.get_bind().dialect.name == "sqlite")
+
+
 def upgrade() -> None:
     bind = op.get_bind()
-    with op.batch_alter_table("vehicles") as batch:
-        batch.add_column(sa.Column("key_sealed", sa.Text, nullable=True))
+    # Plain ALTER TABLE, never batch mode's copy-and-drop: on SQLite (foreign keys on) dropping the old vehicles
+    # table would delete every delivery through their ON DELETE CASCADE.
+    op.add_column("vehicles", sa.Column("key_sealed", sa.Text, nullable=True))
     rows = bind.execute(sa.text("SELECT id, key_hex FROM vehicles")).all()
     if rows:
         keys = _service_key()
@@ -49,15 +54,14 @@ def upgrade() -> None:
                 sa.text("UPDATE vehicles SET key_sealed = :k WHERE id = :i"),
                 {"k": keys.encrypt(key).decode(), "i": vehicle_id},
             )
-    with op.batch_alter_table("vehicles") as batch:
-        batch.alter_column("key_sealed", existing_type=sa.Text, nullable=False)
-        batch.drop_column("key_hex")
+    if not _sqlite():  # SQLite cannot add NOT NULL in place; the ORM and the route always fill the column
+        op.alter_column("vehicles", "key_sealed", existing_type=sa.Text, nullable=False)
+    op.drop_column("vehicles", "key_hex")  # SQLite 3.35+ drops a column in place
 
 
 def downgrade() -> None:
     bind = op.get_bind()
-    with op.batch_alter_table("vehicles") as batch:
-        batch.add_column(sa.Column("key_hex", sa.String(128), nullable=True))
+    op.add_column("vehicles", sa.Column("key_hex", sa.String(128), nullable=True))
     rows = bind.execute(sa.text("SELECT id, key_sealed FROM vehicles")).all()
     if rows:
         keys = _service_key()
@@ -66,6 +70,6 @@ def downgrade() -> None:
                 sa.text("UPDATE vehicles SET key_hex = :k WHERE id = :i"),
                 {"k": keys.decrypt(sealed.encode()).hex(), "i": vehicle_id},
             )
-    with op.batch_alter_table("vehicles") as batch:
-        batch.alter_column("key_hex", existing_type=sa.String(128), nullable=False)
-        batch.drop_column("key_sealed")
+    if not _sqlite():
+        op.alter_column("vehicles", "key_hex", existing_type=sa.String(128), nullable=False)
+    op.drop_column("vehicles", "key_sealed")
