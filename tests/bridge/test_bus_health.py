@@ -49,8 +49,9 @@ def test_bus_off_holds_sends_until_its_probe_and_a_restart_clears_it() -> None:
     health.on_error_frame(CAN_ERR_BUSOFF, bytes(8), 1.0)
     assert health.state == "bus_off" and not health.may_send(1.0)
     assert health.may_send(1.0 + FIRST_BUS_OFF_PROBE_S)
-    health.on_send_refused(errno.ENOBUFS, "No buffer space available", 1.0 + FIRST_BUS_OFF_PROBE_S)
-    assert health.wait_s(1.0 + FIRST_BUS_OFF_PROBE_S) == 2 * FIRST_BUS_OFF_PROBE_S  # the probe waits double
+    probe_s = 1.0 + FIRST_BUS_OFF_PROBE_S
+    health.on_send_refused(errno.ENOBUFS, "No buffer space available", probe_s)
+    assert abs(health.wait_s(probe_s) - 2 * FIRST_BUS_OFF_PROBE_S) < 1e-9  # a failed probe: the next waits double
     health.on_error_frame(CAN_ERR_RESTARTED, bytes(8), 1.5)
     assert health.state == "active" and health.counts.bus_offs == 1
 
