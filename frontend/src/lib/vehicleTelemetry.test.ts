@@ -27,8 +27,8 @@ describe("vehicle telemetry formatting", () => {
   });
   it("knows which deliveries still move and which CAN address is free", () => {
     expect(["queued", "sending", "delivered", "failed"].map(deliveryInFlight)).toEqual([true, true, false, false]);
-    expect(freeCanAddress([])).toBe(1);
-    expect(freeCanAddress([1, 2, 4])).toBe(3);
-    expect(freeCanAddress(Array.from({ length: 127 }, (_, i) => i + 1))).toBeNull();
+    expect(freeCanAddress([])).toBe(0x81);
+    expect(freeCanAddress([0x81, 0x82, 0x84])).toBe(0x83);
+    expect(freeCanAddress(Array.from({ length: 119 }, (_, i) => i + 0x81))).toBeNull();
   });
 });

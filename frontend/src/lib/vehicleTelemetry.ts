@@ -55,9 +55,9 @@ export function deliveryInFlight(status: string): boolean {
   return status === "queued" || status === "sending";
 }
 
-/** The lowest CAN address 1–127 no vehicle uses yet, or null when all are taken (J1939 addresses the bridge allows). */
+/** The lowest CAN address 0x81–0xF7 (129–247, J1939's self-configurable range) no vehicle uses yet, or null when all are taken. */
 export function freeCanAddress(taken: readonly number[]): number | null {
   const used = new Set(taken);
-  for (let address = 1; address <= 127; address++) if (!used.has(address)) return address;
+  for (let address = 0x81; address <= 0xf7; address++) if (!used.has(address)) return address;
   return null;
 }

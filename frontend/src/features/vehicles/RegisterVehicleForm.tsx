@@ -39,12 +39,12 @@ export function RegisterVehicleForm({ siteId, takenAddresses }: { siteId: number
         <label htmlFor="vehicle-name">Name</label>
         <input id="vehicle-name" required maxLength={200} value={name} onChange={(event) => setName(event.target.value)} />
         <FieldError error={register.error} field="name" />
-        <label htmlFor="vehicle-address">CAN address (1–127)</label>
+        <label htmlFor="vehicle-address">CAN address (129–247)</label>
         <input
           id="vehicle-address"
           type="number"
-          min={1}
-          max={127}
+          min={129}
+          max={247}
           placeholder={suggested === null ? "all taken" : String(suggested)}
           value={address}
           onChange={(event) => setAddress(event.target.value)}
