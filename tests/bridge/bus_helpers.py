@@ -43,10 +43,14 @@ def write_key(folder: Path) -> Path:
 
 @contextmanager
 def vehicle_thread(
-    settings: BusSettings, state_path: Path, faults: FaultSettings | None = None, stream_timeout_s: float = 0.3
+    settings: BusSettings,
+    state_path: Path,
+    faults: FaultSettings | None = None,
+    stream_timeout_s: float = 0.3,
+    key: bytes = KEY,
 ) -> Iterator[VehicleNode]:
     link = CanLink(settings, faults=faults)
-    node = VehicleNode(link, VEHICLE, KEY, state_path, stream_timeout_s=stream_timeout_s)
+    node = VehicleNode(link, VEHICLE, key, state_path, stream_timeout_s=stream_timeout_s)
     thread = threading.Thread(target=node.run, daemon=True)
     thread.start()
     deadline = time.monotonic() + 5.0

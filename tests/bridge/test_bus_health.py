@@ -35,7 +35,7 @@ def test_warning_passive_and_back_to_active_from_error_frames() -> None:
 def test_a_full_queue_backs_off_doubling_to_its_cap_and_recovers_on_a_send() -> None:
     health = BusHealth()
     waits = []
-    for k in range(8):
+    for _ in range(8):
         health.on_send_refused(errno.ENOBUFS, "No buffer space available", 0.0)
         waits.append(health.wait_s(0.0))
     assert waits[0] == FIRST_QUEUE_WAIT_S and waits[1] == 2 * FIRST_QUEUE_WAIT_S and waits[-1] == MAX_QUEUE_WAIT_S
