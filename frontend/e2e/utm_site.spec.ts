@@ -236,7 +236,7 @@ test("a UTM site from the dashboard alone: surveys, cut/fill, a plan, a cycle on
     // run's own, send the cycle, and wait for the vehicle to have driven it.
     await page.goto(`/sites/${siteId}/vehicles`);
     await page.getByLabel("Name").fill("Gully loader");
-    await page.getByLabel("CAN address (1–127)").fill("9");
+    await page.getByLabel("CAN address (129–247)").fill("137");
     await page.getByRole("button", { name: "Register vehicle" }).click();
     const key = (await page.getByTestId("vehicle-key").locator("code.key").textContent())?.trim() ?? "";
     expect(key).toMatch(/^[0-9a-f]{64}$/);
@@ -245,7 +245,7 @@ test("a UTM site from the dashboard alone: surveys, cut/fill, a plan, a cycle on
     const group = `239.${process.pid % 250}.${Math.floor(Math.random() * 250)}.${(process.pid >> 8) % 250 + 1}`;
     const dataDir = process.env.E2E_DATA_DIR;
     if (!dataDir) throw new Error("e2e/global-setup.ts did not say where the service's data is");
-    processes.push(start(["vehicle", "--bus", `udp_multicast:${group}`, "--vehicle-id", "9", "--key-file", keyFile, "--state-file", join(folder, "vehicle.state")], {}, log));
+    processes.push(start(["vehicle", "--bus", `udp_multicast:${group}`, "--vehicle-id", "137", "--key-file", keyFile, "--state-file", join(folder, "vehicle.state")], {}, log));
     processes.push(
       start(["gateway"], { WORKSITE_DATA_DIR: dataDir, WORKSITE_CAN_INTERFACE: "udp_multicast", WORKSITE_CAN_CHANNEL: group, WORKSITE_CAN_SITE_ID: String(siteId) }, log),
     );

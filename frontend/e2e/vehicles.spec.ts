@@ -23,7 +23,7 @@ test("register a vehicle, send it results, and a fleet key only reads", async ({
   await expect(page.getByRole("navigation", { name: "main" }).getByRole("link", { name: "Vehicles" })).toBeVisible();
 
   await page.getByLabel("Name").fill("Loader 5");
-  await page.getByLabel("CAN address (1–127)").fill("5");
+  await page.getByLabel("CAN address (129–247)").fill("133");
   await page.getByRole("button", { name: "Register vehicle" }).click();
   const key = page.getByTestId("vehicle-key");
   await expect(key).toContainText("Keep this key");
@@ -31,16 +31,16 @@ test("register a vehicle, send it results, and a fleet key only reads", async ({
   await expect(key.locator("code.key")).toHaveText(/^[0-9a-f]{64}$/);
 
   const card = page.getByRole("region", { name: "Loader 5", exact: true });
-  await expect(card).toContainText("CAN address 0x05 (5)");
+  await expect(card).toContainText("CAN address 0x85 (133)");
   await expect(card).toContainText("reference-midsize");
   await expect(card.getByTestId("telemetry")).toContainText("No telemetry yet");
   await expect(card).toContainText("Nothing sent to this vehicle yet.");
 
   // The same address again: the API's 409 sentence, and nothing new listed.
   await page.getByLabel("Name").fill("Loader 5 again");
-  await page.getByLabel("CAN address (1–127)").fill("5");
+  await page.getByLabel("CAN address (129–247)").fill("133");
   await page.getByRole("button", { name: "Register vehicle" }).click();
-  await expect(page.getByRole("alert")).toContainText("CAN address 5 is already vehicle");
+  await expect(page.getByRole("alert")).toContainText("CAN address 133 is already vehicle");
   await expect(page.getByRole("region", { name: "Loader 5 again" })).toHaveCount(0);
   watch.allow(/status of 409 .*\/api\/v1\/vehicles\)$/);
 
