@@ -40,7 +40,14 @@ from backend.site_origin import site_plan_origin
 from backend.vehicle_keys import ServiceKeyError, service_key, service_key_source, unseal
 from backend.vehicle_orm import Delivery, Vehicle
 from worksite_engine.bridge import codec
-from worksite_engine.bridge.address_claim import CLAIM_SETTLE_S, PGN_ADDRESS_CLAIMED, gateway_name, vehicle_name
+from worksite_engine.bridge.address_claim import (
+    CANNOT_CLAIM_MAX_DELAY_S,
+    CLAIM_SETTLE_S,
+    PGN_ADDRESS_CLAIMED,
+    gateway_name,
+    request_frame,
+    vehicle_name,
+)
 from worksite_engine.bridge.bus.delivery import deliver
 from worksite_engine.bridge.bus.link import CanLink
 from worksite_engine.bridge.bus.settings import BusSettings, parse_bus
@@ -99,6 +106,10 @@ class Gateway:
         self.listen(CLAIM_SETTLE_S + 0.05)
         if not self.manners.ready:
             log.error("address 0x%02X is held by a node with a lower NAME: the gateway sent Cannot Claim", self.address)
+            return
+        # Ask every node for its claim, so vehicles that moved before the gateway started are found at once.
+        self.link.send(request_frame(PGN_ADDRESS_CLAIMED, self.address))
+        self.listen(CANNOT_CLAIM_MAX_DELAY_S + 0.05)
 
     def run(self) -> None:
         self.claim_address()

@@ -46,20 +46,18 @@ def test_a_vehicle_moved_by_contention_still_gets_its_plan_and_its_telemetry_row
     sessions = service.client.app.state.sessions  # type: ignore[attr-defined]
     bus = virtual_settings()
     holder = J1939Name(0, function=0, arbitrary_address_capable=False)  # NAME 0 wins any address
-    with CanLink(bus) as gateway_link, CanLink(bus) as other:
-        gateway = Gateway(sessions, gateway_link, GATEWAY, service_keys=service_key(service.settings))
-        gateway.claim_address()
-        assert gateway.manners.ready
-        with vehicle_thread(bus, tmp_path / "state.json", key=key) as node:
-            other.send(claim_frame(holder, VEHICLE))  # another node takes 0x85 while the vehicle claims it
-            deadline = time.monotonic() + 5
-            while (node.address == VEHICLE or not node.manners.ready) and time.monotonic() < deadline:
-                time.sleep(0.02)
-                gateway.listen(0.02)
-            moved = node.address
-            assert moved != VEHICLE and 0x81 <= moved <= 0xF7
-            gateway.listen(0.1)
-            assert gateway.addresses.current(VEHICLE) == moved
+    with CanLink(bus) as other, vehicle_thread(bus, tmp_path / "state.json", key=key) as node:
+        other.send(claim_frame(holder, VEHICLE))  # another node takes 0x85 from the vehicle, which moves
+        deadline = time.monotonic() + 5
+        while (node.address == VEHICLE or not node.manners.ready) and time.monotonic() < deadline:
+            time.sleep(0.02)
+        moved = node.address
+        assert moved != VEHICLE and 0x81 <= moved <= 0xF7
+        # A gateway started after the move: its Request for Address Claimed finds the vehicle where it went.
+        with CanLink(bus) as gateway_link:
+            gateway = Gateway(sessions, gateway_link, GATEWAY, service_keys=service_key(service.settings))
+            gateway.claim_address()
+            assert gateway.manners.ready and gateway.addresses.current(VEHICLE) == moved
             assert gateway.send_next()
             gateway.listen(1.0)
     row = service.get(f"/api/v1/deliveries/{delivery_id}").json()
