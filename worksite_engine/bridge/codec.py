@@ -203,7 +203,7 @@ def site_dbc(vehicle_addresses: list[int], gateway_address: int) -> str:
         messages=[], nodes=template.nodes, buses=template.buses, version=template.version, dbc_specifics=template.dbc
     )
     for message in template.messages:  # network management the gateway sends too (J1939-81, -21; issue 26)
-        if "Gateway" in message.senders and "Vehicle" in message.senders and pgn_of(message.frame_id) != 0xEA00:
+        if "Gateway" in message.senders and "Vehicle" in message.senders:  # claims, global Requests, acks
             copy = deepcopy(message)
             copy.frame_id = with_addresses(message.frame_id, gateway_address)
             copy.name = f"{message.name}_{gateway_address:02X}_{GLOBAL_ADDRESS:02X}"
