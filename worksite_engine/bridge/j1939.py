@@ -9,9 +9,8 @@ from __future__ import annotations
 GLOBAL_ADDRESS = 0xFF
 # J1939-11/-14: 250 kbit/s is the heavy-equipment default (500 kbit/s for -14 networks).
 DEFAULT_BITRATE_BIT_S = 250_000
-# Default addresses. 0x80 lies in J1939's self-configurable range (128-247); vehicles use their id (1-127),
-# which keeps them clear of the preassigned engine/transmission addresses' meaning on a shared bus only by
-# convention: a real deployment sets both in settings (decision #303).
+# Default addresses. 0x80 lies in J1939's self-configurable range (128-247), and so do the vehicles' 0x81-0xF7
+# (address_claim.VEHICLE_ADDRESSES; decision #882): clear of the preassigned 0-127. Each node claims its own.
 GATEWAY_ADDRESS = 0x80
 
 
