@@ -14,6 +14,7 @@ plan back in site coordinates. Live setpoints are relative to the latest accepte
 
 from __future__ import annotations
 
+import logging
 import os
 import threading
 import time
@@ -41,6 +42,7 @@ from worksite_engine.vehicle.machine_simulation import MachineTrace
 from worksite_engine.vehicle.params import load_machine
 from worksite_engine.vehicle.simulation import SimulationError
 
+log = logging.getLogger("worksite.vehicle")
 MIN_KEY_BYTES = 16  # HMAC keys shorter than 128 bits are refused (NIST SP 800-107 r1, section 5.2)
 
 
@@ -150,6 +152,7 @@ class VehicleNode:
 
     def _follow_address(self) -> None:
         if self.manners.address not in (NULL_ADDRESS, self.address):
+            log.warning("a node with a lower NAME holds 0x%02X: now at 0x%02X", self.address, self.manners.address)
             self.address = self.receiver.address = self.manners.address
 
     def _diagnose(self, now_s: float) -> None:
