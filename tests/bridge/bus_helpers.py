@@ -73,6 +73,17 @@ def start_vehicle_process(settings: BusSettings, key_file: Path, *extra: str) ->
     )  # fmt: skip
 
 
+def wait_until_up(process: subprocess.Popen[str], timeout_s: float = 60.0) -> None:
+    """Until ``worksite vehicle`` prints its start line (its node is made; it claims its address next).
+
+    A fixed sleep was too short on a loaded machine: start-up took over 20 s at load average 19.
+    """
+    assert process.stdout is not None
+    ready = threading.Event()
+    threading.Thread(target=lambda: (process.stdout.readline(), ready.set()), daemon=True).start()  # type: ignore[union-attr]
+    assert ready.wait(timeout_s), f"the vehicle process printed nothing in {timeout_s} s"
+
+
 def listen_telemetry(link: CanLink, seconds: float) -> TelemetryAssembler:
     """The telemetry heard on ``link`` for ``seconds`` (frames that fail their checks are dropped)."""
     heard = TelemetryAssembler()

@@ -16,6 +16,7 @@ from tests.bridge.bus_helpers import (
     start_vehicle_process,
     vehicle_thread,
     virtual_settings,
+    wait_until_up,
     write_key,
 )
 from tests.bridge.transfer_harness import GATEWAY, VEHICLE, new_sender, reference_trajectory
@@ -117,7 +118,7 @@ def test_a_vehicle_process_killed_mid_transfer_gets_the_plan_after_restart(tmp_p
     key_file = write_key(tmp_path)
     first = start_vehicle_process(settings, key_file)
     try:
-        time.sleep(1.5)  # python start-up
+        wait_until_up(first)
         with CanLink(settings) as gateway:
             sender = new_sender(plan_id=21, sequence=3)
             gateway.send_all(sender.start(time.monotonic()))

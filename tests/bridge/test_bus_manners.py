@@ -10,9 +10,16 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-from tests.bridge.bus_helpers import multicast_settings, vehicle_thread, virtual_settings
+from tests.bridge.bus_helpers import (
+    multicast_settings,
+    start_vehicle_process,
+    vehicle_thread,
+    virtual_settings,
+    wait_until_up,
+    write_key,
+)
 from tests.bridge.fault_bus import FaultInjectingBus
-from tests.bridge.transfer_harness import GATEWAY, VEHICLE, new_sender, reference_trajectory
+from tests.bridge.transfer_harness import GATEWAY, KEY, VEHICLE, new_sender, reference_trajectory
 from worksite_engine.bridge import codec
 from worksite_engine.bridge.address_claim import PGN_ADDRESS_CLAIMED, J1939Name, request_frame, vehicle_name
 from worksite_engine.bridge.bus.delivery import deliver
@@ -163,3 +170,21 @@ def test_a_controller_out_of_queue_error_passive_and_bus_off_is_ridden_out(tmp_p
             assert link.health.counts.frames_dropped > 0  # what the bus-off ate, resent by the transfer
         finally:
             link.close()
+
+
+def test_a_vehicle_process_claims_its_address_under_its_keys_name(tmp_path: Path) -> None:
+    settings = multicast_settings()
+    process = start_vehicle_process(settings, write_key(tmp_path))
+    try:
+        wait_until_up(process)
+        with CanLink(settings) as gateway:
+            deadline, claims = time.monotonic() + 10, {}
+            while VEHICLE not in claims and time.monotonic() < deadline:
+                gateway.send(request_frame(PGN_ADDRESS_CLAIMED, GATEWAY))
+                for frame in _heard(gateway, 0.4):
+                    if pgn_of(frame.arbitration_id) == PGN_ADDRESS_CLAIMED:
+                        claims[frame.arbitration_id & 0xFF] = J1939Name.from_bytes(frame.data)
+    finally:
+        process.terminate()
+        process.wait(10)
+    assert claims[VEHICLE] == vehicle_name(KEY)
