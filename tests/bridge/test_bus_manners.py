@@ -10,14 +10,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-from tests.bridge.bus_helpers import (
-    multicast_settings,
-    start_vehicle_process,
-    vehicle_thread,
-    virtual_settings,
-    wait_until_up,
-    write_key,
-)
+from tests.bridge import bus_helpers as buses
 from tests.bridge.fault_bus import FaultInjectingBus
 from tests.bridge.transfer_harness import GATEWAY, KEY, VEHICLE, new_sender, reference_trajectory
 from worksite_engine.bridge import codec
@@ -57,7 +50,7 @@ def _node(settings: BusSettings, key: bytes, state: Path, address: int = VEHICLE
 
 
 def test_two_vehicles_at_one_address_end_at_two_and_the_lower_name_keeps_it(tmp_path: Path) -> None:
-    settings = virtual_settings()
+    settings = buses.virtual_settings()
     keys = [b"first vehicle's key, 32 bytes..", b"second vehicle's key, 32 bytes."]
     names = [vehicle_name(k) for k in keys]
     with CanLink(settings) as listener:
@@ -78,9 +71,9 @@ def test_two_vehicles_at_one_address_end_at_two_and_the_lower_name_keeps_it(tmp_
 
 
 def test_requests_dm1_and_padding_on_a_bus(tmp_path: Path) -> None:
-    settings = virtual_settings()
+    settings = buses.virtual_settings()
     setpoints = resample(reference_trajectory(), 10)[100:104]
-    with vehicle_thread(settings, tmp_path / "state.json", stream_timeout_s=0.3) as vehicle:
+    with buses.vehicle_thread(settings, tmp_path / "state.json", stream_timeout_s=0.3) as vehicle:
         with CanLink(settings) as gateway:
             gateway.send(request_frame(0xF004, GATEWAY, VEHICLE))  # EEC1: answered with the latest
             gateway.send(request_frame(0xFEEE, GATEWAY, VEHICLE))  # ET1: not ours, NACKed
@@ -102,8 +95,8 @@ def test_requests_dm1_and_padding_on_a_bus(tmp_path: Path) -> None:
 
 
 def test_a_refused_plan_raises_its_dtc(tmp_path: Path) -> None:
-    settings = virtual_settings()
-    with vehicle_thread(settings, tmp_path / "state.json"):
+    settings = buses.virtual_settings()
+    with buses.vehicle_thread(settings, tmp_path / "state.json"):
         with CanLink(settings) as gateway:
             forged = deliver(gateway, new_sender(plan_id=31, sequence=1, key=b"someone else's key, 32 bytes...."))
             listener = Dm1Listener()
@@ -114,7 +107,7 @@ def test_a_refused_plan_raises_its_dtc(tmp_path: Path) -> None:
 
 
 def test_the_log_marks_sent_frames_t_and_holds_no_echoes_on_udp_multicast(tmp_path: Path) -> None:
-    settings = multicast_settings()
+    settings = buses.multicast_settings()
     log = tmp_path / "gateway.log"
     with CanLink(settings, log_path=log) as gateway, CanLink(settings) as other:
         sent = codec.encode("CCVS1", {"WheelBasedVehicleSpeed": 3.0}, GATEWAY)
@@ -129,7 +122,7 @@ def test_the_log_marks_sent_frames_t_and_holds_no_echoes_on_udp_multicast(tmp_pa
 
 
 def test_udp_multicast_channels_do_not_hear_each_other() -> None:
-    one, two = multicast_settings(), multicast_settings()
+    one, two = buses.multicast_settings(), buses.multicast_settings()
     assert one.channel != two.channel
     with CanLink(one) as a, CanLink(one) as a_peer, CanLink(two) as b:
         a.send(codec.encode("CCVS1", {"WheelBasedVehicleSpeed": 1.0}, 0x81))
@@ -138,9 +131,9 @@ def test_udp_multicast_channels_do_not_hear_each_other() -> None:
 
 
 def test_a_controller_out_of_queue_error_passive_and_bus_off_is_ridden_out(tmp_path: Path) -> None:
-    settings = virtual_settings()
+    settings = buses.virtual_settings()
     faulty = FaultInjectingBus(settings.channel)
-    with vehicle_thread(settings, tmp_path / "state.json"):
+    with buses.vehicle_thread(settings, tmp_path / "state.json"):
         link = CanLink(settings, bus=faulty)
         try:
             faulty.refuse_sends = 3  # ENOBUFS three times: the link waits, doubling, and sends
@@ -173,10 +166,10 @@ def test_a_controller_out_of_queue_error_passive_and_bus_off_is_ridden_out(tmp_p
 
 
 def test_a_vehicle_process_claims_its_address_under_its_keys_name(tmp_path: Path) -> None:
-    settings = multicast_settings()
-    process = start_vehicle_process(settings, write_key(tmp_path))
+    settings = buses.multicast_settings()
+    process = buses.start_vehicle_process(settings, buses.write_key(tmp_path))
     try:
-        wait_until_up(process)
+        buses.wait_until_up(process)
         with CanLink(settings) as gateway:
             deadline, claims = time.monotonic() + 10, {}
             while VEHICLE not in claims and time.monotonic() < deadline:
