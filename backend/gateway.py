@@ -33,11 +33,11 @@ from sqlalchemy import Select, select
 from sqlalchemy.orm import Session, sessionmaker
 
 from backend.database import make_engine, migrate, session_factory
-from backend.gateway_addresses import VehicleAddresses
+from backend.gateway_addresses import VehicleAddresses, names_of, open_key
 from backend.orm import Site, utc_now
 from backend.settings import Settings
 from backend.site_origin import site_plan_origin
-from backend.vehicle_keys import ServiceKeyError, service_key, service_key_source, unseal
+from backend.vehicle_keys import ServiceKeyError, service_key, service_key_source
 from backend.vehicle_orm import Delivery, Vehicle
 from worksite_engine.bridge import codec
 from worksite_engine.bridge.address_claim import (
@@ -46,7 +46,6 @@ from worksite_engine.bridge.address_claim import (
     PGN_ADDRESS_CLAIMED,
     gateway_name,
     request_frame,
-    vehicle_name,
 )
 from worksite_engine.bridge.bus.delivery import deliver
 from worksite_engine.bridge.bus.link import CanLink
@@ -138,29 +137,12 @@ class Gateway:
         if pgn_of(frame.arbitration_id) == PGN_ADDRESS_CLAIMED:
             with self.sessions() as session:
                 vehicles = list(session.scalars(self._vehicles()))
-                self.addresses.learn(self.manners.claimer.claimed_by, self._names(vehicles))
+                self.addresses.learn(self.manners.claimer.claimed_by, names_of(vehicles, self.service_keys))
         source = self.diagnostics.on_frame(frame)
         if source is not None:
             dtcs, amber = self.diagnostics.latest[source]
             codes = ", ".join(f"SPN {d.spn} FMI {d.fmi} OC {d.occurrences}" for d in dtcs) or "none"
             log.info("vehicle at 0x%02X: DM1 active DTCs %s%s", source, codes, " (amber lamp)" if amber else "")
-
-    def _names(self, vehicles: list[Vehicle]) -> dict[int, int]:
-        """NAME value -> stored address, for the vehicles whose keys the service key opens."""
-        names: dict[int, int] = {}
-        for vehicle in vehicles:
-            key = self._key(vehicle)
-            if key is not None:
-                names[vehicle_name(key).value] = vehicle.can_address
-        return names
-
-    def _key(self, vehicle: Vehicle) -> bytes | None:
-        if self.service_keys is None:
-            return None
-        try:
-            return unseal(self.service_keys, vehicle.key_sealed, f"vehicle {vehicle.id} ({vehicle.name})")
-        except ServiceKeyError:
-            return None
 
     def on_frame(self, frame: CanFrame) -> None:
         self._on_network_frame(frame)
@@ -223,11 +205,8 @@ class Gateway:
             if self.site_id is None and self._shares_address(session, vehicle):
                 self._finish(session, delivery, "failed", shared_address_reason(address))
                 return True
-            if self.service_keys is None:
-                self._finish(session, delivery, "failed", "the gateway has no service key to open the vehicle's key")
-                return True
             try:
-                key = unseal(self.service_keys, vehicle.key_sealed, f"vehicle {vehicle.id} ({vehicle.name})")
+                key = open_key(self.service_keys, vehicle)
             except ServiceKeyError as exc:
                 self._finish(session, delivery, "failed", str(exc))
                 return True

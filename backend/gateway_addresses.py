@@ -8,7 +8,29 @@ where to send that vehicle's plans and whose telemetry a frame from the new addr
 
 from __future__ import annotations
 
-from worksite_engine.bridge.address_claim import J1939Name
+from cryptography.fernet import MultiFernet
+
+from backend.vehicle_keys import ServiceKeyError, unseal
+from backend.vehicle_orm import Vehicle
+from worksite_engine.bridge.address_claim import J1939Name, vehicle_name
+
+
+def open_key(keys: MultiFernet | None, vehicle: Vehicle) -> bytes:
+    """The vehicle's key, opened with the service key; :class:`ServiceKeyError` with the sentence if it cannot be."""
+    if keys is None:
+        raise ServiceKeyError("the gateway has no service key to open the vehicle's key (WORKSITE_VEHICLE_KEY_SECRET)")
+    return unseal(keys, vehicle.key_sealed, f"vehicle {vehicle.id} ({vehicle.name})")
+
+
+def names_of(vehicles: list[Vehicle], keys: MultiFernet | None) -> dict[int, int]:
+    """NAME value -> stored address, for the vehicles whose keys the service key opens."""
+    names: dict[int, int] = {}
+    for vehicle in vehicles:
+        try:
+            names[vehicle_name(open_key(keys, vehicle)).value] = vehicle.can_address
+        except ServiceKeyError:
+            continue  # its deliveries fail with the sentence; its claims are only not recognised
+    return names
 
 
 class VehicleAddresses:
