@@ -43,12 +43,19 @@ def write_key(folder: Path) -> Path:
 
 @contextmanager
 def vehicle_thread(
-    settings: BusSettings, state_path: Path, faults: FaultSettings | None = None, stream_timeout_s: float = 0.3
+    settings: BusSettings,
+    state_path: Path,
+    faults: FaultSettings | None = None,
+    stream_timeout_s: float = 0.3,
+    key: bytes = KEY,
 ) -> Iterator[VehicleNode]:
     link = CanLink(settings, faults=faults)
-    node = VehicleNode(link, VEHICLE, KEY, state_path, stream_timeout_s=stream_timeout_s)
+    node = VehicleNode(link, VEHICLE, key, state_path, stream_timeout_s=stream_timeout_s)
     thread = threading.Thread(target=node.run, daemon=True)
     thread.start()
+    deadline = time.monotonic() + 5.0
+    while not node.manners.ready and time.monotonic() < deadline:  # J1939-81: it claims its address first (250 ms)
+        time.sleep(0.01)
     try:
         yield node
     finally:
@@ -64,6 +71,17 @@ def start_vehicle_process(settings: BusSettings, key_file: Path, *extra: str) ->
          "--key-file", str(key_file), *extra],
         env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
+
+
+def wait_until_up(process: subprocess.Popen[str], timeout_s: float = 60.0) -> None:
+    """Until ``worksite vehicle`` prints its start line (its node is made; it claims its address next).
+
+    A fixed sleep was too short on a loaded machine: start-up took over 20 s at load average 19.
+    """
+    assert process.stdout is not None
+    ready = threading.Event()
+    threading.Thread(target=lambda: (process.stdout.readline(), ready.set()), daemon=True).start()  # type: ignore[union-attr]
+    assert ready.wait(timeout_s), f"the vehicle process printed nothing in {timeout_s} s"
 
 
 def listen_telemetry(link: CanLink, seconds: float) -> TelemetryAssembler:

@@ -16,6 +16,7 @@ from tests.bridge.bus_helpers import (
     start_vehicle_process,
     vehicle_thread,
     virtual_settings,
+    wait_until_up,
     write_key,
 )
 from tests.bridge.transfer_harness import GATEWAY, KEY, VEHICLE, new_sender, reference_trajectory
@@ -81,14 +82,14 @@ def test_a_captured_log_decodes_with_cantools(tmp_path: Path) -> None:
         check=True,
     ).stdout
     for expected in (
-        "PlanTransfer_80_05(",
+        "PlanTransfer_80_85(",
         "Function: Manifest1",
-        "PlanTransfer_05_80(",
+        "PlanTransfer_85_80(",
         "Function: Ack",
-        "PlanChunk_80_05(",
-        "EEC1_05_FF(",
+        "PlanChunk_80_85(",
+        "EEC1_85_FF(",
         "EngineSpeed:",
-        "SitePosition_05_FF(",
+        "SitePosition_85_FF(",
         "PosX:",
     ):
         assert expected in decoded
@@ -125,7 +126,7 @@ def test_a_vehicle_process_killed_mid_transfer_gets_the_plan_after_restart(tmp_p
     first = start_vehicle_process(settings, key_file)
     second = None
     try:
-        time.sleep(1.5)  # python start-up
+        wait_until_up(first)
         with CanLink(settings) as gateway:
             sender = new_sender(plan_id=21, sequence=3)
             gateway.send_all(sender.start(time.monotonic()))

@@ -81,6 +81,9 @@ class VehicleProtocol:
         idle_engine_speed_rad_s: float = 0.0,
     ):
         self.address = address
+        # Plans keep the address they were made for (their payload's checksums cover it), also after an
+        # address claim moved this vehicle (issue 26's J1939 manners).
+        self.payload_address = address
         self.gateway = gateway
         self.key = key
         saved = saved or VehicleStateFile()
@@ -156,7 +159,7 @@ class VehicleProtocol:
     # --- plans ----------------------------------------------------------------------------------------------
 
     def _read_payload(self, body: bytes) -> tuple[int, list[Setpoint]]:
-        return decode_payload(body, self.gateway, self.address)
+        return decode_payload(body, self.gateway, self.payload_address)
 
     def _accepted(self, manifest: Manifest, body: bytes) -> None:
         rate_hz, setpoints = self._read_payload(body)  # checked by the receiver just before

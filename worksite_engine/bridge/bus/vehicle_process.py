@@ -15,6 +15,7 @@ plan back in site coordinates. Live setpoints are relative to the latest accepte
 
 from __future__ import annotations
 
+import logging
 import os
 import queue
 import threading
@@ -23,21 +24,26 @@ from dataclasses import replace
 from pathlib import Path
 
 from api_schemas.can_bridge import VehicleStateFile
+from worksite_engine.bridge import codec
+from worksite_engine.bridge.address_claim import NULL_ADDRESS, VEHICLE_ADDRESSES, vehicle_name
 from worksite_engine.bridge.bus.link import CanLink
+from worksite_engine.bridge.diagnostics import SPN_PLAN_REFUSED_BASE, STREAM_TIMEOUT, plan_refused
 from worksite_engine.bridge.errors import KeyFileError, SignalRangeError
 from worksite_engine.bridge.frames import CanFrame
-from worksite_engine.bridge.j1939 import GATEWAY_ADDRESS
+from worksite_engine.bridge.j1939 import GATEWAY_ADDRESS, pgn_of
 from worksite_engine.bridge.manifest import Manifest
+from worksite_engine.bridge.network_manners import NetworkManners
 from worksite_engine.bridge.plan_drive import drive_plan, trace_sample
 from worksite_engine.bridge.run_state import STOP_STATES
 from worksite_engine.bridge.setpoints import Setpoint
 from worksite_engine.bridge.site_origin import SiteOrigin
 from worksite_engine.bridge.streaming import DEFAULT_STREAM_TIMEOUT_S, StreamWatchdog
-from worksite_engine.bridge.telemetry import TELEMETRY_RATE_HZ, Telemetry, telemetry_frames
+from worksite_engine.bridge.telemetry import TELEMETRY_MESSAGES, TELEMETRY_RATE_HZ, Telemetry, telemetry_frames
 from worksite_engine.bridge.vehicle_protocol import HeldPlan, VehicleProtocol
 from worksite_engine.vehicle.machine_simulation import MachineTrace
 from worksite_engine.vehicle.params import load_machine
 
+log = logging.getLogger("worksite.vehicle")
 MIN_KEY_BYTES = 16  # HMAC keys shorter than 128 bits are refused (NIST SP 800-107 r1, section 5.2)
 
 
@@ -87,6 +93,16 @@ class VehicleNode:
         self.address = address
         self.gateway_address = gateway_address
         self.state_path = state_path
+        # J1939 manners (issue 26): claim the address under the vehicle's NAME, move within the vehicles' range if
+        # a lower NAME holds it, answer Requests, send DM1. Plans keep the address they were made for (the
+        # payload's checksums cover it), so a moved vehicle still reads them (VehicleProtocol.payload_address).
+        self.manners = NetworkManners(vehicle_name(key), address, VEHICLE_ADDRESSES)
+        self.manners.answer_with_latest(
+            pgn_of(codec.database().get_message_by_name(m).frame_id) for m in TELEMETRY_MESSAGES
+        )
+        self._claim_started = False
+        self._refusals_seen = 0
+        self._accepted_plan_id: int | None = None
         # Stopped, the engine falls to the machine's low idle (its parameter file).
         self.machine = load_machine(machine)
         self.low_idle_rad_s = self.machine.engine.low_idle_speed_rad_s
@@ -144,7 +160,36 @@ class VehicleNode:
             held = protocol.to_prepare.pop(0)
             self.traces.pop(held.manifest.plan_id, None)
             threading.Thread(target=self._simulate, args=(held,), daemon=True).start()
+        self._send(frames)
+
+    def _send(self, frames: list[CanFrame]) -> None:
         self.link.send_all(frames)
+        self.manners.sent(frames)
+
+    def _follow_address(self) -> None:
+        if self.manners.address not in (NULL_ADDRESS, self.address):
+            log.warning("a node with a lower NAME holds 0x%02X: now at 0x%02X", self.address, self.manners.address)
+            self.address = self.protocol.address = self.protocol.receiver.address = self.manners.address
+
+    def _diagnose(self, now_s: float) -> None:
+        """DM1's DTCs: a stream timeout while the machine stands for it, a refused plan until one is accepted."""
+        dm1 = self.manners.dm1
+        if dm1 is None:
+            return
+        if self.state == "stopped_stream_timeout":
+            dm1.set_active(STREAM_TIMEOUT, now_s)
+        else:
+            dm1.clear(STREAM_TIMEOUT, now_s)
+        held = self.protocol.plan
+        accepted = held.manifest.plan_id if held is not None else None
+        if accepted is not None and accepted != self._accepted_plan_id:  # a plan accepted: refusals are past
+            dm1.clear_where(SPN_PLAN_REFUSED_BASE, SPN_PLAN_REFUSED_BASE + 256, now_s)
+        self._accepted_plan_id = accepted
+        rejections = self.protocol.receiver.rejections
+        for _plan_id, code in list(rejections)[self._refusals_seen :]:
+            dm1.clear_where(SPN_PLAN_REFUSED_BASE, SPN_PLAN_REFUSED_BASE + 256, now_s)
+            dm1.set_active(plan_refused(int(code)), now_s)
+        self._refusals_seen = len(rejections)
 
     def _simulate(self, held: HeldPlan) -> None:
         """In a thread: the plan on the reduced-order model; the bus loop hears the outcome through a queue."""
@@ -215,7 +260,18 @@ class VehicleNode:
     def step(self, poll_s: float = 0.002) -> None:
         frame = self.link.recv(poll_s)
         now_s = time.monotonic()
-        out = self.protocol.on_frame(frame, now_s) if frame is not None else []
+        if not self._claim_started:
+            self._claim_started = True
+            self._send(self.manners.start(now_s))
+        out: list[CanFrame] = []
+        if frame is not None:
+            self._send(self.manners.on_frame(frame, now_s))
+            self._follow_address()
+            if self.manners.ready:
+                out += self.protocol.on_frame(frame, now_s)
+        self._send(self.manners.on_tick(now_s))
+        if not self.manners.ready:  # claiming, or silenced by a lost address (J1939-81): nothing else goes out
+            return
         out += self._collect_prepared(now_s)
         out += self.protocol.on_tick(now_s)
         self._flush(out)
@@ -228,8 +284,9 @@ class VehicleNode:
                 self.protocol.dirty = True
                 return
             self._last_point = self._point  # where a stop holds: the last position the machine reported
-            self.link.send_all(frames)
+            self._send(frames)
             self._counter = (self._counter + 1) & 0x0F
+            self._diagnose(now_s)
 
     def run(self, duration_s: float | None = None) -> None:
         end_s = None if duration_s is None else time.monotonic() + duration_s
