@@ -16,14 +16,18 @@ from tests.bridge.transfer_harness import GATEWAY, KEY, VEHICLE, new_sender, ref
 from worksite_engine.bridge import codec
 from worksite_engine.bridge.address_claim import PGN_ADDRESS_CLAIMED, J1939Name, request_frame, vehicle_name
 from worksite_engine.bridge.bus.delivery import deliver
+from worksite_engine.bridge.bus.exchange import run_exchange
 from worksite_engine.bridge.bus.link import CanLink
 from worksite_engine.bridge.bus.settings import BusSettings
 from worksite_engine.bridge.bus.vehicle_process import VehicleNode
+from worksite_engine.bridge.command_sender import START_STREAM, CommandSender, FreshnessCounter
 from worksite_engine.bridge.diagnostics import Dm1Listener, Dtc
 from worksite_engine.bridge.frames import CanFrame
 from worksite_engine.bridge.j1939 import pgn_of
 from worksite_engine.bridge.requests import NACK, parse_acknowledgement
-from worksite_engine.bridge.setpoints import resample, setpoint_frames
+from worksite_engine.bridge.setpoints import resample
+from worksite_engine.bridge.streaming import stream_frames
+from worksite_engine.bridge.transfer_codes import ResultCode
 
 
 def _heard(link: CanLink, seconds: float) -> list[CanFrame]:
@@ -78,8 +82,12 @@ def test_requests_dm1_and_padding_on_a_bus(tmp_path: Path) -> None:
             gateway.send(request_frame(0xF004, GATEWAY, VEHICLE))  # EEC1: answered with the latest
             gateway.send(request_frame(0xFEEE, GATEWAY, VEHICLE))  # ET1: not ours, NACKed
             heard = _heard(gateway, 0.3)
+            counter = FreshnessCounter(KEY, GATEWAY, VEHICLE)
+            start = CommandSender(counter, START_STREAM)  # an authenticated StartStream (issue 26)
+            run_exchange(gateway, start)
+            assert start.state == "done", start.reason
             for setpoint in setpoints:  # a short stream, then silence: the watchdog stops the machine
-                gateway.send_all(setpoint_frames(setpoint, GATEWAY, VEHICLE))
+                gateway.send_all(stream_frames(setpoint, KEY, counter.next(), GATEWAY, VEHICLE))
                 time.sleep(0.1)
             stopped = _heard(gateway, 1.0)
     eec1 = [f for f in heard if f.arbitration_id == 0x0CF00400 | VEHICLE]
@@ -103,7 +111,9 @@ def test_a_refused_plan_raises_its_dtc(tmp_path: Path) -> None:
             for frame in _heard(gateway, 1.2):
                 listener.on_frame(frame)
     assert forged.state == "failed"
-    assert Dtc(520192 + 2, 19, 1) in listener.latest[VEHICLE][0]  # BadMac
+    # Its header MAC fails first (issue 26's authenticated manifest): BadAuth, once for each time it was sent.
+    refused = [d for d in listener.latest[VEHICLE][0] if (d.spn, d.fmi) == (520192 + int(ResultCode.BAD_AUTH), 19)]
+    assert refused and refused[0].occurrences >= 1
 
 
 def test_the_log_marks_sent_frames_t_and_holds_no_echoes_on_udp_multicast(tmp_path: Path) -> None:

@@ -185,7 +185,7 @@ def test_the_vehicle_command_sends_authenticated_commands_to_a_vehicle_process(t
     wrong.write_text(WRONG_KEY.hex())
     try:
         time.sleep(1.5)
-        base = [sys.executable, "-m", "backend.cli", "vehicle-command", "--bus", settings.label, "--vehicle-id", "5"]
+        base = [sys.executable, "-m", "backend.cli", "vehicle-command", "--bus", settings.label, "--vehicle-id", str(VEHICLE)]
         env = {**os.environ, "PYTHONPATH": str(REPO)}
         stop = subprocess.run([*base, "--key-file", str(key_file), "stop"], env=env, capture_output=True, text=True)
         assert stop.returncode == 0 and "stop: ACCEPTED" in stop.stdout, stop.stderr
