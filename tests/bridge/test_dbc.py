@@ -19,7 +19,10 @@ def test_the_dbc_loads_strictly_with_j1939_ids() -> None:
     names = {m.name for m in db.messages}
     assert names == {
         "PlanTransfer",
-        "PlanChunk",
+        "TpCm",
+        "TpDt",
+        "EtpCm",
+        "EtpDt",
         "EEC1",
         "CCVS1",
         "LFE1",
@@ -28,7 +31,8 @@ def test_the_dbc_loads_strictly_with_j1939_ids() -> None:
         "PlanProgress",
     }
     pgns = {m.name: pgn_of(m.frame_id) for m in db.messages}
-    assert pgns["PlanTransfer"] == 0xEF00 and pgns["PlanChunk"] == 0x1EF00
+    assert pgns["PlanTransfer"] == 0xEF00
+    assert (pgns["TpCm"], pgns["TpDt"], pgns["EtpCm"], pgns["EtpDt"]) == (0xEC00, 0xEB00, 0xC800, 0xC700)
     assert (pgns["EEC1"], pgns["CCVS1"], pgns["LFE1"]) == (61444, 65265, 65266)
     assert all(0xFF00 <= pgns[n] <= 0xFFFF for n in ("SitePosition", "SiteAttitude", "PlanProgress"))
     assert all(m.is_extended_frame and m.protocol == "j1939" for m in db.messages)
@@ -67,10 +71,10 @@ def test_telemetry_round_trips_at_the_dbc_resolution(name: str, signals: dict[st
 
 def test_destination_specific_frames_carry_both_addresses() -> None:
     frame = codec.encode(
-        codec.PLAN_TRANSFER, {"Function": codec.ACK, "AckSessionTag": 3, "AckNextChunk": 9, "AckWindow": 16}, 0x05, 0x80
+        codec.PLAN_TRANSFER, {"Function": codec.RESULT, "ResSessionTag": 3, "ResCode": 0, "ResPlanId": 9}, 0x05, 0x80
     )
     assert addresses_of(frame.arbitration_id) == (0x05, 0x80)
-    assert codec.decode(frame).signals["AckNextChunk"] == 9
+    assert codec.decode(frame).signals["ResPlanId"] == 9
 
 
 def test_values_outside_a_signal_range_are_refused_with_the_signal_named() -> None:
@@ -86,23 +90,20 @@ def test_values_outside_a_signal_range_are_refused_with_the_signal_named() -> No
 
 
 def test_altered_frames_fail_their_crc_or_checksum() -> None:
-    ack = codec.encode(
-        codec.PLAN_TRANSFER, {"Function": codec.ACK, "AckSessionTag": 3, "AckNextChunk": 9, "AckWindow": 16}, 5, 0x80
+    result = codec.encode(
+        codec.PLAN_TRANSFER, {"Function": codec.RESULT, "ResSessionTag": 3, "ResCode": 0, "ResPlanId": 9}, 5, 0x80
     )
     pose = codec.encode(
         codec.PLAN_TRANSFER, {"Function": codec.SETPOINT_POSE, "PoseX": 1.0, "PoseY": 2.0, "PoseCounter": 4}, 0x80, 5
     )
-    chunk = codec.encode(codec.PLAN_CHUNK, {"ChunkIndex": 12, "ChunkData": 0xABCDEF}, 0x80, 5, data_id=77)
-    for frame in (ack, pose, chunk):
+    for frame in (result, pose):
         altered = bytearray(frame.data)
         altered[3] ^= 0x10
         with pytest.raises(FrameError):
-            codec.decode(CanFrame(frame.arbitration_id, bytes(altered)), data_id=77)
-    # The same ack sent to another node, and a chunk of another transfer, are not accepted either.
+            codec.decode(CanFrame(frame.arbitration_id, bytes(altered)))
+    # The same result sent to another node is not accepted either.
     with pytest.raises(FrameError):
-        codec.decode(CanFrame(ack.arbitration_id & ~0xFF00 | 0x8100, ack.data))
-    with pytest.raises(FrameError):
-        codec.decode(chunk, data_id=78)
+        codec.decode(CanFrame(result.arbitration_id & ~0xFF00 | 0x8100, result.data))
 
 
 def test_frames_that_are_not_ours_are_refused() -> None:

@@ -35,7 +35,7 @@ def test_the_plan_arrives_intact_under_each_fault(name: str, seed: int) -> None:
     assert len(vehicle.accepted) == 1 and vehicle.accepted[0][1] == sender.body
     assert decode_payload(vehicle.accepted[0][1], GATEWAY, VEHICLE)[0] == 10
     if name == "none":
-        assert sender.chunks_retransmitted == 0 and sender.chunks_sent == sender.manifest.chunk_count
+        assert sender.chunks_retransmitted == 0 and sender.chunks_sent == sender.packets_total
 
 
 def test_a_link_loss_resumes_from_the_last_acked_chunk() -> None:

@@ -1,13 +1,15 @@
 """Frame-by-frame plan transfers between a PlanSender and a PlanReceiver on a simulated clock.
 
-Each frame occupies the wire for FRAME_TIME_S (a worst-case stuffed 8-byte extended frame at 250 kbit/s);
-faults come from the same seeded FaultyLink the lossy bus uses.
+Each frame occupies its direction's wire for FRAME_TIME_S (a worst-case stuffed 8-byte extended frame at
+250 kbit/s), then travels the one-way delay; faults come from the same seeded FaultyLink the lossy bus uses.
 """
 
 from __future__ import annotations
 
+import heapq
+import itertools
 import json
-from collections import deque
+import random
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
@@ -44,6 +46,34 @@ class Vehicle:
         return PlanReceiver(VEHICLE, self.key, self.memory, lambda m, b: self.accepted.append((m, b)))
 
 
+TICK_S = 0.001  # the bus loops poll every 1-2 ms (delivery.py, vehicle_process.py)
+
+
+@dataclass
+class Wire:
+    """One direction of the link: frames leave one frame time apart, then arrive ``delay_s`` (+ jitter) later."""
+
+    faults: FaultyLink
+    delay_s: float = 0.0
+    jitter_s: float = 0.0  # uniform extra delay per frame: frames overtake each other (reordering)
+    free_at_s: float = 0.0
+    frames: int = 0
+    rng: random.Random = field(default_factory=lambda: random.Random(7))
+
+    def send(
+        self, frames: list[CanFrame], now_s: float, cut: tuple[float, float] | None
+    ) -> list[tuple[float, CanFrame]]:
+        arrivals = []
+        for frame in frames:
+            self.free_at_s = max(now_s, self.free_at_s) + FRAME_TIME_S
+            self.frames += 1
+            if cut is not None and cut[0] <= self.free_at_s < cut[1]:
+                continue
+            for arrived in self.faults.pass_frame(frame):
+                arrivals.append((self.free_at_s + self.delay_s + self.rng.uniform(0.0, self.jitter_s), arrived))
+        return arrivals
+
+
 def run(
     sender: PlanSender,
     receiver: PlanReceiver,
@@ -52,27 +82,42 @@ def run(
     limit_s: float = 120.0,
     cut: tuple[float, float] | None = None,
     start_s: float = 0.0,
+    delay_s: float = 0.0,
+    jitter_s: float = 0.0,
+    log: list[tuple[float, str, CanFrame]] | None = None,
 ) -> float:
-    """Run until the sender is done; ``cut`` = (from, to) drops every frame both ways in that span."""
-    to_vehicle, to_gateway = FaultyLink(down or FaultSettings()), FaultyLink(up or FaultSettings(seed=1))
-    wire: deque[tuple[str, CanFrame]] = deque(("v", f) for f in sender.start(start_s))
+    """Run until the sender is done; ``cut`` = (from, to) drops every frame both ways that leaves in that span.
+
+    ``delay_s`` is each direction's one-way delay (a radio between two buses); ``log`` collects every frame
+    that arrives, with its time and direction ("v": to the vehicle, "g": to the gateway).
+    """
+    to_vehicle = Wire(FaultyLink(down or FaultSettings()), delay_s, jitter_s, start_s)
+    to_gateway = Wire(FaultyLink(up or FaultSettings(seed=1)), delay_s, jitter_s, start_s)
+    queue: list[tuple[float, int, str, CanFrame]] = []
+    order = itertools.count()
+
+    def post(direction: str, frames: list[CanFrame], now_s: float) -> None:
+        wire = to_vehicle if direction == "v" else to_gateway
+        for at_s, frame in wire.send(frames, now_s, cut):
+            heapq.heappush(queue, (at_s, next(order), direction, frame))
+
+    post("v", sender.start(start_s), start_s)
     now = start_s
+    next_tick = start_s
     while not sender.done and now < limit_s:
-        if wire:
-            direction, frame = wire.popleft()
-            now += FRAME_TIME_S
-            if cut is not None and cut[0] <= now < cut[1]:
-                continue
-            link = to_vehicle if direction == "v" else to_gateway
-            for arrived in link.pass_frame(frame):
-                if direction == "v":
-                    wire.extend(("g", f) for f in receiver.on_frame(arrived, now))
-                else:
-                    wire.extend(("v", f) for f in sender.on_frame(arrived, now))
+        if queue and queue[0][0] <= next_tick:
+            now, _, direction, frame = heapq.heappop(queue)
+            if log is not None:
+                log.append((now, direction, frame))
+            if direction == "v":
+                post("g", receiver.on_frame(frame, now), now)
+            else:
+                post("v", sender.on_frame(frame, now), now)
         else:
-            now += 0.005
-        wire.extend(("g", f) for f in receiver.on_tick(now))
-        wire.extend(("v", f) for f in sender.on_tick(now))
+            now = next_tick
+            next_tick += TICK_S
+            post("g", receiver.on_tick(now), now)
+            post("v", sender.on_tick(now), now)
     return now
 
 

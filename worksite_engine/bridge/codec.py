@@ -7,7 +7,8 @@ integrity field is filled and checked here:
 
 - plan-transfer frames (manifest, command, ack, nack, result) end in a CRC-8 (SAE J1850) over
   bytes 0-6 and both addresses, so a frame meant for another node or altered on the way is dropped;
-- a plan chunk's CRC-8 also covers the transfer's session tag, so a late chunk of another transfer is dropped;
+- a plan's body goes over J1939-21 TP or ISO 11783-3 ETP (transport_frames.py), whose frames the DBC
+  describes for log decoding; its integrity is the manifest's CRC-32 and MAC;
 - live setpoints and the position/attitude telemetry carry J1939-71's 4-bit rolling counter and checksum.
 """
 
@@ -30,14 +31,13 @@ from worksite_engine.bridge.j1939 import GLOBAL_ADDRESS, crc8_j1850, j1939_check
 DBC_PATH = Path(__file__).with_name("worksite.dbc")
 
 PLAN_TRANSFER = "PlanTransfer"
-PLAN_CHUNK = "PlanChunk"
 # PlanTransfer's multiplexer values (the DBC's Function value table).
 MANIFEST_1, MANIFEST_2, MANIFEST_3, MANIFEST_4 = 0x10, 0x11, 0x12, 0x13
 MANIFEST_5, MANIFEST_6 = 0x14, 0x15  # the plan's site origin (x, y)
 MANIFESTS = (MANIFEST_1, MANIFEST_2, MANIFEST_3, MANIFEST_4, MANIFEST_5, MANIFEST_6)
 SETPOINT_POSE, SETPOINT_ATTITUDE, SETPOINT_DRIVE = 0x20, 0x21, 0x22
 COMMAND = 0x30
-ACK, NACK, RESULT = 0x40, 0x41, 0x42
+RESULT = 0x42
 _CRC_FUNCTIONS = {
     MANIFEST_1: "M1Crc8",
     MANIFEST_2: "M2Crc8",
@@ -46,8 +46,6 @@ _CRC_FUNCTIONS = {
     MANIFEST_5: "M5Crc8",
     MANIFEST_6: "M6Crc8",
     COMMAND: "CmdCrc8",
-    ACK: "AckCrc8",
-    NACK: "NackCrc8",
     RESULT: "ResCrc8",
 }
 # Frames with a J1939 counter and checksum: multiplexer value (or None) -> the signals' name prefix.
@@ -113,9 +111,7 @@ def out_of_range(message: Message, values: Mapping[str, float]) -> str | None:
     return None
 
 
-def _check_bytes(data: bytearray, source: int, destination: int, data_id: int, name: str) -> bytes:
-    if name == PLAN_CHUNK:
-        return bytes(data[0:2]) + bytes(data[3:8]) + bytes((data_id & 0xFF, source, destination))
+def _check_bytes(data: bytearray, source: int, destination: int) -> bytes:
     return bytes(data[0:7]) + bytes((source, destination))
 
 
@@ -124,12 +120,10 @@ def encode(
     signals: Mapping[str, float],
     source: int,
     destination: int = GLOBAL_ADDRESS,
-    data_id: int = 0,
 ) -> CanFrame:
     """One frame of DBC message ``name`` from ``source`` to ``destination``, integrity field filled in.
 
-    ``data_id`` is the plan chunk's session tag (ignored by other messages). A rolling counter
-    is the caller's (``<prefix>Counter``); the checksum and CRCs are computed here.
+    A rolling counter is the caller's (``<prefix>Counter``); the checksum and CRCs are computed here.
     """
     message = database().get_message_by_name(name)
     function = int(signals["Function"]) if "Function" in signals else None
@@ -137,8 +131,6 @@ def encode(
     crc_signal = _CRC_FUNCTIONS.get(function) if function is not None else None
     if crc_signal is not None:
         values[crc_signal] = 0
-    if name == PLAN_CHUNK:
-        values["ChunkCrc8"] = 0
     prefix = _counted_prefix(name, function)
     if prefix is not None:
         values[f"{prefix}Checksum"] = 0
@@ -151,16 +143,14 @@ def encode(
         raise SignalRangeError(f"cannot encode {name}: {exc}") from exc
     arbitration_id = with_addresses(message.frame_id, source, destination)
     if crc_signal is not None:
-        data[7] = crc8_j1850(_check_bytes(data, source, destination, data_id, name))
-    elif name == PLAN_CHUNK:
-        data[2] = crc8_j1850(_check_bytes(data, source, destination, data_id, name))
+        data[7] = crc8_j1850(_check_bytes(data, source, destination))
     elif prefix is not None:
         counter = data[7] & 0x0F
         data[7] = counter | (j1939_checksum(bytes(data[:7]), counter, arbitration_id) << 4)
     return CanFrame(arbitration_id, bytes(data))
 
 
-def decode(frame: CanFrame, data_id: int = 0) -> Decoded:
+def decode(frame: CanFrame) -> Decoded:
     """Decode a frame and verify its CRC or checksum; :class:`FrameError` if it is not ours or fails."""
     message = _by_pgn().get(pgn_of(frame.arbitration_id))
     if message is None:
@@ -180,9 +170,8 @@ def decode(frame: CanFrame, data_id: int = 0) -> Decoded:
     function = int(signals["Function"]) if "Function" in signals else None
     crc_signal = _CRC_FUNCTIONS.get(function) if function is not None else None
     prefix = _counted_prefix(message.name, function)
-    if crc_signal is not None or message.name == PLAN_CHUNK:
-        position = 2 if message.name == PLAN_CHUNK else 7
-        if data[position] != crc8_j1850(_check_bytes(data, source, destination, data_id, message.name)):
+    if crc_signal is not None:
+        if data[7] != crc8_j1850(_check_bytes(data, source, destination)):
             raise FrameError(f"{message.name} from 0x{source:02X} fails its CRC-8")
     elif prefix is not None:
         counter = data[7] & 0x0F
@@ -204,8 +193,8 @@ def site_dbc(vehicle_addresses: list[int], gateway_address: int) -> str:
     for vehicle in vehicle_addresses:
         for message in template.messages:
             routes = [(gateway_address, vehicle)] if message.senders == ["Gateway"] else [(vehicle, GLOBAL_ADDRESS)]
-            if message.name == PLAN_TRANSFER:
-                routes.append((vehicle, gateway_address))  # acks, nacks and results come back on the same PGN
+            if message.name in (PLAN_TRANSFER, "TpCm", "EtpCm"):
+                routes.append((vehicle, gateway_address))  # results and CTSs come back on the same PGN
             for source, destination in routes:
                 copy = deepcopy(message)
                 copy.frame_id = with_addresses(message.frame_id, source, destination)

@@ -1,4 +1,5 @@
-"""The vehicle's side of a plan transfer: grant windows, ack, nack gaps, verify, refuse what is not sound.
+"""The vehicle's side of a plan transfer: take the manifest, receive the body over TP/ETP, verify, refuse what is
+not sound. The body's session is :class:`~worksite_engine.bridge.transport_receiver.BodyReceiver`'s.
 
 Nothing corrupt is accepted: a plan runs only when its reassembled body matches the manifest's
 CRC-32 and its MAC under this vehicle's key, its plan id has never been accepted before and its
@@ -8,6 +9,7 @@ restart of the vehicle for those last two checks to hold; the vehicle process st
 
 from __future__ import annotations
 
+import zlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -15,11 +17,14 @@ from worksite_engine.bridge import codec
 from worksite_engine.bridge.errors import FrameError
 from worksite_engine.bridge.frames import CanFrame
 from worksite_engine.bridge.manifest import CHUNK_SIZE_B, Manifest, ManifestAssembler, verify
+from worksite_engine.bridge.rto import RttEstimator
 from worksite_engine.bridge.transfer_codes import ResultCode
+from worksite_engine.bridge.transport_frames import ABORT_RESOURCES, PLAN_BODY_PGN, Abort, Parsed, Rts, encode, parse
+from worksite_engine.bridge.transport_receiver import BodyReceiver
 
-# Chunks granted per Ack: 32 chunks at 250 kbit/s are ~20 ms of bus. A new Ack goes out each half window,
-# so the sender never waits for credit and one lost Ack costs nothing (decision #308).
-DEFAULT_WINDOW = 32
+# Passes that take each packet again after a failed CRC-32 before the vehicle answers BadCrc: each settles every
+# packet whose two copies agree, so at a few % of altered frames two passes settle nearly all (decision #872).
+MAX_CONFIRM_ROUNDS = 3
 MAX_CHUNKS = 16_384  # 80 kB: a cycle plan at 10 Hz is ~6 kB; more is a manifest error, not a plan
 REMEMBERED_PLAN_IDS = 4096
 
@@ -43,57 +48,28 @@ class ReceiverMemory:
 @dataclass
 class _Session:
     manifest: Manifest
-    chunks: dict[int, bytes] = field(default_factory=dict)
-    next_chunk: int = 0  # cumulative
-    granted_end: int = 0
-    highest_seen: int = -1
-    last_progress_s: float = 0.0
-    quiet_acks: int = 0
+    body: BodyReceiver
 
 
 AcceptedPlan = Callable[[Manifest, bytes], None]
 
 
 class PlanReceiver:
-    def __init__(
-        self,
-        address: int,
-        key: bytes,
-        memory: ReceiverMemory,
-        on_accepted: AcceptedPlan,
-        window: int = DEFAULT_WINDOW,
-        # Quiet time before asking again: ~75 frame times at 250 kbit/s (decision #309).
-        idle_ack_s: float = 0.05,
-        max_idle_acks: int = 20,
-    ):
+    def __init__(self, address: int, key: bytes, memory: ReceiverMemory, on_accepted: AcceptedPlan):
         self.address = address
         self.key = key
         self.memory = memory
         self.on_accepted = on_accepted
-        self.window = window
-        self.idle_ack_s = idle_ack_s
-        self.max_idle_acks = max_idle_acks
         self.rejections: list[tuple[int, ResultCode]] = []  # (plan id, code), for logs and tests
         self._assemblers: dict[int, ManifestAssembler] = {}
         self._session: _Session | None = None
         self._peer = 0
         self._results: dict[tuple[int, int], ResultCode] = {}  # (session tag, mac) -> final answer
+        self.rtt = RttEstimator()  # the link's round trip, kept across transfers
+        self._pending_rts: dict[int, Parsed] = {}  # an RTS that came before its manifest was whole, by source
 
     def _frame(self, signals: dict[str, float], peer: int) -> CanFrame:
         return codec.encode(codec.PLAN_TRANSFER, signals, self.address, peer)
-
-    def _ack(self, session: _Session, now_s: float) -> CanFrame:
-        session.granted_end = min(session.next_chunk + self.window, session.manifest.chunk_count)
-        session.last_progress_s = now_s
-        return self._frame(
-            {
-                "Function": codec.ACK,
-                "AckSessionTag": session.manifest.session_tag,
-                "AckNextChunk": session.next_chunk,
-                "AckWindow": self.window,
-            },
-            self._peer,
-        )
 
     def _result(self, manifest: Manifest, code: ResultCode, peer: int) -> CanFrame:
         if code != ResultCode.BAD_CRC:  # a damaged transfer may be sent again; every other answer is final
@@ -111,12 +87,13 @@ class PlanReceiver:
         )
 
     def on_frame(self, frame: CanFrame, now_s: float) -> list[CanFrame]:
-        pgn_format = (frame.arbitration_id >> 16) & 0xFF
-        if pgn_format != 0xEF or (frame.arbitration_id >> 8) & 0xFF != self.address:
+        if (frame.arbitration_id >> 8) & 0xFF != self.address:
             return []
-        session = self._session
-        if (frame.arbitration_id >> 24) & 0x1:  # data page 1: a chunk
-            return [] if session is None else self._on_chunk(session, frame, now_s)
+        transport = parse(frame)
+        if transport is not None:
+            return self._on_transport(transport, now_s)
+        if (frame.arbitration_id >> 16) & 0x1FF != 0xEF:
+            return []
         try:
             decoded = codec.decode(frame)
         except FrameError:
@@ -127,6 +104,26 @@ class PlanReceiver:
         assembler = self._assemblers.setdefault(decoded.source, ManifestAssembler())
         manifest = assembler.add(int(function), decoded.signals)
         return [] if manifest is None else self._on_manifest(manifest, decoded.source, now_s)
+
+    def _on_transport(self, transport: Parsed, now_s: float) -> list[CanFrame]:
+        session = self._session
+        if isinstance(transport.message, Rts):
+            if session is None or transport.source != self._peer:
+                self._pending_rts[transport.source] = transport  # its manifest may still be on the way
+                return []
+            return self._on_rts(session, transport, now_s)
+        if session is None or transport.source != self._peer or transport.kind != session.body.kind:
+            return []
+        out = session.body.on_message(transport.message, now_s)
+        return out + self._finish(session, now_s) if session.body.complete else out
+
+    def _on_rts(self, session: _Session, transport: Parsed, now_s: float) -> list[CanFrame]:
+        rts = transport.message
+        assert isinstance(rts, Rts)
+        if rts.pgn != PLAN_BODY_PGN or rts.size_b != session.body.size_b or transport.kind != session.body.kind:
+            # Not the body this manifest states: refuse the connection (the originator may resume with the right one).
+            return [encode(Abort(ABORT_RESOURCES, rts.pgn), transport.kind, self.address, transport.source)]
+        return session.body.on_rts(now_s)
 
     def _on_manifest(self, manifest: Manifest, peer: int, now_s: float) -> list[CanFrame]:
         known = self._results.get((manifest.session_tag, manifest.mac))
@@ -143,73 +140,27 @@ class PlanReceiver:
         self._peer = peer
         session = self._session
         if session is None or session.manifest != manifest:
-            session = self._session = _Session(manifest)  # a new transfer replaces an unfinished one
-        session.quiet_acks = 0
-        return [self._ack(session, now_s)]  # resume: the Ack names our progress
+            # A new transfer replaces an unfinished one. The body is the padded payload: chunk count x chunk size.
+            size_b = manifest.chunk_count * manifest.chunk_size_b
+            session = self._session = _Session(manifest, BodyReceiver(size_b, self.address, peer, self.rtt))
+        pending = self._pending_rts.pop(peer, None)
+        return [] if pending is None else self._on_rts(session, pending, now_s)  # else its RTS opens the session
 
-    def _on_chunk(self, session: _Session, frame: CanFrame, now_s: float) -> list[CanFrame]:
-        try:
-            decoded = codec.decode(frame, data_id=session.manifest.session_tag)
-        except FrameError:
-            return []  # altered, or a chunk of another transfer
-        index = int(decoded.signals["ChunkIndex"])
-        if index >= session.manifest.chunk_count or index in session.chunks or index < session.next_chunk:
-            return []
-        session.chunks[index] = int(decoded.signals["ChunkData"]).to_bytes(CHUNK_SIZE_B, "little")
-        out: list[CanFrame] = []
-        if index > session.highest_seen + 1:
-            out.append(self._nack(session, max(session.highest_seen + 1, session.next_chunk), index))
-        session.highest_seen = max(session.highest_seen, index)
-        while session.next_chunk in session.chunks:
-            session.next_chunk += 1
-            session.last_progress_s = now_s
-            session.quiet_acks = 0
-        if session.next_chunk == session.manifest.chunk_count:
-            return out + [self._finish(session)]
-        if session.next_chunk >= session.granted_end - self.window // 2:
-            out.append(self._ack(session, now_s))  # new credit before the sender runs dry
-        return out
-
-    def _nack(self, session: _Session, first: int, end: int) -> CanFrame:
-        return self._frame(
-            {
-                "Function": codec.NACK,
-                "NackSessionTag": session.manifest.session_tag,
-                "NackFirstMissing": first,
-                "NackMissingCount": min(end - first, 255),
-            },
-            self._peer,
-        )
-
-    def _finish(self, session: _Session) -> CanFrame:
-        manifest = session.manifest
-        body = b"".join(session.chunks[k] for k in range(manifest.chunk_count))
+    def _finish(self, session: _Session, now_s: float) -> list[CanFrame]:
+        """The whole body is in: EOMA closes the transport's session, then the verdict on the plan."""
+        manifest, eoma = session.manifest, session.body.eoma()
+        body = session.body.body()
+        if zlib.crc32(body) != manifest.payload_crc32 and session.body.confirm_rounds < MAX_CONFIRM_ROUNDS:
+            return session.body.confirm(now_s)
         self._session = None
         failed = verify(manifest, body, self.key)
         if failed is not None:
-            return self._result(manifest, ResultCode.BAD_CRC if failed == "crc" else ResultCode.BAD_MAC, self._peer)
+            code = ResultCode.BAD_CRC if failed == "crc" else ResultCode.BAD_MAC
+            return [eoma, self._result(manifest, code, self._peer)]
         self.memory.remember(manifest)
         self.on_accepted(manifest, body)
-        return self._result(manifest, ResultCode.ACCEPTED, self._peer)
+        return [eoma, self._result(manifest, ResultCode.ACCEPTED, self._peer)]
 
     def on_tick(self, now_s: float) -> list[CanFrame]:
-        """When chunks stop coming, ask again for each missing run of the granted window, and renew the credit.
-
-        The wait doubles with each quiet repeat, so a vehicle whose gateway has gone does not keep the bus busy.
-        """
-        session = self._session
-        if session is None or session.quiet_acks >= self.max_idle_acks:
-            return []
-        if now_s - session.last_progress_s < self.idle_ack_s * 2 ** min(session.quiet_acks, 4):
-            return []
-        session.quiet_acks += 1
-        session.last_progress_s = now_s
-        missing = [k for k in range(session.next_chunk, session.granted_end) if k not in session.chunks]
-        runs: list[list[int]] = []
-        for k in missing:
-            if runs and runs[-1][1] == k:
-                runs[-1][1] = k + 1
-            else:
-                runs.append([k, k + 1])
-        # The nacks are the credit too: an Ack before them would have the sender send a run it then sends again.
-        return [self._nack(session, first, end) for first, end in runs[:4]] or [self._ack(session, now_s)]
+        """The body's timers: a CTS unanswered for an RTO is sent again, overdue packets are asked for."""
+        return [] if self._session is None else self._session.body.on_tick(now_s)
