@@ -42,6 +42,7 @@ class RttEstimator:
     rttvar_s: float = 0.0
     rto_s: float = INITIAL_RTO_S
     samples: int = 0
+    min_rtt_s: float | None = None  # the least sample: the link's round trip without queueing or host delays
 
     def __post_init__(self) -> None:
         self.rto_s = self.initial_rto_s
@@ -55,6 +56,7 @@ class RttEstimator:
             self.rttvar_s = (1 - BETA) * self.rttvar_s + BETA * abs(self.srtt_s - rtt_s)
             self.srtt_s = (1 - ALPHA) * self.srtt_s + ALPHA * rtt_s
         self.samples += 1
+        self.min_rtt_s = rtt_s if self.min_rtt_s is None else min(self.min_rtt_s, rtt_s)
         rto_s = self.srtt_s + max(self.granularity_s, K * self.rttvar_s)
         self.rto_s = min(max(rto_s, self.min_rto_s), self.max_rto_s)
 

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 from worksite_engine.bridge.frames import CanFrame
 from worksite_engine.bridge.j1939 import DEFAULT_BITRATE_BIT_S
-from worksite_engine.bridge.rto import ALPHA, RttEstimator
+from worksite_engine.bridge.rto import MIN_ALLOWANCE_S, RttEstimator
 from worksite_engine.bridge.transport_frames import (
     MAX_PACKETS_PER_CTS,
     PACKET_DATA_B,
@@ -42,6 +42,9 @@ BATCHES_PER_BDP = 4
 # The least batch: 32 packets (224 B) is what the bridge's window granted before (decision #308), and keeps
 # the turnarounds per plan few on a short link whose round trip is the hosts' processing alone.
 MIN_BATCH_PACKETS = 32
+# The packets a batch's mean spacing is measured over before it replaces the last one: 16 frames are ~10 ms at
+# 250 kbit/s, longer than a host's polling bursts (1-2 ms).
+SPACING_MIN_PACKETS = 16
 MAX_CTS_REPEATS = 8  # then wait for the originator's RTS: at the RTO's 4 s cap, half a minute of asking
 
 
@@ -52,6 +55,9 @@ class _Batch:
     cts_sent_s: float
     serial: int  # one transmission of its packets (a duplicated frame is not a second copy)
     repeats: int = 0
+    timed: bool = False  # asked for while the batch before still arrived: its answer waits for that batch's end
+    first_packet: int | None = None  # the first of its packets to arrive, and when
+    first_arrival_s: float = 0.0
     other_dpo: bool = False  # a DPO for another batch came (a CTS altered on the way): its packets are not ours
     answered: bool = False  # a DPO or packet of it arrived
     last_arrival_s: float = 0.0
@@ -70,7 +76,8 @@ class BodyReceiver:
     bitrate_bit_s: int = DEFAULT_BITRATE_BIT_S
     packets: dict[int, bytes] = field(default_factory=dict)
     ctss_sent: int = 0
-    _batch: _Batch | None = None
+    _batch: _Batch | None = None  # the batch arriving (or asked for)
+    _next: _Batch | None = None  # the batch asked for while the one before still arrives
     _previous: _Batch | None = None  # the batch before, whose late packets may still come
     _first_missing: int = 1
     _serial: int = 0
@@ -108,9 +115,28 @@ class BodyReceiver:
         while self._first_missing in self.packets:
             self._first_missing += 1
 
+    def _in_flight_end(self, packet: int, now_s: float) -> int | None:
+        """The end of the batch asked for that may still bring ``packet`` (not yet overdue), or None."""
+        for batch in (self._next, self._batch):
+            if batch is None or not batch.first <= packet < batch.end:
+                continue
+            deadline_s = self._batch_deadline_s(batch)
+            if batch is self._next or (deadline_s is not None and now_s < deadline_s):
+                return batch.end
+        return None
+
     def _request(self, now_s: float) -> list[CanFrame]:
-        """A CTS for the run of missing packets from the first one, within one batch: only what has not come."""
-        first, limit = self._first_missing, min(self._first_missing + self.batch_packets(), self.total_packets + 1)
+        """A CTS for the first run of packets that have not come and are not on the way, within one batch."""
+        first = self._first_missing
+        while first <= self.total_packets:
+            on_the_way_to = self._in_flight_end(first, now_s)
+            if on_the_way_to is not None:
+                first = on_the_way_to
+            elif first in self.packets:
+                first += 1
+            else:
+                break
+        limit = min(first + self.batch_packets(), self.total_packets + 1)
         previous = self._batch
         if self.kind == "etp" and previous is not None and previous.first < first < previous.end:
             # An ETP.DT is numbered from its batch's offset, so a packet of the previous batch that comes after all
@@ -118,57 +144,99 @@ class BodyReceiver:
             # before any such place (and a very late one lands past it and is dropped).
             limit = min(limit, first + first - previous.first)
         end = first
-        while end < limit and end not in self.packets:
+        while end < limit and end not in self.packets and self._in_flight_end(end, now_s) is None:
             end += 1
         if end == first:
             return []
-        self._previous = previous
         self._serial += 1
-        self._batch = _Batch(first, end, now_s, self._serial)
+        batch = _Batch(first, end, now_s, self._serial)
+        if previous is not None and previous.answered and self._in_flight_batch(now_s):
+            batch.timed = True
+            self._next = batch  # timed to reach the originator as the batch on the way ends (see _next_due_s)
+        else:
+            self._previous, self._batch = previous or self._previous, batch
         self.ctss_sent += 1
         return [self._frame(Cts(end - first, first, PLAN_BODY_PGN))]
 
+    def _in_flight_batch(self, now_s: float) -> bool:
+        batch = self._batch
+        deadline_s = None if batch is None else self._batch_deadline_s(batch)
+        return batch is not None and deadline_s is not None and now_s < deadline_s and not self._batch_in(batch)
+
+    def _batch_in(self, batch: _Batch) -> bool:
+        return all(k in self.packets for k in range(batch.first, batch.end))
+
     def on_rts(self, now_s: float) -> list[CanFrame]:
         """The originator opens or resumes the session: the outstanding CTS again, or one from our progress."""
-        batch = self._batch
+        batch = self._next or self._batch
         if batch is not None and not batch.answered and batch.repeats < MAX_CTS_REPEATS:
             return [self._frame(Cts(batch.end - batch.first, batch.first, PLAN_BODY_PGN))]
+        # The originator starts afresh after its timeout: nothing it was asked for before is on the way.
+        self._previous, self._batch, self._next = self._batch, None, None
         return self._request(now_s)
 
+    def _promote(self, now_s: float) -> None:
+        """The batch asked for ahead starts arriving: the one before has ended (frames keep their order)."""
+        assert self._next is not None
+        self._previous, self._batch, self._next = self._batch, self._next, None
+        self._answered(self._batch, now_s)
+
     def on_message(self, message: Message, now_s: float) -> list[CanFrame]:
-        batch = self._batch
-        if batch is None:
+        if self._batch is None:
             return []
         if isinstance(message, Dpo):
-            # ISO 11783-3: the DPO's offset is the CTS's next packet minus one. A lost DPO costs nothing: the
-            # packets after a CTS are counted from its next packet anyway.
-            if message.pgn == PLAN_BODY_PGN and message.offset == batch.first - 1:
-                batch.other_dpo = False
-                self._answered(batch, now_s)
-            elif message.pgn == PLAN_BODY_PGN:
-                batch.other_dpo = True
+            # ISO 11783-3: the DPO's offset is the CTS's next packet minus one. A lost DPO costs little: packets are
+            # counted from the batch asked for, and one that cannot be the current batch's starts the next.
+            if message.pgn != PLAN_BODY_PGN:
+                return []
+            if self._next is not None and message.offset == self._next.first - 1:
+                self._promote(now_s)
+            elif message.offset == self._batch.first - 1:
+                self._batch.other_dpo = False
+                self._answered(self._batch, now_s)
+            else:
+                self._batch.other_dpo = True
             return []
-        if not isinstance(message, DataPacket) or len(message.data) != PACKET_DATA_B or batch.other_dpo:
+        if not isinstance(message, DataPacket) or len(message.data) != PACKET_DATA_B or message.sequence == 0:
+            return []
+        if self._next is not None and (
+            self._starts_next(message) if self.kind == "etp" else self._next.first <= message.sequence < self._next.end
+        ):
+            self._promote(now_s)
+        batch = self._batch
+        if batch.other_dpo:
             return []
         packet = message.sequence if self.kind == "tp" else batch.first - 1 + message.sequence
-        if not 1 <= packet <= self.total_packets or message.sequence == 0:
+        if not 1 <= packet <= self.total_packets:
             return []
         if self.kind == "etp" and (packet >= batch.end or self._late(message)):
             return []  # a late packet of another batch
         if batch.first <= packet < batch.end:
-            if batch.answered and packet == batch.highest + 1:  # the spacing of two packets in a row
-                elapsed_s = now_s - batch.last_arrival_s
-                self.spacing_s = max(self.frame_time_s, (1 - ALPHA) * self.spacing_s + ALPHA * elapsed_s)
             self._answered(batch, now_s)
+            if batch.first_packet is None:
+                batch.first_packet, batch.first_arrival_s = packet, now_s
+            elif packet > batch.highest and packet - batch.first_packet >= SPACING_MIN_PACKETS:
+                # The batch's mean spacing so far: frames that reach us in bursts (a host's polling) average out.
+                spacing_s = (now_s - batch.first_arrival_s) / (packet - batch.first_packet)
+                self.spacing_s = max(self.frame_time_s, spacing_s)
             batch.last_arrival_s, batch.highest = now_s, max(batch.highest, packet)
         self._store(packet, message.data, batch.serial)
         self._advance()
         if self.complete:
-            self._batch = None
+            self._batch = self._next = None
             return []
-        if all(k in self.packets for k in range(batch.first, batch.end)):
+        if self._next is None and self._batch_in(batch):
             return self._request(now_s)  # the whole batch is in: the next one at once
         return []
+
+    def _starts_next(self, packet: DataPacket) -> bool:
+        """Whether an ETP.DT after a lost DPO belongs to the batch asked for ahead: it cannot be the current one's."""
+        batch = self._batch
+        assert batch is not None
+        if packet.sequence > batch.end - batch.first:
+            return True
+        held = self.packets.get(batch.first - 1 + packet.sequence)
+        return held is not None and held != packet.data
 
     def _store(self, packet: int, data: bytes, serial: int) -> None:
         if self._copies is None:
@@ -185,7 +253,7 @@ class BodyReceiver:
         until two agree; no per-packet check is needed, and the transport stays the standard one."""
         self.confirm_rounds += 1
         self._copies = {packet: {0: data} for packet, data in self.packets.items()}
-        self.packets, self._first_missing, self._batch, self._previous = {}, 1, None, None
+        self.packets, self._first_missing, self._batch, self._previous, self._next = {}, 1, None, None, None
         return self._request(now_s)
 
     def _late(self, packet: DataPacket) -> bool:
@@ -202,29 +270,46 @@ class BodyReceiver:
             return
         batch.answered = True
         batch.last_arrival_s = now_s
-        if batch.repeats == 0:
-            self.rtt.sample(now_s - batch.cts_sent_s)  # Karn's rule: a repeated CTS's answer gives no sample
+        if batch.repeats == 0 and not batch.timed:
+            # Karn's rule: a repeated CTS's answer gives no sample; nor does a timed one's, which the originator
+            # answers only once its batch is out.
+            self.rtt.sample(now_s - batch.cts_sent_s)
 
-    def deadline_s(self) -> float | None:
-        """When the outstanding batch's missing packets are overdue (or its CTS unanswered), if one is out."""
-        batch = self._batch
-        if batch is None:
-            return None
+    def _batch_deadline_s(self, batch: _Batch) -> float | None:
         if not batch.answered:
-            return batch.cts_sent_s + self.rtt.rto_s
+            return None
         expected_s = batch.last_arrival_s + (batch.end - 1 - batch.highest) * self.spacing_s
         return expected_s + self.rtt.allowance_s
 
+    def _next_due_s(self, batch: _Batch) -> float:
+        """When to ask for the next batch while this one still arrives: so that the CTS reaches the originator just
+        after it sent this batch's last packet. That packet arrives here at the batch's expected end, a one-way
+        delay after it left, and the CTS takes the other way: so the CTS may go a round trip before that end, the
+        least round trip measured (a CTS that came sooner would be one during a transfer, which J1939-21 and
+        ISO 11783-3 abort), plus the allowance for a late frame. On a short link that is after the batch's end,
+        and the batch's own completion asks first."""
+        assert self.rtt.min_rtt_s is not None
+        expected_s = batch.last_arrival_s + (batch.end - 1 - batch.highest) * self.spacing_s
+        return expected_s - self.rtt.min_rtt_s + MIN_ALLOWANCE_S
+
     def on_tick(self, now_s: float) -> list[CanFrame]:
-        batch, deadline_s = self._batch, self.deadline_s()
-        if batch is None or deadline_s is None or now_s < deadline_s:
+        """A CTS unanswered for an RTO goes again; overdue packets are asked for; over a long link the next batch
+        is asked for before this one ends."""
+        batch, ahead = self._batch, self._next
+        if batch is None:
             return []
-        if not batch.answered:
-            if batch.repeats >= MAX_CTS_REPEATS:
+        unanswered = ahead if ahead is not None else batch
+        if not unanswered.answered:
+            if now_s < unanswered.cts_sent_s + self.rtt.rto_s or unanswered.repeats >= MAX_CTS_REPEATS:
                 return []
             self.rtt.backoff()
-            batch.repeats += 1
-            batch.cts_sent_s = now_s
+            unanswered.repeats += 1
+            unanswered.cts_sent_s = now_s
             self.ctss_sent += 1
-            return [self._frame(Cts(batch.end - batch.first, batch.first, PLAN_BODY_PGN))]
-        return self._request(now_s)  # what is missing is overdue: ask for it
+            return [self._frame(Cts(unanswered.end - unanswered.first, unanswered.first, PLAN_BODY_PGN))]
+        deadline_s = self._batch_deadline_s(batch)
+        if deadline_s is not None and now_s >= deadline_s:
+            return self._request(now_s)  # what is missing is overdue: ask for it
+        if self.rtt.samples and now_s >= self._next_due_s(batch):
+            return self._request(now_s)
+        return []

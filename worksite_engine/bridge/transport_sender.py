@@ -92,8 +92,10 @@ class BodySender:
             self.rtt.sample(now_s - self._rts_departure_s)
             self._rts_departure_s = None
         served = self._served
-        # A CTS that follows a whole batch was sent when its last packet arrived: one round trip after it left.
-        if served is not None and next_packet == served.end and not served.retransmitted:
+        # EOMA was sent when the last packet arrived: one round trip after it left. (A CTS is no such sample: the
+        # receiver times the next one to arrive as a batch ends, transport_receiver.BodyReceiver._next_due_s.)
+        last = served is not None and next_packet > self.total_packets and next_packet == served.end
+        if served is not None and last and not served.retransmitted:
             self.rtt.sample(now_s - served.departure_s)
             served.retransmitted = True  # one sample per batch
 

@@ -95,6 +95,7 @@ class VehicleNode:
         self.plan: tuple[Manifest, int, list[Setpoint]] | None = None  # setpoints relative to the origin
         self.origin = SiteOrigin()  # the latest accepted plan's site origin
         self.trace: MachineTrace | None = None
+        self.delivered_body: bytes | None = None  # the latest accepted plan's body as this vehicle assembled it
         self.drive_error = ""
         self._plan_started_s = 0.0
         self._next_telemetry_s = 0.0
@@ -104,6 +105,7 @@ class VehicleNode:
 
     def _accepted(self, manifest: Manifest, body: bytes) -> None:
         save_memory(self.state_path, self.memory)
+        self.delivered_body = body
         rate_hz, setpoints = decode_payload(body, self.gateway_address, self.address)
         self.origin = SiteOrigin(manifest.origin_x_m, manifest.origin_y_m)
         self.plan = (manifest, rate_hz, setpoints)
