@@ -50,10 +50,21 @@ TICK_S = 0.001  # the bus loops poll every 1-2 ms (delivery.py, vehicle_process.
 
 
 @dataclass
+class Trace:
+    """Every frame of a run: when it left and whether it was lost, and when it arrived; "v" is toward the vehicle,
+    "g" toward the gateway."""
+
+    departures: list[tuple[float, str, CanFrame, bool]] = field(default_factory=list)
+    arrivals: list[tuple[float, str, CanFrame]] = field(default_factory=list)
+
+
+@dataclass
 class Wire:
     """One direction of the link: frames leave one frame time apart, then arrive ``delay_s`` (+ jitter) later."""
 
     faults: FaultyLink
+    direction: str
+    trace: Trace
     delay_s: float = 0.0
     jitter_s: float = 0.0  # uniform extra delay per frame: frames overtake each other (reordering)
     free_at_s: float = 0.0
@@ -69,7 +80,9 @@ class Wire:
             self.frames += 1
             if cut is not None and cut[0] <= self.free_at_s < cut[1]:
                 continue
-            for arrived in self.faults.pass_frame(frame):
+            passed = self.faults.pass_frame(frame)
+            self.trace.departures.append((self.free_at_s, self.direction, frame, frame not in passed))
+            for arrived in passed:
                 arrivals.append((self.free_at_s + self.delay_s + self.rng.uniform(0.0, self.jitter_s), arrived))
         return arrivals
 
@@ -84,15 +97,16 @@ def run(
     start_s: float = 0.0,
     delay_s: float = 0.0,
     jitter_s: float = 0.0,
-    log: list[tuple[float, str, CanFrame]] | None = None,
+    trace: Trace | None = None,
 ) -> float:
     """Run until the sender is done; ``cut`` = (from, to) drops every frame both ways that leaves in that span.
 
-    ``delay_s`` is each direction's one-way delay (a radio between two buses); ``log`` collects every frame
-    that arrives, with its time and direction ("v": to the vehicle, "g": to the gateway).
+    ``delay_s`` is each direction's one-way delay (a radio between two buses), ``jitter_s`` a uniform extra
+    delay per frame; ``trace`` collects every frame.
     """
-    to_vehicle = Wire(FaultyLink(down or FaultSettings()), delay_s, jitter_s, start_s)
-    to_gateway = Wire(FaultyLink(up or FaultSettings(seed=1)), delay_s, jitter_s, start_s)
+    trace = trace if trace is not None else Trace()
+    to_vehicle = Wire(FaultyLink(down or FaultSettings()), "v", trace, delay_s, jitter_s, start_s)
+    to_gateway = Wire(FaultyLink(up or FaultSettings(seed=1)), "g", trace, delay_s, jitter_s, start_s)
     queue: list[tuple[float, int, str, CanFrame]] = []
     order = itertools.count()
 
@@ -107,8 +121,7 @@ def run(
     while not sender.done and now < limit_s:
         if queue and queue[0][0] <= next_tick:
             now, _, direction, frame = heapq.heappop(queue)
-            if log is not None:
-                log.append((now, direction, frame))
+            trace.arrivals.append((now, direction, frame))
             if direction == "v":
                 post("g", receiver.on_frame(frame, now), now)
             else:
