@@ -7,14 +7,16 @@ Run: python -m benchmarks.can_link [--frames 10000] [--interval-ms 1] [--runs 5]
    with ``unshare -n`` (root; without it, the host's namespace, and the script says so). It prints the
    accuracy (every payload bit-exact and in order) and the one-way latency p50/p99, against a baseline
    measured in the same run: the p99 overshoot of the same timed 1 ms sleeps with no bus at all.
-2. Plans: the reference cycle (``scenarios/cycle_reference.json``, solved here unless ``--trajectory``
-   gives a trajectory JSON) sent at 10 Hz setpoints to a vehicle node on a virtual bus with seeded faults
-   both ways: 0 %, 1 %, 5 % in Gilbert-Elliott bursts, and 10 % loss, ``--runs`` seeds each. It prints
-   the share delivered intact (every other run must end failed with a reason), the median time to
-   deliver, the retransmission overhead and the bus load against 250 kbit/s.
+2. Plans (``benchmarks/can_link_plans.py``): the reference cycle (``scenarios/cycle_reference.json``,
+   solved here unless ``--trajectory`` gives a trajectory JSON) sent at 10 Hz setpoints to a vehicle node:
+   on a virtual bus with seeded faults both ways (0 %, 1 %, 5 % in Gilbert-Elliott bursts, 10 % loss),
+   across a delay relay between two buses (0, 50 and 100 ms one way), ``--runs`` seeds each, and at 1 %
+   loss over ``--loss-seeds`` seeds. Intact means the body the vehicle assembled is the one sent.
 
-Targets (issue 17): 100 % accuracy without loss; p99 < 5 ms at a 1 ms interval; 100 % of plans delivered
-intact, or failed with a reason, at up to 10 % loss.
+Targets (issues 17 and 26): 100 % accuracy without loss; p99 < 5 ms at a 1 ms interval; 100 % of plans
+delivered intact, or failed with a reason, at up to 10 % loss; at 100 ms one way <= 3x the 0 ms time with
+<= 10 % retransmitted; at 1 % loss the slowest of 20 seeds <= 2x the fastest. A child process that dies
+ends the benchmark at once (exit 1, with its error); a missed target exits 3.
 """
 
 from __future__ import annotations
@@ -22,7 +24,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import statistics
 import subprocess
 import sys
 import tempfile
@@ -33,32 +34,20 @@ from pathlib import Path
 import can
 import numpy as np
 
+from benchmarks.can_link_plans import VEHICLE, run_plans
 from worksite_engine import api
-from worksite_engine.bridge.bus.delivery import deliver
 from worksite_engine.bridge.bus.link import CanLink, frame_bits_worst_case
 from worksite_engine.bridge.bus.settings import BusSettings
-from worksite_engine.bridge.bus.vehicle_process import VehicleNode
-from worksite_engine.bridge.faults import FaultSettings
 from worksite_engine.bridge.frames import CanFrame
 from worksite_engine.bridge.j1939 import GATEWAY_ADDRESS, frame_id
-from worksite_engine.bridge.manifest import build_manifest
 from worksite_engine.bridge.setpoints import encode_payload, resample
-from worksite_engine.bridge.transfer_sender import PlanSender
 
 REPO = Path(__file__).resolve().parents[1]
 SCENARIO = REPO / "scenarios" / "cycle_reference.json"
 BITRATE_BIT_S = 250_000
 P99_TARGET_S = 0.005
-VEHICLE = 0x05
-KEY = bytes(range(32))
 GROUP = "239.74.163.17"
 LINK_ID = frame_id(6, 0xFF20, 0x10)  # a PropB test PGN outside the bridge's DBC
-CONDITIONS = {
-    "0 %": FaultSettings(),
-    "1 %": FaultSettings(loss=0.01),
-    "5 % bursty": FaultSettings(burst_loss=0.05, mean_burst_frames=8),
-    "10 %": FaultSettings(loss=0.10),
-}
 
 
 def _payload(k: int) -> bytes:
@@ -85,7 +74,7 @@ def send_frames(link: CanLink, frames: int, interval_s: float) -> list[float]:
 
 
 def receive_frames(bus: can.BusABC, frames: int, quiet_s: float = 2.0) -> list[tuple[float, bytes]]:
-    got = []
+    got: list[tuple[float, bytes]] = []
     while len(got) < frames:
         message = bus.recv(quiet_s)
         if message is None:
@@ -132,6 +121,9 @@ def virtual_link(frames: int, interval_s: float) -> dict[str, float]:
     return link_figures(sent, got, frames)
 
 
+CHILD_TIMEOUT_S = 120.0  # a link run of 10,000 frames at 1 ms takes ~12 s; ten times that is a hung child
+
+
 def _child(role: str, frames: int, interval_s: float, out: Path) -> None:
     """One side of the udp_multicast run; times are CLOCK_MONOTONIC, shared by processes on one host."""
     settings = BusSettings("udp_multicast", GROUP, BITRATE_BIT_S)
@@ -142,7 +134,10 @@ def _child(role: str, frames: int, interval_s: float, out: Path) -> None:
         bus.shutdown()
         (out / "rx.json").write_text(json.dumps([(t, d.hex()) for t, d in got]))
     else:
+        deadline_s = time.monotonic() + CHILD_TIMEOUT_S
         while not (out / "ready").exists():
+            if time.monotonic() > deadline_s:
+                raise SystemExit(f"the receiver was not ready after {CHILD_TIMEOUT_S:g} s")
             time.sleep(0.01)
         time.sleep(0.2)
         with CanLink(settings) as link:
@@ -150,21 +145,52 @@ def _child(role: str, frames: int, interval_s: float, out: Path) -> None:
         (out / "tx.json").write_text(json.dumps(sent))
 
 
+def supervise(commands: dict[str, list[str]], env: dict[str, str], timeout_s: float = CHILD_TIMEOUT_S) -> None:
+    """Run the children side by side; the first that fails (or the timeout) stops the others and ends this process
+    with exit 1 and that child's own error, instead of leaving its partner waiting for it."""
+    children = {
+        name: subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        for name, command in commands.items()
+    }
+    deadline_s = time.monotonic() + timeout_s
+    try:
+        while any(child.poll() is None for child in children.values()):
+            for name, child in children.items():
+                if child.poll() not in (None, 0):
+                    _, error = child.communicate()
+                    raise SystemExit(f"the {name} child exited {child.returncode}: {error.strip()[-2000:]}")
+            if time.monotonic() > deadline_s:
+                raise SystemExit(f"the link children did not finish within {timeout_s:g} s")
+            time.sleep(0.05)
+        for name, child in children.items():
+            if child.returncode != 0:
+                raise SystemExit(
+                    f"the {name} child exited {child.returncode}: {child.communicate()[1].strip()[-2000:]}"
+                )
+    finally:
+        for child in children.values():
+            if child.poll() is None:
+                child.kill()
+                child.wait()
+
+
 def multicast_link(frames: int, interval_s: float) -> tuple[dict[str, float], str]:
     with tempfile.TemporaryDirectory() as folder:
         out = Path(folder)
-        child = [sys.executable, "-m", "benchmarks.can_link", "--child", "{}", "--frames", str(frames),
+        child = [sys.executable, "-m", "benchmarks.can_link", "--frames", str(frames),
                  "--interval-ms", str(interval_s * 1e3), "--out", str(out)]  # fmt: skip
-        rx, tx = (" ".join(child).replace("{}", role) for role in ("rx", "tx"))
-        script = f"ip link set lo up && ip route add 224.0.0.0/4 dev lo && ({rx} & {tx}; wait)"
-        where = "two processes in a network namespace (unshare -n)"
         env = {**os.environ, "PYTHONPATH": str(REPO)}
-        done = subprocess.run(["unshare", "-n", "sh", "-c", script], env=env, capture_output=True, text=True)
+        pair = [*child, "--child", "pair"]
+        where = "two processes in a network namespace (unshare -n)"
+        namespace = "ip link set lo up && ip route add 224.0.0.0/4 dev lo && exec " + " ".join(pair)
+        done = subprocess.run(["unshare", "-n", "sh", "-c", namespace], env=env, capture_output=True, text=True)
+        if done.returncode != 0 and "child exited" in done.stderr:
+            raise SystemExit(done.stderr.strip())  # a child died: its error, not a fallback
         if done.returncode != 0 or not (out / "rx.json").exists():
             where = f"two processes in the host's namespace (unshare failed: {done.stderr.strip()[:120]})"
             for file in out.iterdir():
                 file.unlink()
-            subprocess.run(["sh", "-c", f"{rx} & {tx}; wait"], env=env, check=True)
+            supervise({"receiver": [*child, "--child", "rx"], "sender": [*child, "--child", "tx"]}, env)
         sent = json.loads((out / "tx.json").read_text())
         got = [(t, bytes.fromhex(d)) for t, d in json.loads((out / "rx.json").read_text())]
     return link_figures(sent, got, frames), where
@@ -179,40 +205,6 @@ def reference_trajectory(path: Path | None) -> dict[str, list[float]]:
     return solution.trajectory  # type: ignore[return-value]
 
 
-def deliver_once(body_payload: bytes, fault: FaultSettings, seed: int, plan_id: int) -> dict[str, float | str]:
-    settings = BusSettings("virtual", f"benchmark-plan-{plan_id}", BITRATE_BIT_S)
-    down = FaultSettings(**{**fault.__dict__, "seed": seed})
-    up = FaultSettings(**{**fault.__dict__, "seed": seed + 1000})
-    with tempfile.TemporaryDirectory() as folder:
-        vehicle_link = CanLink(settings, faults=up)
-        node = VehicleNode(vehicle_link, VEHICLE, KEY, Path(folder) / "state.json")
-        node._next_telemetry_s = float("inf")  # telemetry off: the figures are the transfer's alone
-        thread = threading.Thread(target=node.run, daemon=True)
-        thread.start()
-        manifest, body = build_manifest(plan_id, plan_id, body_payload, KEY)
-        with CanLink(settings, faults=down) as gateway:
-            start = time.perf_counter()
-            sender = deliver(gateway, PlanSender(manifest, body, GATEWAY_ADDRESS, VEHICLE))
-            elapsed_s = time.perf_counter() - start
-            bits = gateway.bits_sent + vehicle_link.bits_sent
-        node.stop()
-        thread.join(5)
-        vehicle_link.close()
-    intact = (
-        sender.state == "delivered" and node.plan is not None and node.plan[0].payload_crc32 == manifest.payload_crc32
-    )
-    return {
-        "state": sender.state,
-        "reason": sender.reason,
-        "intact": float(intact),
-        "time_s": elapsed_s,
-        "retransmitted": sender.chunks_retransmitted / manifest.chunk_count,
-        "frames_over_minimum": sender.frames_sent / (manifest.chunk_count + 4),
-        "bus_load": bits / (elapsed_s * BITRATE_BIT_S),
-        "chunks": manifest.chunk_count,
-    }
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--frames", type=int, default=10_000)
@@ -220,13 +212,20 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=5, help="seeds per loss condition")
     parser.add_argument("--trajectory", type=Path, default=None, help="trajectory JSON instead of solving")
     parser.add_argument("--skip-link", action="store_true")
-    parser.add_argument("--child", choices=("rx", "tx"), help=argparse.SUPPRESS)
+    parser.add_argument("--loss-seeds", type=int, default=20, help="seeds of the 1 %% loss spread")
+    parser.add_argument("--child", choices=("rx", "tx", "pair"), help=argparse.SUPPRESS)
     parser.add_argument("--out", type=Path, help=argparse.SUPPRESS)
     args = parser.parse_args()
     interval_s = args.interval_ms / 1e3
+    if args.child == "pair":  # inside the namespace: both sides, supervised
+        base = [sys.executable, "-m", "benchmarks.can_link", "--frames", str(args.frames),
+                "--interval-ms", str(args.interval_ms), "--out", str(args.out)]  # fmt: skip
+        supervise({"receiver": [*base, "--child", "rx"], "sender": [*base, "--child", "tx"]}, dict(os.environ))
+        return
     if args.child:
         _child(args.child, args.frames, interval_s, args.out)
         return
+    print(f"load average at the start: {', '.join(f'{x:.2f}' for x in os.getloadavg())} (1, 5, 15 min)")
 
     if not args.skip_link:
         print(f"== link: {args.frames} frames every {args.interval_ms:g} ms, paced to {BITRATE_BIT_S} bit/s ==")
@@ -247,30 +246,10 @@ def main() -> None:
 
     trajectory = reference_trajectory(args.trajectory)
     payload = encode_payload(resample(trajectory, 10), 10, GATEWAY_ADDRESS, VEHICLE)
-    print(f"\n== plan delivery: reference cycle, {len(payload)} B at 10 Hz, {args.runs} seeds per condition ==")
-    plan_id = 1
-    for name, fault in CONDITIONS.items():
-        runs = []
-        for seed in range(args.runs):
-            runs.append(deliver_once(payload, fault, seed, plan_id))
-            plan_id += 1
-        delivered = [r for r in runs if r["state"] == "delivered"]
-        failed_with_reason = [r for r in runs if r["state"] == "failed" and r["reason"]]
-        accounted = 100.0 * (sum(float(r["intact"]) for r in runs) + len(failed_with_reason)) / len(runs)
-
-        def median(key: str, rows: list[dict[str, float | str]] = delivered) -> float:
-            return statistics.median(float(r[key]) for r in rows) if rows else float("nan")
-
-        print(
-            f"loss {name}: delivered intact {100.0 * sum(float(r['intact']) for r in runs) / len(runs):.0f} %, "
-            f"failed with a reason {len(failed_with_reason)}, accounted for {accounted:.0f} % (target 100); "
-            f"time {median('time_s'):.2f} s; retransmitted {100 * median('retransmitted'):.1f} % of "
-            f"{runs[0]['chunks']} chunks; frames sent {median('frames_over_minimum'):.2f}x the minimum; "
-            f"bus load {100 * median('bus_load'):.0f} % of {BITRATE_BIT_S // 1000} kbit/s"
-        )
-        for r in runs:
-            if r["state"] == "failed":
-                print(f"    failed: {r['reason']}")
+    met = run_plans(payload, args.runs, args.loss_seeds)
+    print(f"\nload average at the end: {', '.join(f'{x:.2f}' for x in os.getloadavg())} (1, 5, 15 min)")
+    if not met:
+        raise SystemExit(3)
 
 
 if __name__ == "__main__":

@@ -97,6 +97,15 @@ class PlanSender:
         self._deadline_s = max(self.transport.departure_s(now_s), departure_s) + rtt.rto_s + rtt.allowance_s
         return frames
 
+    def on_sent(self, now_s: float) -> None:
+        """The link has sent what this returned (its pacing blocks): the answer's wait counts from now if that is
+        later than the frames' paced estimate, as on a busy host."""
+        if self.done:
+            return
+        rtt = self.transport.rtt
+        self._deadline_s = max(self._deadline_s, now_s + rtt.rto_s + rtt.allowance_s)
+        self.transport.left(now_s)
+
     def on_frame(self, frame: CanFrame, now_s: float) -> list[CanFrame]:
         if self.done or frame.arbitration_id & 0xFF != self.destination:
             return []

@@ -230,13 +230,18 @@ class BodyReceiver:
         return []
 
     def _starts_next(self, packet: DataPacket) -> bool:
-        """Whether an ETP.DT after a lost DPO belongs to the batch asked for ahead: it cannot be the current one's."""
+        """Whether an ETP.DT after a lost DPO belongs to the batch asked for ahead: it cannot be the current one's
+        (beyond its count, or its place holds other data), or it is further behind the current batch's highest
+        packet than a late frame can be (the allowance in packet slots)."""
         batch = self._batch
         assert batch is not None
         if packet.sequence > batch.end - batch.first:
             return True
         held = self.packets.get(batch.first - 1 + packet.sequence)
-        return held is not None and held != packet.data
+        if held is not None and held != packet.data:
+            return True
+        lag = math.ceil(self.rtt.allowance_s / self.spacing_s)
+        return packet.sequence + lag < batch.highest - (batch.first - 1)
 
     def _store(self, packet: int, data: bytes, serial: int) -> None:
         if self._copies is None:
@@ -278,8 +283,7 @@ class BodyReceiver:
     def _batch_deadline_s(self, batch: _Batch) -> float | None:
         if not batch.answered:
             return None
-        expected_s = batch.last_arrival_s + (batch.end - 1 - batch.highest) * self.spacing_s
-        return expected_s + self.rtt.allowance_s
+        return self._expected_end_s(batch) + self.rtt.allowance_s
 
     def _next_due_s(self, batch: _Batch) -> float:
         """When to ask for the next batch while this one still arrives: so that the CTS reaches the originator just
@@ -289,8 +293,11 @@ class BodyReceiver:
         ISO 11783-3 abort), plus the allowance for a late frame. On a short link that is after the batch's end,
         and the batch's own completion asks first."""
         assert self.rtt.min_rtt_s is not None
-        expected_s = batch.last_arrival_s + (batch.end - 1 - batch.highest) * self.spacing_s
-        return expected_s - self.rtt.min_rtt_s + MIN_ALLOWANCE_S
+        return self._expected_end_s(batch) - self.rtt.min_rtt_s + MIN_ALLOWANCE_S
+
+    def _expected_end_s(self, batch: _Batch) -> float:
+        """When the batch's last packet should arrive: its last arrival plus the packets still to come, spaced."""
+        return batch.last_arrival_s + (batch.end - 1 - batch.highest) * self.spacing_s
 
     def on_tick(self, now_s: float) -> list[CanFrame]:
         """A CTS unanswered for an RTO goes again; overdue packets are asked for; over a long link the next batch
@@ -310,6 +317,7 @@ class BodyReceiver:
         deadline_s = self._batch_deadline_s(batch)
         if deadline_s is not None and now_s >= deadline_s:
             return self._request(now_s)  # what is missing is overdue: ask for it
-        if self.rtt.samples and now_s >= self._next_due_s(batch):
+        due_s = self._next_due_s(batch) if self.rtt.samples else math.inf
+        if now_s >= due_s and due_s < self._expected_end_s(batch):  # a long link: ask before the batch ends
             return self._request(now_s)
         return []

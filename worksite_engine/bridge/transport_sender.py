@@ -74,6 +74,13 @@ class BodySender:
         """When the last frame handed out so far leaves the link (paced at its worst-case frame time)."""
         return self._served.departure_s if self._served is not None else now_s
 
+    def left(self, now_s: float) -> None:
+        """The link has sent every frame handed out so far, by ``now_s``."""
+        if self._served is not None:
+            self._served.departure_s = max(self._served.departure_s, now_s)
+        if self._rts_departure_s is not None:
+            self._rts_departure_s = max(self._rts_departure_s, now_s)
+
     def on_message(self, message: Message, now_s: float) -> list[CanFrame] | None:
         """The frames that answer ``message`` (a CM frame from the receiver); None if it changes nothing."""
         if isinstance(message, Cts) and message.pgn == PLAN_BODY_PGN:

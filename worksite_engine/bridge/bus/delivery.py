@@ -25,16 +25,22 @@ def deliver(
 
     ``on_frame`` hears every frame received meanwhile (the gateway keeps reading telemetry).
     """
-    link.send_all(sender.start(time.monotonic()))
+
+    def send(frames: list[CanFrame]) -> None:
+        if frames:
+            link.send_all(frames)
+            sender.on_sent(time.monotonic())  # the link paces: its frames have left by now
+
+    send(sender.start(time.monotonic()))
     next_report_s = 0.0
     while not sender.done:
         frame = link.recv(poll_s)
         now_s = time.monotonic()
         if frame is not None:
-            link.send_all(sender.on_frame(frame, now_s))
+            send(sender.on_frame(frame, now_s))
             if on_frame is not None:
                 on_frame(frame)
-        link.send_all(sender.on_tick(now_s))
+        send(sender.on_tick(now_s))
         if on_progress is not None and now_s >= next_report_s:
             next_report_s = now_s + PROGRESS_EVERY_S
             on_progress(sender)
