@@ -93,17 +93,22 @@ class PlanSender:
         departure_s = now_s + len(frames) * self.transport.frame_time_s
         # The vehicle answers within a round trip of the last frame, or, when a batch's tail was lost, once the
         # tail is overdue: the RTO plus the vehicle's own allowance for a late frame.
-        rtt = self.transport.rtt
-        self._deadline_s = max(self.transport.departure_s(now_s), departure_s) + rtt.rto_s + rtt.allowance_s
+        self._deadline_s = max(self.transport.departure_s(now_s), departure_s) + self._wait_s()
         return frames
+
+    def _wait_s(self) -> float:
+        """The fallback's wait: the RTO and a late frame's allowance, never below the initial RTO. The vehicle's
+        own timers (a CTS again, overdue packets) mend a lost frame sooner; this one only finds a lost EOMA or
+        Result and a vehicle gone, and must not fire while a starved host merely delays the vehicle's CTS."""
+        rtt = self.transport.rtt
+        return max(rtt.rto_s, rtt.initial_rto_s) + rtt.allowance_s
 
     def on_sent(self, now_s: float) -> None:
         """The link has sent what this returned (its pacing blocks): the answer's wait counts from now if that is
         later than the frames' paced estimate, as on a busy host."""
         if self.done:
             return
-        rtt = self.transport.rtt
-        self._deadline_s = max(self._deadline_s, now_s + rtt.rto_s + rtt.allowance_s)
+        self._deadline_s = max(self._deadline_s, now_s + self._wait_s())
         self.transport.left(now_s)
 
     def on_frame(self, frame: CanFrame, now_s: float) -> list[CanFrame]:
