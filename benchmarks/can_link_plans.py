@@ -71,8 +71,9 @@ def deliver_once(payload: bytes, plan_id: int, fault: FaultSettings | None = Non
             sides = [can.Bus(interface="virtual", channel=bus.channel) for bus in (gateway_bus, vehicle_bus)]
             stack.enter_context(DelayRelay(sides[0], sides[1], delay_s))
         vehicle_link = CanLink(vehicle_bus, faults=up)
-        node = VehicleNode(vehicle_link, VEHICLE, KEY, Path(folder) / "state.json")
-        node._next_telemetry_s = float("inf")  # telemetry off: the figures are the transfer's alone
+        # No drive and no telemetry: the figures are the transfer's alone, and no earlier plan's drive (seconds of
+        # CPU in a thread) slows the next delivery.
+        node = VehicleNode(vehicle_link, VEHICLE, KEY, Path(folder) / "state.json", transfer_only=True)
         thread = threading.Thread(target=node.run, daemon=True)
         thread.start()
         manifest, body = build_manifest(plan_id, plan_id, payload, KEY)

@@ -81,6 +81,7 @@ class VehicleNode:
         gateway_address: int = GATEWAY_ADDRESS,
         stream_timeout_s: float = DEFAULT_STREAM_TIMEOUT_S,
         machine: str = "reference-midsize",
+        transfer_only: bool = False,  # receive plans, neither drive them nor send telemetry (transfer benchmarks)
     ):
         self.link = link
         self.address = address
@@ -96,6 +97,7 @@ class VehicleNode:
         self.origin = SiteOrigin()  # the latest accepted plan's site origin
         self.trace: MachineTrace | None = None
         self.delivered_body: bytes | None = None  # the latest accepted plan's body as this vehicle assembled it
+        self.transfer_only = transfer_only
         self.drive_error = ""
         self._plan_started_s = 0.0
         self._next_telemetry_s = 0.0
@@ -111,7 +113,8 @@ class VehicleNode:
         self.plan = (manifest, rate_hz, setpoints)
         self.trace = None
         self.state = "preparing"
-        threading.Thread(target=self._simulate, args=(manifest.plan_id, rate_hz, setpoints), daemon=True).start()
+        if not self.transfer_only:  # a drive is seconds of CPU, which would slow the next transfer measured
+            threading.Thread(target=self._simulate, args=(manifest.plan_id, rate_hz, setpoints), daemon=True).start()
 
     def site_setpoints(self) -> list[Setpoint]:
         """The accepted plan's setpoints in site coordinates (its origin added back); empty without a plan."""
@@ -191,7 +194,7 @@ class VehicleNode:
         if frame is not None:
             self._on_frame(frame, now_s)
         self.link.send_all(self.receiver.on_tick(now_s))
-        if now_s >= self._next_telemetry_s:
+        if now_s >= self._next_telemetry_s and not self.transfer_only:
             self._next_telemetry_s = now_s + 1.0 / TELEMETRY_RATE_HZ
             self.link.send_all(telemetry_frames(self._telemetry(now_s), self.address, self._counter))
             self._counter = (self._counter + 1) & 0x0F
