@@ -5,7 +5,7 @@ Scaling and range checks are the DBC's: a value outside a signal's range raises
 silently clipped frame. Each frame's
 integrity field is filled and checked here:
 
-- plan-transfer frames (manifest, command, ack, nack, result) end in a CRC-8 (SAE J1850) over
+- plan-transfer frames (manifest, command, result) end in a CRC-8 (SAE J1850) over
   bytes 0-6 and both addresses, so a frame meant for another node or altered on the way is dropped;
 - a plan's body goes over J1939-21 TP or ISO 11783-3 ETP (transport_frames.py), whose frames the DBC
   describes for log decoding; its integrity is the manifest's CRC-32 and MAC;

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from worksite_engine.bridge import codec
 from worksite_engine.bridge.frames import CanFrame
 
-CHUNK_SIZE_B = 5  # the PlanChunk frame's 40-bit data field
+CHUNK_SIZE_B = 5  # the unit the manifest counts the body in (chunk count x size = its length; decision 870)
 MAC_BYTES = 8
 _MAC_FIELDS = struct.Struct("<IIHBIii")
 
