@@ -17,7 +17,7 @@ from worksite_engine.bridge.manifest import manifest_frames
 from worksite_engine.bridge.rto import RttEstimator
 from worksite_engine.bridge.transfer_receiver import PlanReceiver
 from worksite_engine.bridge.transfer_sender import PlanSender
-from worksite_engine.bridge.transport_frames import Cts, Dpo, Rts, encode, parse
+from worksite_engine.bridge.transport_frames import Abort, Cts, Dpo, Rts, encode, parse
 
 ETP_CM_PF, ETP_DT_PF = 0xC8, 0xC7
 
@@ -141,3 +141,15 @@ def test_karns_rule_a_repeated_cts_gives_no_round_trip_sample() -> None:
     assert repeated == answers and receiver.rtt.rto_s == 0.5  # the same CTS, and the RTO backed off
     receiver.on_frame(encode(Dpo(255, 0), "etp", 0x80, 0x05), 0.3)
     assert receiver.rtt.samples == 0  # the answer could be to either CTS: no sample
+
+
+def test_a_lost_manifest_frame_costs_a_round_trip_not_a_timeout() -> None:
+    vehicle, sender = Vehicle(), new_sender()
+    receiver = vehicle.receiver()
+    opening = sender.start(0.0)
+    answers = [a for i, f in enumerate(opening) if i != 2 for a in receiver.on_frame(f, 0.005)]  # Manifest3 lost
+    assert [type(parse(f).message) for f in answers] == [Abort]  # type: ignore[union-attr]
+    again = [out for answer in answers for out in sender.on_frame(answer, 0.006)]
+    assert again == opening and sender.attempts == 2  # at once, not after the 0.25 s timeout
+    answers = [a for f in again for a in receiver.on_frame(f, 0.011)]
+    assert [type(parse(f).message) for f in answers] == [Cts]  # type: ignore[union-attr]

@@ -66,7 +66,6 @@ class PlanReceiver:
         self._peer = 0
         self._results: dict[tuple[int, int], ResultCode] = {}  # (session tag, mac) -> final answer
         self.rtt = RttEstimator()  # the link's round trip, kept across transfers
-        self._pending_rts: dict[int, Parsed] = {}  # an RTS that came before its manifest was whole, by source
 
     def _frame(self, signals: dict[str, float], peer: int) -> CanFrame:
         return codec.encode(codec.PLAN_TRANSFER, signals, self.address, peer)
@@ -106,11 +105,12 @@ class PlanReceiver:
         return [] if manifest is None else self._on_manifest(manifest, decoded.source, now_s)
 
     def _on_transport(self, transport: Parsed, now_s: float) -> list[CanFrame]:
-        session = self._session
-        if isinstance(transport.message, Rts):
+        session, rts = self._session, transport.message
+        if isinstance(rts, Rts):
             if session is None or transport.source != self._peer:
-                self._pending_rts[transport.source] = transport  # its manifest may still be on the way
-                return []
+                # A frame of its manifest was lost (or comes late): the abort has the gateway open again at once,
+                # rather than after its timeout.
+                return [encode(Abort(ABORT_RESOURCES, rts.pgn), transport.kind, self.address, transport.source)]
             return self._on_rts(session, transport, now_s)
         if session is None or transport.source != self._peer or transport.kind != session.body.kind:
             return []
@@ -143,8 +143,7 @@ class PlanReceiver:
             # A new transfer replaces an unfinished one. The body is the padded payload: chunk count x chunk size.
             size_b = manifest.chunk_count * manifest.chunk_size_b
             session = self._session = _Session(manifest, BodyReceiver(size_b, self.address, peer, self.rtt))
-        pending = self._pending_rts.pop(peer, None)
-        return [] if pending is None else self._on_rts(session, pending, now_s)  # else its RTS opens the session
+        return []  # the RTS that follows opens the body's session
 
     def _finish(self, session: _Session, now_s: float) -> list[CanFrame]:
         """The whole body is in: EOMA closes the transport's session, then the verdict on the plan."""

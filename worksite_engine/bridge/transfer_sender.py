@@ -14,6 +14,7 @@ take the time in seconds and return the frames to send.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Literal
 
@@ -22,7 +23,7 @@ from worksite_engine.bridge.errors import FrameError
 from worksite_engine.bridge.frames import CanFrame
 from worksite_engine.bridge.manifest import Manifest, manifest_frames
 from worksite_engine.bridge.transfer_codes import ResultCode, reason_for
-from worksite_engine.bridge.transport_frames import PACKET_DATA_B, parse
+from worksite_engine.bridge.transport_frames import PACKET_DATA_B, Abort, parse
 from worksite_engine.bridge.transport_sender import BodySender
 
 SenderState = Literal["sending", "delivered", "failed"]
@@ -118,11 +119,23 @@ class PlanSender:
         if transport is not None:
             if transport.destination != self.source or transport.kind != self.transport.kind:
                 return []
+            if isinstance(transport.message, Abort) and self.transport.awaiting_cts:
+                # The vehicle cannot take the RTS (a manifest frame was lost): open again now, not after a timeout.
+                self._timeouts_in_row += 1
+                if self._timeouts_in_row >= self.config.max_attempts:
+                    return self.on_tick(math.inf)
+                self.attempts += 1
+                return self._open(now_s, retry=True)
             answer = self.transport.on_message(transport.message, now_s)
             if answer is None:
                 return []
             self._timeouts_in_row = 0
-            return self._sent(answer, now_s)
+            frames = self._sent(answer, now_s)
+            if self.transport.end_of_message:
+                # The vehicle sends its Result right behind the EOMA: one missing after a late frame's allowance
+                # was lost, and the manifest again fetches it (the vehicle repeats a final answer).
+                self._deadline_s = now_s + self.transport.rtt.allowance_s
+            return frames
         try:
             decoded = codec.decode(frame)
         except FrameError:

@@ -171,6 +171,8 @@ class BodyReceiver:
         batch = self._next or self._batch
         if batch is not None and not batch.answered and batch.repeats < MAX_CTS_REPEATS:
             return [self._frame(Cts(batch.end - batch.first, batch.first, PLAN_BODY_PGN))]
+        if self._in_flight_batch(now_s):
+            return []  # its packets are still coming (a duplicated RTS): the CTS after them follows as usual
         # The originator starts afresh after its timeout: nothing it was asked for before is on the way.
         self._previous, self._batch, self._next = self._batch, None, None
         return self._request(now_s)

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 from worksite_engine.bridge.frames import CanFrame
 from worksite_engine.bridge.j1939 import DEFAULT_BITRATE_BIT_S
-from worksite_engine.bridge.rto import RttEstimator
+from worksite_engine.bridge.rto import MIN_ALLOWANCE_S, RttEstimator
 from worksite_engine.bridge.transport_frames import (
     MAX_PACKETS_PER_CTS,
     PLAN_BODY_PGN,
@@ -29,6 +29,9 @@ from worksite_engine.bridge.transport_frames import (
     packet_count,
     packet_data,
 )
+
+# Half the vehicle's least allowance: a duplicated CTS comes at once, a real request for the same packets later.
+DUPLICATE_WINDOW_S = MIN_ALLOWANCE_S / 2
 
 
 @dataclass
@@ -52,6 +55,7 @@ class BodySender:
     packets_retransmitted: int = 0
     end_of_message: bool = False  # the receiver sent EOMA: the whole body is in
     aborts: int = 0
+    awaiting_cts: bool = False  # an RTS went and no CTS has come since
     _sent: set[int] = field(default_factory=set)
     _served: _Served | None = None
     _rts_departure_s: float | None = None  # the RTS awaiting its first CTS, unless it was a retry (Karn)
@@ -68,6 +72,7 @@ class BodySender:
         """The RTS, sent after ``queued_frames`` others; it opens the session, or resumes it after a timeout."""
         self._rts_departure_s = None if retry else now_s + (queued_frames + 1) * self.frame_time_s
         self._served = None
+        self.awaiting_cts = True
         return self._frame(Rts(len(self.body), PLAN_BODY_PGN, MAX_PACKETS_PER_CTS))
 
     def departure_s(self, now_s: float) -> float:
@@ -91,7 +96,7 @@ class BodySender:
             self._sample(now_s, self.total_packets + 1)
             return []
         if isinstance(message, Abort) and message.pgn == PLAN_BODY_PGN:
-            self.aborts += 1  # the plan sender's timeout resumes with a new RTS
+            self.aborts += 1  # the plan sender opens again (PlanSender.on_frame)
         return None
 
     def _sample(self, now_s: float, next_packet: int) -> None:
@@ -112,10 +117,12 @@ class BodySender:
             return []  # a hold (ISO 11783-3): the receiver is busy; it sends another CTS when it is ready
         if not 1 <= cts.next_packet <= self.total_packets:
             return None
-        # The same CTS again before the batch it asked for could have gone and been judged: a duplicated frame.
-        if served is not None and cts == served.cts and now_s < served.departure_s + self.rtt.allowance_s:
+        # The same CTS again right as its batch left is the link's duplicate: the vehicle asks for the same packets
+        # again only once they are overdue, at least its least allowance (20 ms) after they could have arrived.
+        if served is not None and cts == served.cts and now_s < served.departure_s + DUPLICATE_WINDOW_S:
             return None
         self._sample(now_s, cts.next_packet)
+        self.awaiting_cts = False
         self.acked_packets = max(self.acked_packets, cts.next_packet - 1)
         first = cts.next_packet
         end = min(first + cts.count, self.total_packets + 1)
