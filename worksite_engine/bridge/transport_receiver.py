@@ -1,16 +1,17 @@
 """The responder's half of a TP/ETP session: grant batches by CTS, and ask again only for what is overdue.
 
-The responder paces the session: one CTS outstanding at a time (J1939-21 and ISO 11783-3 abort a
-session whose originator gets a CTS while it sends), so each batch costs a round trip and the batch
-size decides how much of the link a radio's delay leaves in use: a batch of n packets fills
-n / (n + BDP) of it, BDP being the packets the link carries in one round trip. So a batch is
-``BATCHES_PER_BDP`` times the measured bandwidth-delay product, within the standards' 255 packets.
+The responder paces the session: the originator answers one CTS at a time (J1939-21 and ISO 11783-3
+abort a session whose originator gets a CTS while it sends), so on a short link each batch costs a
+turnaround and a batch of n packets fills n / (n + BDP) of the link, BDP being the packets it carries
+in one round trip: a batch is ``BATCHES_PER_BDP`` times the measured bandwidth-delay product, within
+the standards' 255 packets. Over a long link the next CTS is timed to reach the originator as its
+batch ends (:meth:`BodyReceiver._next_due_s`), so the link stays busy.
 
 A packet is asked for again only once it is overdue: no later than its expected arrival (the last
 arrival plus its distance in packets times the measured spacing) plus the RTO's variation allowance
 (RFC 6298, :mod:`~worksite_engine.bridge.rto`). Packets that come out of order fill their places and
 cost nothing. A CTS that draws no answer within the RTO is sent again with backoff, and only CTSs that
-were not repeated give round-trip samples (Karn's rule). Pure and clocked by the caller.
+were neither repeated nor timed give round-trip samples (Karn's rule). Pure and clocked by the caller.
 """
 
 from __future__ import annotations
