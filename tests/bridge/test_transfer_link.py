@@ -153,3 +153,19 @@ def test_a_lost_manifest_frame_costs_a_round_trip_not_a_timeout() -> None:
     assert again == opening and sender.attempts == 2  # at once, not after the 0.25 s timeout
     answers = [a for f in again for a in receiver.on_frame(f, 0.011)]
     assert [type(parse(f).message) for f in answers] == [Cts]  # type: ignore[union-attr]
+
+
+def test_frames_swapped_with_their_neighbour_are_not_resent() -> None:
+    """10 % of frames held back one place (faults.FaultyLink): ~90 data frames out of order. Only a batch's last
+    frame, held until a frame that can come only after the next CTS, is overdue and goes again."""
+    vehicle, sender, trace = Vehicle(), new_sender(), Trace()
+    run(
+        sender,
+        vehicle.receiver(),
+        FaultSettings(reorder=0.1, seed=2),
+        FaultSettings(reorder=0.1, seed=102),
+        trace=trace,
+    )
+    assert sender.state == "delivered" and vehicle.accepted[0][1] == sender.body
+    batches = len(_cts_counts(trace))
+    assert sender.chunks_retransmitted <= batches  # the old protocol: 1,214 resends for shuffled chunks
