@@ -14,7 +14,7 @@ from tests.bridge.transfer_harness import FRAME_TIME_S, Trace, Vehicle, new_send
 from worksite_engine.bridge.faults import FaultSettings
 from worksite_engine.bridge.frames import CanFrame
 from worksite_engine.bridge.manifest import manifest_frames
-from worksite_engine.bridge.rto import RttEstimator
+from worksite_engine.bridge.rto import MIN_ALLOWANCE_S, RttEstimator
 from worksite_engine.bridge.transfer_receiver import PlanReceiver
 from worksite_engine.bridge.transfer_sender import PlanSender
 from worksite_engine.bridge.transport_frames import Abort, Cts, Dpo, Rts, encode, parse
@@ -169,3 +169,38 @@ def test_frames_swapped_with_their_neighbour_are_not_resent() -> None:
     assert sender.state == "delivered" and vehicle.accepted[0][1] == sender.body
     batches = len(_cts_counts(trace))
     assert sender.chunks_retransmitted <= batches  # the old protocol: 1,214 resends for shuffled chunks
+
+
+def _data_departures(trace: Trace) -> list[tuple[float, int]]:
+    """(departure, packet number) of each ETP data frame toward the vehicle, numbered from the DPO before it."""
+    offset, out = 0, []
+    for t, direction, frame, _ in trace.departures:
+        parsed = parse(frame)
+        if direction != "v" or parsed is None:
+            continue
+        if isinstance(parsed.message, Dpo):
+            offset = parsed.message.offset
+        elif (frame.arbitration_id >> 16) & 0xFF == ETP_DT_PF:
+            out.append((t, offset + frame.data[0]))
+    return out
+
+
+@pytest.mark.parametrize("delay_s", [0.0, 0.1])
+def test_a_lost_packet_is_asked_for_only_once_it_is_overdue(delay_s: float) -> None:
+    clean = Trace()
+    run(new_sender(), Vehicle().receiver(), delay_s=delay_s, trace=clean)
+    left_s = dict((packet, t) for t, packet in _data_departures(clean))[100]
+    vehicle, sender, trace = Vehicle(), new_sender(), Trace()
+    receiver = vehicle.receiver()
+    run(sender, receiver, delay_s=delay_s, cut=(left_s - 1e-6, left_s + 1e-6), trace=trace)  # packet 100 only
+    assert sender.state == "delivered" and sender.chunks_retransmitted == 1
+    parsed = [(t, parse(f)) for t, d, f, _ in trace.departures if d == "g"]
+    asked = [(t, p.message) for t, p in parsed if p is not None and isinstance(p.message, Cts)]
+    request_s = next(t for t, cts in asked if cts.next_packet == 100)
+    # Packet 100 would have arrived a frame time and the delay after it left, and its batch's last packet (255) a
+    # further 155 frame times on. It is overdue once a later packet has come and a late frame's allowance (at
+    # least 20 ms) has passed: at 0 ms the batch's end plus the allowance, over the radio the next batch's start,
+    # which is timed to come 20 ms after that end (RFC 8985's rule: a later packet delivered, and a reordering
+    # window).
+    end_s = left_s + delay_s + FRAME_TIME_S + 155 * FRAME_TIME_S
+    assert end_s + MIN_ALLOWANCE_S - 2 * FRAME_TIME_S <= request_s <= end_s + receiver.rtt.rto_s
