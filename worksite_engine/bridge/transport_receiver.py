@@ -209,6 +209,11 @@ class BodyReceiver:
         batch = self._batch
         if batch.other_dpo:
             return []
+        straggler = self._straggler(message) if self.kind == "etp" else None
+        if straggler is not None:
+            self._store(straggler, message.data, -1)  # the batch before's, come after the next one's DPO
+            self._advance()
+            return self._after_packet(batch, now_s)
         packet = message.sequence if self.kind == "tp" else batch.first - 1 + message.sequence
         if not 1 <= packet <= self.total_packets:
             return []
@@ -225,12 +230,29 @@ class BodyReceiver:
             batch.last_arrival_s, batch.highest = now_s, max(batch.highest, packet)
         self._store(packet, message.data, batch.serial)
         self._advance()
+        return self._after_packet(batch, now_s)
+
+    def _after_packet(self, batch: _Batch, now_s: float) -> list[CanFrame]:
         if self.complete:
             self._batch = self._next = None
             return []
         if self._next is None and self._batch_in(batch):
             return self._request(now_s)  # the whole batch is in: the next one at once
         return []
+
+    def _straggler(self, packet: DataPacket) -> int | None:
+        """The place in the batch before of an ETP.DT that comes after the current batch's DPO, if it is one: that
+        place is still empty, and the current batch has not got near the sequence number (its packets come in
+        order within a reordering window of MIN_ALLOWANCE_S)."""
+        batch, previous = self._batch, self._previous
+        if batch is None or previous is None or packet.sequence > previous.end - previous.first:
+            return None
+        place = previous.first - 1 + packet.sequence
+        window = math.ceil(MIN_ALLOWANCE_S / self.spacing_s)
+        progress = batch.highest - (batch.first - 1)  # packets of the current batch in order so far
+        if place in self.packets or packet.sequence <= progress + window:
+            return None
+        return place
 
     def _starts_next(self, packet: DataPacket) -> bool:
         """Whether an ETP.DT after a lost DPO belongs to the batch asked for ahead: it cannot be the current one's
