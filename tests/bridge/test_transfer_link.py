@@ -155,17 +155,14 @@ def test_a_lost_manifest_frame_costs_a_round_trip_not_a_timeout() -> None:
     assert [type(parse(f).message) for f in answers] == [Cts]  # type: ignore[union-attr]
 
 
-def test_frames_swapped_with_their_neighbour_are_not_resent() -> None:
+@pytest.mark.parametrize("delay_s", [0.0, 0.1])
+def test_frames_swapped_with_their_neighbour_are_not_resent(delay_s: float) -> None:
     """10 % of frames held back one place (faults.FaultyLink): ~90 data frames out of order. Only a batch's last
-    frame, held until a frame that can come only after the next CTS, is overdue and goes again."""
+    frame, held until a frame that can come only after the next CTS, is overdue and goes again; over the radio
+    one swapped with the next batch's DPO still finds its place (seed 0 puts one there)."""
     vehicle, sender, trace = Vehicle(), new_sender(), Trace()
-    run(
-        sender,
-        vehicle.receiver(),
-        FaultSettings(reorder=0.1, seed=2),
-        FaultSettings(reorder=0.1, seed=102),
-        trace=trace,
-    )
+    down, up = FaultSettings(reorder=0.1, seed=0), FaultSettings(reorder=0.1, seed=100)
+    run(sender, vehicle.receiver(), down, up, delay_s=delay_s, trace=trace)
     assert sender.state == "delivered" and vehicle.accepted[0][1] == sender.body
     batches = len(_cts_counts(trace))
     assert sender.chunks_retransmitted <= batches  # the old protocol: 1,214 resends for shuffled chunks
