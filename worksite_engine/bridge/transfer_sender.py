@@ -14,7 +14,6 @@ take the time in seconds and return the frames to send.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Literal
 
@@ -121,11 +120,7 @@ class PlanSender:
                 return []
             if isinstance(transport.message, Abort) and self.transport.awaiting_cts:
                 # The vehicle cannot take the RTS (a manifest frame was lost): open again now, not after a timeout.
-                self._timeouts_in_row += 1
-                if self._timeouts_in_row >= self.config.max_attempts:
-                    return self.on_tick(math.inf)
-                self.attempts += 1
-                return self._open(now_s, retry=True)
+                return self._again(now_s, backoff=False)
             answer = self.transport.on_message(transport.message, now_s)
             if answer is None:
                 return []
@@ -168,6 +163,11 @@ class PlanSender:
     def on_tick(self, now_s: float) -> list[CanFrame]:
         if self.done or now_s < self._deadline_s:
             return []
+        return self._again(now_s, backoff=True)
+
+    def _again(self, now_s: float, backoff: bool) -> list[CanFrame]:
+        """Open again (the vehicle's answer, a CTS or its Result, says what comes next), or fail after
+        ``max_attempts`` in a row without an answer."""
         self._timeouts_in_row += 1
         if self._timeouts_in_row >= self.config.max_attempts:
             self.state = "failed"
@@ -177,5 +177,6 @@ class PlanSender:
             )
             return []
         self.attempts += 1
-        self.transport.rtt.backoff()
-        return self._open(now_s, retry=True)  # the vehicle's answer (a CTS, or its Result) says what comes next
+        if backoff:
+            self.transport.rtt.backoff()
+        return self._open(now_s, retry=True)
