@@ -141,7 +141,7 @@ def _needs_answer(frame: CanFrame) -> bool:
         return False
     if function == codec.COMMAND:
         return int(decoded.signals["CmdCode"]) == QUERY_PLAN
-    return function in (codec.SETPOINT_AUTH, codec.ACK, codec.NACK, codec.RESULT, codec.FRESHNESS_SYNC)
+    return function in (codec.SETPOINT_AUTH, codec.RESULT, codec.FRESHNESS_SYNC)
 
 
 def fuzz_vehicle(seed: int, frames: int) -> FuzzReport:

@@ -88,6 +88,7 @@ class VehicleNode:
         gateway_address: int = GATEWAY_ADDRESS,
         stream_timeout_s: float = DEFAULT_STREAM_TIMEOUT_S,
         machine: str = "reference-midsize",
+        transfer_only: bool = False,  # receive plans, neither drive them nor send telemetry (transfer benchmarks)
     ):
         self.link = link
         self.address = address
@@ -110,6 +111,7 @@ class VehicleNode:
             address, gateway_address, key, load_state(state_path), stream_timeout_s, self.low_idle_rad_s
         )
         self.traces: dict[int, MachineTrace] = {}
+        self.transfer_only = transfer_only
         self.drive_error = ""
         self._prepared: queue.Queue[tuple[int, MachineTrace | None, str]] = queue.Queue()
         self._next_telemetry_s = 0.0
@@ -138,6 +140,12 @@ class VehicleNode:
         held = self.protocol.plan
         return SiteOrigin() if held is None else SiteOrigin(held.manifest.origin_x_m, held.manifest.origin_y_m)
 
+    @property
+    def delivered_body(self) -> bytes | None:
+        """The held plan's body as this vehicle assembled it (what a transfer benchmark compares)."""
+        held = self.protocol.plan
+        return None if held is None else held.body
+
     def site_setpoints(self) -> list[Setpoint]:
         """The held plan's setpoints in site coordinates (its origin added back); empty without a plan."""
         held = self.protocol.plan
@@ -159,7 +167,8 @@ class VehicleNode:
         while protocol.to_prepare:
             held = protocol.to_prepare.pop(0)
             self.traces.pop(held.manifest.plan_id, None)
-            threading.Thread(target=self._simulate, args=(held,), daemon=True).start()
+            if not self.transfer_only:  # a drive is seconds of CPU, which would slow the next transfer measured
+                threading.Thread(target=self._simulate, args=(held,), daemon=True).start()
         self._send(frames)
 
     def _send(self, frames: list[CanFrame]) -> None:
@@ -275,7 +284,7 @@ class VehicleNode:
         out += self._collect_prepared(now_s)
         out += self.protocol.on_tick(now_s)
         self._flush(out)
-        if now_s >= self._next_telemetry_s:
+        if now_s >= self._next_telemetry_s and not self.transfer_only:
             self._next_telemetry_s = now_s + 1.0 / TELEMETRY_RATE_HZ
             try:
                 frames = telemetry_frames(self._telemetry(now_s), self.address, self._counter)
