@@ -32,7 +32,7 @@ from worksite_engine.bridge.manifest import build_manifest
 from worksite_engine.bridge.transfer_sender import PlanSender
 
 BITRATE_BIT_S = 250_000
-VEHICLE = 0x05
+VEHICLE = 0x85  # in the self-configurable 0x81-0xF7 (decision #882)
 KEY = bytes(range(32))
 LOSS_CONDITIONS = {
     "0 %": FaultSettings(),
@@ -76,6 +76,9 @@ def deliver_once(payload: bytes, plan_id: int, fault: FaultSettings | None = Non
         node = VehicleNode(vehicle_link, VEHICLE, KEY, Path(folder) / "state.json", transfer_only=True)
         thread = threading.Thread(target=node.run, daemon=True)
         thread.start()
+        claimed_by_s = time.monotonic() + 5.0  # J1939-81: a node sends nothing else until its claim settles
+        while not node.manners.ready and time.monotonic() < claimed_by_s:
+            time.sleep(0.01)
         manifest, body = build_manifest(plan_id, plan_id, payload, KEY)
         with CanLink(gateway_bus, faults=down) as gateway:
             start = time.perf_counter()

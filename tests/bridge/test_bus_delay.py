@@ -32,12 +32,12 @@ def test_a_plan_crosses_a_100_ms_radio_whole_without_resending(tmp_path: Path) -
             deliver(gateway, sender)
             elapsed_s = time.monotonic() - start
     assert sender.state == "delivered", sender.reason
-    assert vehicle.plan is not None and vehicle.receiver.memory.current_plan_id == sender.manifest.plan_id
+    assert vehicle.plan is not None and vehicle.protocol.receiver.memory.current_plan_id == sender.manifest.plan_id
     # What the vehicle assembled, not what the manifest says of it.
     assert vehicle.delivered_body == sender.body
     assert sender.chunks_retransmitted <= 0.10 * sender.packets_total
     # The vehicle measured the relay's round trip: two one-way delays and the hosts' turnaround.
-    srtt_s = vehicle.receiver.rtt.srtt_s
+    srtt_s = vehicle.protocol.receiver.rtt.srtt_s
     assert srtt_s is not None and 2 * ONE_WAY_S <= srtt_s < 2 * ONE_WAY_S + 0.1
     # 873 packets at 255 a round trip: four round trips of 0.2 s plus the bus time, and slack for this host.
     assert elapsed_s < 4.0

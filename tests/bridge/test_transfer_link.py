@@ -10,7 +10,7 @@ import math
 
 import pytest
 
-from tests.bridge.transfer_harness import FRAME_TIME_S, Trace, Vehicle, new_sender, run
+from tests.bridge.transfer_harness import FRAME_TIME_S, GATEWAY, VEHICLE, Trace, Vehicle, new_sender, run
 from worksite_engine.bridge.faults import FaultSettings
 from worksite_engine.bridge.frames import CanFrame
 from worksite_engine.bridge.manifest import manifest_frames
@@ -131,7 +131,9 @@ def test_karns_rule_a_repeated_cts_gives_no_round_trip_sample() -> None:
     vehicle = Vehicle()
     receiver = vehicle.receiver()
     sender = new_sender()
-    opening = manifest_frames(sender.manifest, 0x80, 0x05) + [encode(Rts(len(sender.body)), "etp", 0x80, 0x05)]
+    opening = manifest_frames(sender.manifest, GATEWAY, VEHICLE) + [
+        encode(Rts(len(sender.body)), "etp", GATEWAY, VEHICLE)
+    ]
     answers: list[CanFrame] = []
     for frame in opening:
         answers += receiver.on_frame(frame, 0.0)
@@ -139,7 +141,7 @@ def test_karns_rule_a_repeated_cts_gives_no_round_trip_sample() -> None:
     assert receiver.on_tick(0.2) == []  # within the initial RTO (0.25 s)
     repeated = receiver.on_tick(0.26)
     assert repeated == answers and receiver.rtt.rto_s == 0.5  # the same CTS, and the RTO backed off
-    receiver.on_frame(encode(Dpo(255, 0), "etp", 0x80, 0x05), 0.3)
+    receiver.on_frame(encode(Dpo(255, 0), "etp", GATEWAY, VEHICLE), 0.3)
     assert receiver.rtt.samples == 0  # the answer could be to either CTS: no sample
 
 

@@ -301,5 +301,6 @@ def test_the_vehicles_state_survives_a_kill_at_any_point() -> None:
                 assert restarted.run.status_of(7) in (ResultCode.STARTED, ResultCode.ACCEPTED, ResultCode.HELD)
             if restarted.run.state == "preparing":
                 assert [p.manifest.plan_id for p in restarted.to_prepare] == [7]
-    assert kills > 40 and said_accepted == 7 and sender.state == "delivered"
+    # A kill after every 25th frame of the whole exchange: none of it goes unkilled (873 body packets and more).
+    assert kills == handled // 25 and handled > 873 and said_accepted == 7 and sender.state == "delivered"
     assert vehicle.run.state == "stopped"

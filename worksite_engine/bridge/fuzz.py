@@ -33,7 +33,7 @@ from worksite_engine.bridge.streaming import stream_frames
 from worksite_engine.bridge.transfer_sender import PlanSender
 from worksite_engine.bridge.vehicle_protocol import VehicleProtocol
 
-GATEWAY, VEHICLE = 0x80, 0x05
+GATEWAY, VEHICLE = 0x80, 0x85  # a vehicle in the self-configurable 0x81-0xF7 (decision #882)
 KEY = bytes(range(32))
 # Shares of the three kinds of frame (random, mutated, valid); valid frames keep a transfer and a
 # stream going, so mutated ones meet the protocol in every state.

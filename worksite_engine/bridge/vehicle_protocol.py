@@ -39,6 +39,7 @@ from worksite_engine.bridge.setpoints import Setpoint, decode_payload
 from worksite_engine.bridge.streaming import DEFAULT_STREAM_TIMEOUT_S, StreamWatchdog
 from worksite_engine.bridge.transfer_codes import TRANSFERRED_CODES, ResultCode
 from worksite_engine.bridge.transfer_receiver import PlanReceiver, ReceiverMemory
+from worksite_engine.bridge.transport_frames import ETP_CM, ETP_DT, TP_CM, TP_DT
 
 RUN_PLAN, STOP, START_STREAM, QUERY_PLAN = 1, 2, 3, 4  # the DBC's CmdCode values
 # Freshness values are reserved on disk in blocks: one write per 1,024 accepted (100 s of a 10 Hz stream),
@@ -47,6 +48,8 @@ FRESHNESS_BLOCK = 1024
 # The control loop's own watchdog: a loop that stalls this long (the process frozen, the host overloaded)
 # while the machine moves stops it. Five setpoint periods at 10 Hz (decision #862).
 LOOP_WATCHDOG_S = 0.5
+# The PDU-format bytes of the body's transport (J1939-21 TP, ISO 11783-3 ETP), which the receiver takes.
+TRANSPORT_PFS = frozenset(pgn >> 8 for pgn in (TP_CM, TP_DT, ETP_CM, ETP_DT))
 
 
 @dataclass(frozen=True)
@@ -199,17 +202,19 @@ class VehicleProtocol:
 
     def on_frame(self, frame: CanFrame, now_s: float) -> list[CanFrame]:
         identifier = frame.arbitration_id
-        if (identifier >> 16) & 0xFF != 0xEF or (identifier >> 8) & 0xFF != self.address or identifier >> 29:
-            return []  # not addressed to this vehicle on our PGNs: another node's business
-        out = self.receiver.on_frame(frame, now_s)  # manifests and chunks
+        if (identifier >> 8) & 0xFF != self.address or identifier >> 29:
+            return []  # not addressed to this vehicle: another node's business
+        source, format_pf = identifier & 0xFF, (identifier >> 16) & 0xFF
+        if format_pf in TRANSPORT_PFS:  # the body's TP/ETP session: the transfer's business
+            if source != self.gateway:
+                self.counts.ignored_foreign += 1
+            return self.receiver.on_frame(frame, now_s)
+        if format_pf != 0xEF or (identifier >> 24) & 0x1:
+            return []  # not one of our PGNs
+        out = self.receiver.on_frame(frame, now_s)  # manifests
         for answer in out:
             if answer.data[0] == codec.RESULT and answer.data[2] not in TRANSFERRED_CODES:
                 self.counts.refused(ResultCode(answer.data[2]))
-        source = identifier & 0xFF
-        if (identifier >> 24) & 0x1:
-            if source != self.gateway:
-                self.counts.ignored_foreign += 1
-            return out  # a chunk: the transfer's business (a bad one is nacked, not answered)
         try:
             decoded = codec.decode(frame)
         except FrameError:
