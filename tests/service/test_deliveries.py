@@ -186,7 +186,7 @@ def test_the_service_shows_delivered_only_for_a_plan_that_started(
     key_file = tmp_path / "loader5.key"
     key_file.write_text(vehicle["key_hex"])
     channel = f"{bus['WORKSITE_CAN_INTERFACE']}:{bus['WORKSITE_CAN_CHANNEL']}"
-    args = ["vehicle", "--bus", channel, "--vehicle-id", "5", "--key-file", str(key_file)]
+    args = ["vehicle", "--bus", channel, "--vehicle-id", str(VEHICLE_ADDRESS), "--key-file", str(key_file)]
     machine = _process(args, {})
     gateway = _process(["gateway"], bus)
     url = f"{cycle_job['url']}/result/deliveries"
