@@ -34,7 +34,7 @@ from worksite_engine.bridge.setpoints import encode_payload, resample
 from worksite_engine.bridge.streaming import stream_frames
 from worksite_engine.bridge.transfer_sender import PlanSender
 
-GATEWAY, VEHICLE, FORGER = 0x80, 0x05, 0x99
+GATEWAY, VEHICLE, FORGER = 0x80, 0x85, 0x99  # the vehicle in the self-configurable 0x81-0xF7 (#882)
 KEY, WRONG_KEY = bytes(range(32)), bytes(range(32, 64))
 REFERENCE = Path(__file__).resolve().parents[1] / "tests" / "bridge" / "cycle_reference_trajectory.json"
 
@@ -45,6 +45,9 @@ class _Vehicle:
         self.node = VehicleNode(self.link, VEHICLE, KEY, Path(folder) / "state.json")
         self.thread = threading.Thread(target=self.node.run, daemon=True)
         self.thread.start()
+        claimed_by_s = time.monotonic() + 5.0  # J1939-81: the node sends and acts on nothing until its claim settles
+        while not self.node.manners.ready and time.monotonic() < claimed_by_s:
+            time.sleep(0.01)
 
     def close(self) -> None:
         # The plan's simulation runs in a thread of this process: let it end, or it slows the next run.
@@ -130,7 +133,10 @@ def main() -> int:
     print(f"delivery, median of {args.runs}: clean {statistics.median(clean):.2f} s, "
           f"forged manifest every 0.5 s {statistics.median(forged):.2f} s ({ratio:.2f}x, target <= 2x)")  # fmt: skip
     extra, resumptions = forged_setpoints_acted(setpoints)
-    print(f"forged setpoints acted on: {extra} of 200 (target 0); resumptions without a command: {resumptions}")
+    print(
+        f"setpoints acted on: {100 + extra} with 100 authentic among 200 forged, so forged acted on: {extra} "
+        f"(target 0; below 0: authentic ones were missed); resumptions without a command: {resumptions}"
+    )
     return 0 if ratio <= 2.0 and extra == 0 and resumptions == 0 else 1
 
 
