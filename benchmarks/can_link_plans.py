@@ -76,9 +76,7 @@ def deliver_once(payload: bytes, plan_id: int, fault: FaultSettings | None = Non
         node = VehicleNode(vehicle_link, VEHICLE, KEY, Path(folder) / "state.json", transfer_only=True)
         thread = threading.Thread(target=node.run, daemon=True)
         thread.start()
-        claimed_by_s = time.monotonic() + 5.0  # J1939-81: a node sends nothing else until its claim settles
-        while not node.manners.ready and time.monotonic() < claimed_by_s:
-            time.sleep(0.01)
+        node.wait_claimed()  # the clock starts once the vehicle's address claim has settled
         manifest, body = build_manifest(plan_id, plan_id, payload, KEY)
         with CanLink(gateway_bus, faults=down) as gateway:
             start = time.perf_counter()

@@ -45,9 +45,7 @@ class _Vehicle:
         self.node = VehicleNode(self.link, VEHICLE, KEY, Path(folder) / "state.json")
         self.thread = threading.Thread(target=self.node.run, daemon=True)
         self.thread.start()
-        claimed_by_s = time.monotonic() + 5.0  # J1939-81: the node sends and acts on nothing until its claim settles
-        while not self.node.manners.ready and time.monotonic() < claimed_by_s:
-            time.sleep(0.01)
+        self.node.wait_claimed()
 
     def close(self) -> None:
         # The plan's simulation runs in a thread of this process: let it end, or it slows the next run.

@@ -53,9 +53,7 @@ def vehicle_thread(
     node = VehicleNode(link, VEHICLE, key, state_path, stream_timeout_s=stream_timeout_s)
     thread = threading.Thread(target=node.run, daemon=True)
     thread.start()
-    deadline = time.monotonic() + 5.0
-    while not node.manners.ready and time.monotonic() < deadline:  # J1939-81: it claims its address first (250 ms)
-        time.sleep(0.01)
+    node.wait_claimed()
     try:
         yield node
     finally:

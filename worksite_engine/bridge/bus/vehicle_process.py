@@ -297,6 +297,14 @@ class VehicleNode:
             self._counter = (self._counter + 1) & 0x0F
             self._diagnose(now_s)
 
+    def wait_claimed(self, timeout_s: float = 5.0) -> bool:
+        """For a caller whose thread runs :meth:`run`: wait until the address claim has settled (J1939-81, about
+        250 ms), before which the node sends and acts on nothing else. Whether it settled within ``timeout_s``."""
+        deadline_s = time.monotonic() + timeout_s
+        while not self.manners.ready and time.monotonic() < deadline_s:
+            time.sleep(0.01)
+        return self.manners.ready
+
     def run(self, duration_s: float | None = None) -> None:
         end_s = None if duration_s is None else time.monotonic() + duration_s
         self.running = True
