@@ -113,3 +113,17 @@ def test_a_replayed_plan_and_a_stale_sequence_are_refused() -> None:
     newer = new_sender(plan_id=9, sequence=6)
     run(newer, receiver)
     assert newer.state == "delivered" and len(vehicle.accepted) == 2
+
+
+def test_every_refusal_is_counted_beyond_the_remembered_ones() -> None:
+    """The list of refusals is bounded (a forger's flood cannot grow it); the count goes on, so DM1 keeps up."""
+    from worksite_engine.bridge.manifest import manifest_frames
+    from worksite_engine.bridge.transfer_receiver import REMEMBERED_REJECTIONS
+
+    receiver = Vehicle().receiver()
+    forged, _ = build_manifest(5, 1, reference_payload(), b"someone else's key, 32 bytes....")
+    refusals = REMEMBERED_REJECTIONS + 6
+    for _ in range(refusals):
+        for frame in manifest_frames(forged, GATEWAY, VEHICLE):
+            receiver.on_frame(frame, 0.0)
+    assert receiver.rejection_count == refusals and len(receiver.rejections) == REMEMBERED_REJECTIONS

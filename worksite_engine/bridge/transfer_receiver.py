@@ -82,6 +82,7 @@ class PlanReceiver:
         self.ignored_frames = 0  # frames for us from an unexpected source
         # (plan id, code), for logs and tests: the latest only, so a flood of forged manifests cannot grow it.
         self.rejections: deque[tuple[int, ResultCode]] = deque(maxlen=REMEMBERED_REJECTIONS)
+        self.rejection_count = 0  # every refusal so far, also those the bounded list has let go
         self._assemblers: dict[int, ManifestAssembler] = {}
         self._session: _Session | None = None
         self._peer = gateway or 0
@@ -97,6 +98,7 @@ class PlanReceiver:
             self._results[(manifest.session_tag, manifest.mac)] = code
         if code not in (ResultCode.ACCEPTED, ResultCode.STARTED):
             self.rejections.append((manifest.plan_id, code))
+            self.rejection_count += 1
         return self._frame(
             {
                 "Function": codec.RESULT,

@@ -194,11 +194,12 @@ class VehicleNode:
         if accepted is not None and accepted != self._accepted_plan_id:  # a plan accepted: refusals are past
             dm1.clear_where(SPN_PLAN_REFUSED_BASE, SPN_PLAN_REFUSED_BASE + 256, now_s)
         self._accepted_plan_id = accepted
-        rejections = self.protocol.receiver.rejections
-        for _plan_id, code in list(rejections)[self._refusals_seen :]:
+        receiver = self.protocol.receiver
+        unseen = min(receiver.rejection_count - self._refusals_seen, len(receiver.rejections))
+        for _plan_id, code in list(receiver.rejections)[len(receiver.rejections) - unseen :]:
             dm1.clear_where(SPN_PLAN_REFUSED_BASE, SPN_PLAN_REFUSED_BASE + 256, now_s)
             dm1.set_active(plan_refused(int(code)), now_s)
-        self._refusals_seen = len(rejections)
+        self._refusals_seen = receiver.rejection_count
 
     def _simulate(self, held: HeldPlan) -> None:
         """In a thread: the plan on the reduced-order model; the bus loop hears the outcome through a queue."""
